@@ -1,0 +1,10 @@
+#pragma once
+#include <string>
+
+namespace reloc {
+
+// One logging set-up for every executable: level from the argument if non-empty, else from
+// RELOC_LOG_LEVEL, else "info". Logs go to stderr so stdout stays for results and progress.
+void setup_logging(const std::string& level = "", const std::string& name = "reloc");
+
+}  // namespace reloc

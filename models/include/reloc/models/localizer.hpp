@@ -1,0 +1,75 @@
+#pragma once
+// The query pipeline, usable without DDS (server, eval, bench):
+// scan -> voxelize -> backbone -> global head -> LFE -> regressor -> correspondences -> solver.
+// No torch headers here: the implementation is behind a pimpl so services compile fast.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "reloc/common/point_cloud.hpp"
+#include "reloc/common/solver.hpp"
+
+namespace reloc {
+
+enum class SolverKind { kSc2Pcr, kRansac };
+
+struct LocalizerOptions {
+  std::string device = "cpu";  // "cpu" or "cuda"
+  int threads = 0;             // torch intra-op threads; 0 = all cores
+  SolverKind solver = SolverKind::kSc2Pcr;
+  Sc2PcrParams sc2pcr;
+  RansacParams ransac;
+};
+
+struct SceneInfo {
+  std::string scene;
+  std::string version;
+  std::string profile;
+  std::string global_head;  // "reloc" or "lightloc"
+  bool lfe = true;
+  float voxel_size = 0.25f;
+  std::size_t bytes = 0;    // bundle size on disk
+  std::string path;
+};
+
+struct PhaseTimings {
+  double voxelize_ms = 0, backbone_ms = 0, global_ms = 0, lfe_ms = 0, regressor_ms = 0,
+         solver_ms = 0, total_ms = 0;
+};
+
+struct LocalizeQuery {
+  std::string scene;
+  const PointCloud* cloud = nullptr;  // LiDAR frame, raw or already voxelized
+};
+
+struct LocalizeResult {
+  bool ok = false;             // false: see error (unknown scene, too few voxels, ...)
+  std::string error;
+  SolverResult solve;          // pose, inliers, covariance
+  int num_points = 0, num_voxels = 0, num_correspondences = 0;
+  PhaseTimings timings;
+  std::string scene, model_version;
+  // Per correspondence (stride-8 cell): LiDAR-side mean point and predicted world point; kept for
+  // evaluation (per-class errors) when LocalizeOptions.keep_correspondences is set.
+  std::vector<Eigen::Vector3f> corr_lidar, corr_world;
+};
+
+class Localizer {
+ public:
+  // Loads the shared backbone bundle; throws BundleError (see bundle.hpp) with a precise message.
+  static std::unique_ptr<Localizer> open(const std::string& backbone_path,
+                                         const LocalizerOptions& options = {});
+  virtual ~Localizer() = default;
+  // Loads (or atomically replaces) a scene bundle; returns its info. On failure throws and the
+  // previously loaded version of that scene keeps serving.
+  virtual SceneInfo load_scene(const std::string& scene_bundle_path) = 0;
+  virtual bool has_scene(const std::string& scene) const = 0;
+  virtual SceneInfo scene_info(const std::string& scene) const = 0;  // throws std::out_of_range
+  virtual std::vector<SceneInfo> scenes() const = 0;
+  // Thread-safe. Queries of different scenes share one backbone pass.
+  virtual std::vector<LocalizeResult> localize(const std::vector<LocalizeQuery>& batch,
+                                               bool keep_correspondences = false) const = 0;
+  virtual std::size_t backbone_bytes() const = 0;
+};
+
+}  // namespace reloc

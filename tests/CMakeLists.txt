@@ -1,0 +1,26 @@
+# One gtest executable per area; each area folder (tests/<area>/CMakeLists.txt) calls reloc_add_gtest.
+# Labels: "fast" (default), "slow" (minutes; still in CI), "sanitize" (the ASan/UBSan job).
+set(RELOC_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "the shared real scans")
+
+function(reloc_add_gtest name)
+  cmake_parse_arguments(A "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  if(NOT A_TIMEOUT)
+    set(A_TIMEOUT 300)
+  endif()
+  if(NOT A_LABELS)
+    set(A_LABELS fast)
+  endif()
+  add_executable(${name} ${A_SOURCES})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main ${A_LIBS})
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
+  reloc_set_warnings(${name})
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES LABELS "${A_LABELS}" TIMEOUT ${A_TIMEOUT}
+    ENVIRONMENT "RELOC_SHARED_DATA=${RELOC_SHARED_DATA};RELOC_BUILD_DIR=${CMAKE_BINARY_DIR};RELOC_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+endfunction()
+
+file(GLOB _areas RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*/CMakeLists.txt)
+foreach(_f ${_areas})
+  get_filename_component(_dir ${_f} DIRECTORY)
+  add_subdirectory(${_dir})
+endforeach()

@@ -1,0 +1,6 @@
+# Each subfolder is one target (an executable or a benchmark); folders add themselves.
+file(GLOB _subdirs RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*/CMakeLists.txt)
+foreach(_f ${_subdirs})
+  get_filename_component(_dir ${_f} DIRECTORY)
+  add_subdirectory(${_dir})
+endforeach()
