@@ -1,0 +1,85 @@
+#pragma once
+// Model bundles: safetensors files (8-byte LE header length, JSON header with dtype / shape /
+// data_offsets per tensor, raw little-endian data) whose "__metadata__" holds {"manifest": <JSON
+// string>} so Python's `safetensors` reads them unchanged. One backbone bundle is shared by all
+// scenes; each scene has its own bundle (global head, LFE, regressor). Torch-free: services and the
+// fuzzer include this; the torch side (module <-> bundle) is in model_io.hpp.
+#include <Eigen/Core>
+#include <cstdint>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "reloc/models/profile.hpp"
+
+namespace reloc {
+
+// Every bundle problem (I/O, format, shape, dtype, checksum, profile mismatch) with a precise message:
+// "<file>: tensor 'regressor.out.weight': expected shape [3, 64], got [3, 32]".
+class BundleError : public std::runtime_error {
+ public:
+  explicit BundleError(const std::string& what) : std::runtime_error(what) {}
+};
+
+namespace models {
+
+constexpr int kBundleFormatVersion = 1;
+
+struct BundleManifest {
+  int format_version = kBundleFormatVersion;
+  std::string kind;              // "backbone" or "scene"
+  std::string scene;             // scene bundles only
+  std::string version;           // model version string (e.g. a timestamp or training job id)
+  Profile profile;
+  std::string global_head = "reloc";  // "reloc" or "lightloc" (scene bundles)
+  bool lfe = true;
+  int num_clusters = 0;          // LightLoc head: cluster count C
+  float voxel_size = 0.25f;
+  Eigen::Vector3d coord_mean = Eigen::Vector3d::Zero();  // regressor output + mean = world xyz
+  nlohmann::json training = nlohmann::json::object();    // free-form training data summary
+  std::string checksum;          // "crc32:xxxxxxxx" of the data section (filled by the writer)
+
+  nlohmann::json to_json() const;
+  // Throws BundleError naming the field.
+  static BundleManifest from_json(const nlohmann::json& j, const std::string& file);
+};
+
+enum class DType { kF32, kF64, kI32, kI64, kU8 };
+const char* dtype_name(DType t);   // safetensors spelling: "F32", "I64", ...
+std::size_t dtype_size(DType t);
+
+struct TensorEntry {
+  DType dtype = DType::kF32;
+  std::vector<int64_t> shape;
+  std::size_t begin = 0, end = 0;   // byte offsets into the data section
+  std::size_t numel() const;
+};
+
+// A decoded safetensors file: the entries plus the raw data section (copied).
+struct SafetensorsFile {
+  std::map<std::string, std::string> metadata;  // "__metadata__" (string -> string)
+  std::map<std::string, TensorEntry> tensors;
+  std::vector<uint8_t> data;
+  const uint8_t* ptr(const TensorEntry& e) const { return data.data() + e.begin; }
+};
+
+// Safe on arbitrary bytes (fuzzed): bounds-checks the header length, parses the JSON without
+// exceptions escaping as anything but BundleError, checks every dtype/shape/offset (no overlap, in
+// range, size == numel * dtype size). `name` is used in messages.
+SafetensorsFile decode_safetensors(const uint8_t* bytes, std::size_t size, const std::string& name);
+std::vector<uint8_t> encode_safetensors(const SafetensorsFile& f);  // recomputes offsets in map order
+SafetensorsFile read_safetensors(const std::string& path);           // throws BundleError
+void write_safetensors(const std::string& path, const SafetensorsFile& f);  // atomic (tmp + rename)
+
+uint32_t crc32(const uint8_t* data, std::size_t size);
+std::string checksum_string(const std::vector<uint8_t>& data);  // "crc32:xxxxxxxx"
+
+// Reads only the header + manifest (verifies the checksum too). Throws BundleError.
+BundleManifest read_manifest(const std::string& path);
+// Parses and validates the manifest of a decoded file (checksum included).
+BundleManifest manifest_of(const SafetensorsFile& f, const std::string& name);
+
+}  // namespace models
+}  // namespace reloc

@@ -1,0 +1,44 @@
+#pragma once
+// Network sizes as data (stored in every bundle's manifest), not a compile-time switch.
+// Built-ins: "paper" (the reference sizes, DESIGN.md section 3), "cpu" (sized for >= 20 Hz on
+// 2 CPU cores), "tiny" (tests). Torch-free so tools and services can read manifests cheaply.
+#include <array>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace reloc::models {
+
+struct Profile {
+  std::string name = "paper";
+  std::array<int, 4> stem = {32, 64, 128, 256};  // conv1..conv4 outputs (strides 1, 2, 4, 8)
+  int d = 512;                // res2 output = per-voxel feature dim (res1 keeps stem[3])
+  int tokens = 128;           // K learnable tokens of the global embedding
+  int pose_layers = 6;        // pose head: pose_layers x [Linear d, BN, ReLU, Dropout]
+  float pose_dropout = 0.08f;
+  int lfe_heads = 8;
+  int lfe_ffn_mult = 4;
+  float lfe_dropout = 0.1f;
+  float lfe_beta = 0.1f;      // F + beta * normalize(f_E(F))
+  int regressor_width = 0;    // c; 0 = input width (2d for the ReLoc head)
+  int regressor_blocks = 3;
+  std::array<int, 2> lightloc_hidden = {512, 256};
+  float lightloc_dropout = 0.5f;
+  float global_noise = 0.1f;  // N(0, sigma) added to the global descriptor while training
+
+  nlohmann::json to_json() const;
+  // Throws std::invalid_argument naming the bad field (missing fields take the defaults above).
+  static Profile from_json(const nlohmann::json& j);
+  // Throws std::invalid_argument for an unknown name.
+  static Profile builtin(const std::string& name);
+  static std::vector<std::string> builtin_names();
+  // Empty when consistent, else a message naming the bad field.
+  std::string validate() const;
+  // Same network shape (name ignored: a renamed profile with identical sizes is compatible).
+  bool same_shape(const Profile& o) const { return to_json_shape() == o.to_json_shape(); }
+
+ private:
+  nlohmann::json to_json_shape() const;
+};
+
+}  // namespace reloc::models
