@@ -1,0 +1,3 @@
+add_executable(bench_voxelize bench_voxelize.cpp)
+target_link_libraries(bench_voxelize PRIVATE reloc_common benchmark::benchmark)
+reloc_set_warnings(bench_voxelize)

@@ -1,0 +1,168 @@
+// Native dataset layout: dataset.json + SEQ/{velodyne/*.bin, poses.txt, times.txt, labels/*.label}.
+#include "reloc/common/dataset.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+#include "reloc/common/config.hpp"
+#include "reloc/common/io_error.hpp"
+#include "text_parse.hpp"
+
+namespace fs = std::filesystem;
+
+namespace reloc {
+namespace {
+
+std::ifstream open_text(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw IoError(path, 0, "cannot open file");
+  return f;
+}
+
+std::vector<std::string> sorted_files(const fs::path& dir, const std::string& ext) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.is_regular_file() && e.path().extension() == ext) out.push_back(e.path().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace
+
+std::vector<Pose, Eigen::aligned_allocator<Pose>> read_kitti_poses(const std::string& path) {
+  auto f = open_text(path);
+  std::vector<Pose, Eigen::aligned_allocator<Pose>> poses;
+  std::string line;
+  long lineno = 0;
+  while (std::getline(f, line)) {
+    ++lineno;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const auto v = detail::parse_numbers(line, path, lineno);
+    if (v.size() != 12)
+      throw IoError(path, lineno, "expected 12 numbers (3x4 pose), got " + std::to_string(v.size()));
+    for (double x : v)
+      if (!std::isfinite(x)) throw IoError(path, lineno, "non-finite value in pose");
+    poses.push_back(pose_from_kitti_row(v.data()));
+  }
+  return poses;
+}
+
+void write_kitti_poses(const std::string& path,
+                       const std::vector<Pose, Eigen::aligned_allocator<Pose>>& poses) {
+  std::ostringstream s;
+  s << std::setprecision(9);
+  for (const auto& p : poses) {
+    double r[12];
+    pose_to_kitti_row(p, r);
+    for (int i = 0; i < 12; ++i) s << (i ? " " : "") << r[i];
+    s << "\n";
+  }
+  write_file_atomic(path, s.str());
+}
+
+std::vector<double> read_times(const std::string& path) {
+  auto f = open_text(path);
+  std::vector<double> t;
+  std::string line;
+  long lineno = 0;
+  while (std::getline(f, line)) {
+    ++lineno;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const auto v = detail::parse_numbers(line, path, lineno);
+    if (v.size() != 1 || !std::isfinite(v[0]))
+      throw IoError(path, lineno, "expected one finite timestamp per line");
+    t.push_back(v[0]);
+  }
+  return t;
+}
+
+void write_times(const std::string& path, const std::vector<double>& times) {
+  std::ostringstream s;
+  s << std::setprecision(15);
+  for (double t : times) s << t << "\n";
+  write_file_atomic(path, s.str());
+}
+
+Sequence load_native_sequence(const std::string& dir, const std::string& name,
+                              const std::string& role) {
+  const fs::path d(dir);
+  if (!fs::is_directory(d)) throw IoError(dir, 0, "sequence directory does not exist");
+  if (!fs::is_directory(d / "velodyne")) throw IoError((d / "velodyne").string(), 0, "missing scan directory");
+  Sequence s;
+  s.name = name;
+  s.role = role;
+  s.format = CloudFormat::kKittiBin;
+  s.scan_paths = sorted_files(d / "velodyne", ".bin");
+  s.poses = read_kitti_poses((d / "poses.txt").string());
+  if (s.poses.size() != s.scan_paths.size())
+    throw IoError((d / "poses.txt").string(), 0,
+                  std::to_string(s.poses.size()) + " poses for " + std::to_string(s.scan_paths.size()) +
+                      " scans in " + (d / "velodyne").string());
+  if (fs::exists(d / "times.txt")) {
+    s.times = read_times((d / "times.txt").string());
+    if (s.times.size() != s.scan_paths.size())
+      throw IoError((d / "times.txt").string(), 0,
+                    std::to_string(s.times.size()) + " times for " + std::to_string(s.scan_paths.size()) + " scans");
+  } else {
+    for (std::size_t i = 0; i < s.size(); ++i) s.times.push_back(0.1 * i);
+  }
+  if (fs::is_directory(d / "labels")) {
+    s.label_paths = sorted_files(d / "labels", ".label");
+    if (s.label_paths.size() != s.scan_paths.size())
+      throw IoError((d / "labels").string(), 0,
+                    std::to_string(s.label_paths.size()) + " label files for " + std::to_string(s.scan_paths.size()) + " scans");
+  }
+  return s;
+}
+
+Dataset load_dataset(const std::string& root) {
+  const fs::path r(root);
+  if (!fs::is_directory(r)) throw IoError(root, 0, "dataset directory does not exist");
+  Dataset ds;
+  ds.root = root;
+  ds.manifest = load_json_file((r / "dataset.json").string());
+  const std::string mpath = (r / "dataset.json").string();
+  if (!ds.manifest.is_object() || !ds.manifest.contains("sequences") || !ds.manifest["sequences"].is_array())
+    throw IoError(mpath, 0, "manifest needs a 'sequences' array");
+  ds.name = ds.manifest.value("name", r.filename().string());
+  for (const auto& sj : ds.manifest["sequences"]) {
+    if (!sj.is_object() || !sj.contains("name") || !sj["name"].is_string())
+      throw IoError(mpath, 0, "every sequence needs a string 'name'");
+    const std::string name = sj["name"];
+    const std::string role = sj.value("role", "train");
+    if (role != "train" && role != "test")
+      throw IoError(mpath, 0, "sequence '" + name + "': role must be train or test, got '" + role + "'");
+    if (name.find("..") != std::string::npos || name.find('/') != std::string::npos)
+      throw IoError(mpath, 0, "sequence name '" + name + "' must not contain '/' or '..'");
+    Sequence s = load_native_sequence((r / name).string(), name, role);
+    if (sj.contains("scans") && sj["scans"].get<std::size_t>() != s.size())
+      throw IoError(mpath, 0, "sequence '" + name + "' declares " + sj["scans"].dump() + " scans, found " +
+                                  std::to_string(s.size()));
+    ds.sequences.push_back(std::move(s));
+  }
+  return ds;
+}
+
+void write_manifest(const std::string& root, const nlohmann::json& manifest) {
+  write_file_atomic((fs::path(root) / "dataset.json").string(), manifest.dump(2) + "\n");
+}
+
+std::vector<const Sequence*> Dataset::with_role(const std::string& role) const {
+  std::vector<const Sequence*> out;
+  for (const auto& s : sequences)
+    if (s.role == role) out.push_back(&s);
+  return out;
+}
+
+const Sequence& Dataset::sequence(const std::string& n) const {
+  for (const auto& s : sequences)
+    if (s.name == n) return s;
+  throw std::out_of_range("dataset '" + name + "' has no sequence '" + n + "'");
+}
+
+}  // namespace reloc

@@ -1,0 +1,25 @@
+#include "reloc/common/log.hpp"
+
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <cstdlib>
+
+namespace reloc {
+
+void setup_logging(const std::string& level, const std::string& name) {
+  std::string lvl = level;
+  if (lvl.empty()) {
+    const char* env = std::getenv("RELOC_LOG_LEVEL");
+    lvl = env ? env : "info";
+  }
+  auto logger = spdlog::stderr_color_mt(name + "_" + std::to_string(reinterpret_cast<uintptr_t>(&lvl)));
+  logger->set_pattern("[%H:%M:%S.%e] [" + name + "] [%^%l%$] %v");
+  const auto parsed = spdlog::level::from_str(lvl);
+  logger->set_level(parsed);
+  spdlog::set_default_logger(logger);
+  if (parsed == spdlog::level::off && lvl != "off")
+    spdlog::warn("unknown log level '{}', logging off", lvl);
+}
+
+}  // namespace reloc

@@ -1,0 +1,3 @@
+reloc_add_gtest(test_common
+  SOURCES test_geometry.cpp test_voxelize.cpp test_cloud_io.cpp test_dataset.cpp test_config.cpp
+  LIBS reloc_common)
