@@ -1,0 +1,7 @@
+# In-process localization over a dataset (no DDS): the accuracy benchmark's runner.
+if(NOT RELOC_WITH_TORCH)
+  return()
+endif()
+add_executable(reloc_localize main.cpp)
+target_link_libraries(reloc_localize PRIVATE reloc_models reloc_eval_lib CLI11::CLI11)
+reloc_set_warnings(reloc_localize)

@@ -1,0 +1,96 @@
+// reloc_localize: runs the Localizer in-process over a dataset's test sequences and writes the
+// results CSV (+ per-correspondence CSV for the per-class analysis) that reloc_eval reads.
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <filesystem>
+
+#include "reloc/common/dataset.hpp"
+#include "reloc/common/log.hpp"
+#include "reloc/common/progress.hpp"
+#include "reloc/common/results_csv.hpp"
+#include "reloc/eval/correspondences.hpp"
+#include "reloc/models/localizer.hpp"
+
+using namespace reloc;
+
+int main(int argc, char** argv) {
+  CLI::App app{"Localize a dataset's test scans in-process and write a results CSV"};
+  std::string backbone, scene_bundle, dataset, sequence, out, corr_out, solver = "sc2pcr", log_level;
+  LocalizerOptions opt;
+  int every = 1, batch = 1;
+  app.add_option("--backbone", backbone, "shared backbone bundle")->required()->check(CLI::ExistingFile);
+  app.add_option("--scene-bundle", scene_bundle, "scene bundle")->required()->check(CLI::ExistingFile);
+  app.add_option("--dataset", dataset, "native dataset root")->required()->check(CLI::ExistingDirectory);
+  app.add_option("--sequence", sequence, "one sequence (default: every test sequence)");
+  app.add_option("--out", out, "results CSV")->required();
+  app.add_option("--correspondences", corr_out, "also write per-correspondence records here");
+  app.add_option("--solver", solver, "sc2pcr | ransac")->check(CLI::IsMember({"sc2pcr", "ransac"}));
+  app.add_option("--ransac-budget-ms", opt.ransac.time_budget_ms, "RANSAC time budget per query (0 = adaptive only)");
+  app.add_option("--every", every, "localize every N-th scan")->check(CLI::PositiveNumber);
+  app.add_option("--batch", batch, "scans per Localizer call")->check(CLI::PositiveNumber);
+  app.add_option("--threads", opt.threads, "torch threads (0 = all cores)");
+  app.add_option("--device", opt.device, "cpu | cuda");
+  app.add_option("--log-level", log_level, "trace|debug|info|warn|error");
+  CLI11_PARSE(app, argc, argv);
+  setup_logging(log_level, "localize");
+  opt.solver = solver == "ransac" ? SolverKind::kRansac : SolverKind::kSc2Pcr;
+  try {
+    const Dataset ds = load_dataset(dataset);
+    auto loc = Localizer::open(backbone, opt);
+    const SceneInfo info = loc->load_scene(scene_bundle);
+    std::vector<const Sequence*> seqs;
+    if (!sequence.empty()) seqs.push_back(&ds.sequence(sequence));
+    else seqs = ds.with_role("test");
+    std::filesystem::remove(out);
+    std::unique_ptr<eval::CorrespondenceCsvWriter> corr;
+    if (!corr_out.empty()) corr = std::make_unique<eval::CorrespondenceCsvWriter>(corr_out);
+    long total = 0, done = 0;
+    for (auto* s : seqs) total += (static_cast<long>(s->size()) + every - 1) / every;
+    ProgressBar bar("localize " + info.scene, total);
+    for (const Sequence* s : seqs) {
+      std::vector<std::size_t> idx;
+      for (std::size_t i = 0; i < s->size(); i += every) idx.push_back(i);
+      for (std::size_t b = 0; b < idx.size(); b += batch) {
+        std::vector<PointCloud> clouds;
+        std::vector<LocalizeQuery> q;
+        for (std::size_t k = b; k < std::min(idx.size(), b + batch); ++k) clouds.push_back(s->scan(idx[k]));
+        for (const auto& c : clouds) q.push_back({info.scene, &c});
+        const auto results = loc->localize(q, corr != nullptr);
+        for (std::size_t k = 0; k < results.size(); ++k) {
+          const LocalizeResult& r = results[k];
+          const int i = static_cast<int>(idx[b + k]);
+          ResultRow row;
+          row.sequence = s->name;
+          row.index = i;
+          row.timestamp = s->times[i];
+          row.status = r.ok && r.solve.valid ? "ok" : "failed";
+          if (r.ok && r.solve.valid) {
+            row.t = r.solve.pose.translation();
+            row.q = Eigen::Quaterniond(r.solve.pose.linear());
+          }
+          row.inliers = r.solve.num_inliers;
+          row.correspondences = r.num_correspondences;
+          row.inlier_ratio = r.solve.inlier_ratio;
+          // Per-query latency: a batch's time is shared by its scans.
+          row.latency_ms = r.timings.total_ms;
+          append_result_row(out, row);
+          if (corr) {
+            std::vector<bool> inl(r.corr_lidar.size(), false);
+            for (int j : r.solve.inliers)
+              if (j >= 0 && static_cast<std::size_t>(j) < inl.size()) inl[j] = true;
+            for (std::size_t j = 0; j < r.corr_lidar.size(); ++j)
+              corr->write({s->name, i, r.corr_lidar[j].cast<double>(), r.corr_world[j].cast<double>(), inl[j]});
+          }
+          bar.update(++done, s->name);
+        }
+      }
+    }
+    bar.finish();
+    if (corr) corr->flush();
+    return 0;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+}
