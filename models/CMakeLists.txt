@@ -1,23 +1,23 @@
-# The ML core: sparse tensors, networks, bundles, the Localizer. Torch stays out of localizer.hpp,
-# bundle.hpp and profile.hpp so services that only localize compile fast.
-add_library(reloc_models
-  src/profile.cpp
-  src/bundle.cpp
-  src/sparse.cpp
-  src/sparse_fused.cpp
-  src/backbone.cpp
-  src/heads.cpp
-  src/model_io.cpp
-  src/localizer.cpp)
-target_include_directories(reloc_models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(reloc_models PUBLIC reloc_common ${TORCH_LIBRARIES})
-if(RELOC_WITH_OPENMP)
-  target_link_libraries(reloc_models PRIVATE OpenMP::OpenMP_CXX)
-endif()
-reloc_set_warnings(reloc_models)
-
 # The safetensors / manifest decoder without torch (for the fuzzer and light tools).
 add_library(reloc_bundle_format src/profile.cpp src/bundle.cpp)
 target_include_directories(reloc_bundle_format PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(reloc_bundle_format PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json)
 reloc_set_warnings(reloc_bundle_format)
+
+# The ML core: sparse tensors, networks, bundles, the Localizer. Torch stays out of localizer.hpp,
+# bundle.hpp and profile.hpp so services that only localize compile fast.
+add_library(reloc_models
+  src/sparse.cpp
+  src/sparse_fused.cpp
+  src/backbone.cpp
+  src/heads.cpp
+  src/flops.cpp
+  src/model_io.cpp
+  src/localizer.cpp)
+target_include_directories(reloc_models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(reloc_models PUBLIC reloc_bundle_format reloc_common ${TORCH_LIBRARIES})
+if(RELOC_WITH_OPENMP)
+  target_link_libraries(reloc_models PRIVATE OpenMP::OpenMP_CXX)
+endif()
+reloc_set_warnings(reloc_models)
+

@@ -9,6 +9,10 @@
 
 #include "solver_internal.hpp"
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 namespace reloc {
 namespace {
 
@@ -36,6 +40,7 @@ std::string Sc2PcrParams::validate() const {
     return field_error("max_correspondences", "in [3, 20000]", max_correspondences);
   if (!std::isfinite(nms_radius) || nms_radius < 0)
     return field_error("nms_radius", "finite and >= 0", nms_radius);
+  if (num_threads < 0) return field_error("num_threads", ">= 0", num_threads);
   return {};
 }
 
@@ -46,6 +51,7 @@ std::string RansacParams::validate() const {
   if (!(confidence > 0 && confidence < 1)) return field_error("confidence", "in (0, 1)", confidence);
   if (!std::isfinite(time_budget_ms) || time_budget_ms < 0)
     return field_error("time_budget_ms", "finite and >= 0", time_budget_ms);
+  if (num_threads < 0) return field_error("num_threads", ">= 0", num_threads);
   return {};
 }
 
@@ -70,6 +76,15 @@ bool weighted_kabsch(const std::vector<Eigen::Vector3d>& src, const std::vector<
 }
 
 namespace solver_detail {
+
+int thread_count(int requested) {
+  if (requested > 0) return requested;
+#ifdef _OPENMP
+  return std::max(1, omp_get_max_threads());
+#else
+  return 1;
+#endif
+}
 
 std::string sanitize(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
                      CleanSet& out) {

@@ -71,6 +71,10 @@ void finalize(const CleanSet& set, const Eigen::Isometry3d& pose, double thr, So
 bool pose_covariance(const CleanSet& set, const std::vector<int>& idx, const Eigen::Isometry3d& pose,
                      Eigen::Matrix<double, 6, 6>& cov);
 
+// Threads for the solver's OpenMP regions: `requested` if > 0, else the OpenMP default (1
+// without OpenMP).
+int thread_count(int requested);
+
 inline double elapsed_ms(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }

@@ -34,6 +34,7 @@ SolverResult solve_ransac(const std::vector<Eigen::Vector3d>& src, const std::ve
   fs.build(set, all);
 
   constexpr int kBatch = 64;
+  const int threads = solver_detail::thread_count(params.num_threads);
   solver_detail::SplitMix64 rng(0xA5A5F00Dull ^ (static_cast<uint64_t>(params.seed) << 32));
   int samples[kBatch][3];
   int fitness[kBatch];
@@ -50,7 +51,7 @@ SolverResult solve_ransac(const std::vector<Eigen::Vector3d>& src, const std::ve
       do s[1] = static_cast<int>(rng.below(n)); while (s[1] == s[0]);
       do s[2] = static_cast<int>(rng.below(n)); while (s[2] == s[0] || s[2] == s[1]);
     }
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) num_threads(threads)
     for (int k = 0; k < b; ++k) {
       const Eigen::Vector3d ps[3] = {set.src[samples[k][0]], set.src[samples[k][1]], set.src[samples[k][2]]};
       const Eigen::Vector3d qs[3] = {set.dst[samples[k][0]], set.dst[samples[k][1]], set.dst[samples[k][2]]};

@@ -26,36 +26,18 @@
 #include <limits>
 #include <stdexcept>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
-
-#include "solver_internal.hpp"
+#include "solver_sc2pcr_kernels.hpp"
 
 namespace reloc {
 namespace {
 
+using solver_detail::BitMatrix;
 using solver_detail::CleanSet;
 using solver_detail::FloatSet;
+using solver_detail::Sc2Candidate;
 
-// N x N bit matrix, one row of `words` 64-bit words per correspondence.
-struct BitMatrix {
-  int n = 0, words = 0;
-  std::vector<uint64_t> bits;
-  void resize(int rows) {
-    n = rows;
-    words = (rows + 63) / 64;
-    bits.assign(static_cast<size_t>(n) * words, 0);
-  }
-  uint64_t* row(int i) { return bits.data() + static_cast<size_t>(i) * words; }
-  const uint64_t* row(int i) const { return bits.data() + static_cast<size_t>(i) * words; }
-  bool test(int i, int j) const { return (row(i)[j >> 6] >> (j & 63)) & 1u; }
-};
-
-// Soft compatibility rows [r0, r1) in CSR form; one block per thread chunk.
+// Strict upper triangle (j > i) of the soft compatibility, rows [r0, r1), in CSR form; the
+// matrix is symmetric with unit diagonal.
 struct CsrBlock {
   int r0 = 0, r1 = 0;
   std::vector<int> begin;  // r1 - r0 + 1 offsets
@@ -63,115 +45,15 @@ struct CsrBlock {
   std::vector<float> val;
 };
 
+// Row blocks for the parallel build, balanced by upper-triangle pairs.
+constexpr int kChunks = 8;
+
 struct Workspace {
   FloatSet fs;
   BitMatrix hard, tight, nearby;
   std::vector<CsrBlock> csr;
   std::vector<float> score, next;
 };
-
-// Row i of the cross-distance test: fills the hard/tight/near bit rows and the cross distances
-// (cbuf, length fs.padded). Padding columns are masked off.
-void compat_row(const FloatSet& fs, int i, float d, float d_tight, float r2, uint64_t* hard,
-                uint64_t* tight, uint64_t* nearby, float* cbuf) {
-  const int words = (fs.n + 63) / 64;
-  const float* px = fs.px.data();
-  const float* py = fs.py.data();
-  const float* pz = fs.pz.data();
-  const float* qx = fs.qx.data();
-  const float* qy = fs.qy.data();
-  const float* qz = fs.qz.data();
-#if defined(__SSE2__)
-  const __m128 pxi = _mm_set1_ps(px[i]), pyi = _mm_set1_ps(py[i]), pzi = _mm_set1_ps(pz[i]);
-  const __m128 qxi = _mm_set1_ps(qx[i]), qyi = _mm_set1_ps(qy[i]), qzi = _mm_set1_ps(qz[i]);
-  const __m128 vd = _mm_set1_ps(d), vdt = _mm_set1_ps(d_tight), vr2 = _mm_set1_ps(r2);
-  const __m128 sign = _mm_set1_ps(-0.0f);
-  for (int w = 0; w < words; ++w) {
-    uint64_t h = 0, t = 0, nb = 0;
-    for (int b = 0; b < 64; b += 4) {
-      const int j = w * 64 + b;
-      const __m128 dx = _mm_sub_ps(_mm_loadu_ps(px + j), pxi);
-      const __m128 dy = _mm_sub_ps(_mm_loadu_ps(py + j), pyi);
-      const __m128 dz = _mm_sub_ps(_mm_loadu_ps(pz + j), pzi);
-      const __m128 ex = _mm_sub_ps(_mm_loadu_ps(qx + j), qxi);
-      const __m128 ey = _mm_sub_ps(_mm_loadu_ps(qy + j), qyi);
-      const __m128 ez = _mm_sub_ps(_mm_loadu_ps(qz + j), qzi);
-      const __m128 a2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
-      const __m128 b2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(ex, ex), _mm_mul_ps(ey, ey)), _mm_mul_ps(ez, ez));
-      const __m128 c = _mm_andnot_ps(sign, _mm_sub_ps(_mm_sqrt_ps(a2), _mm_sqrt_ps(b2)));
-      _mm_storeu_ps(cbuf + j, c);
-      h |= static_cast<uint64_t>(_mm_movemask_ps(_mm_cmplt_ps(c, vd))) << b;
-      t |= static_cast<uint64_t>(_mm_movemask_ps(_mm_cmplt_ps(c, vdt))) << b;
-      nb |= static_cast<uint64_t>(_mm_movemask_ps(_mm_cmplt_ps(a2, vr2))) << b;
-    }
-    hard[w] = h;
-    tight[w] = t;
-    nearby[w] = nb;
-  }
-#else
-  for (int w = 0; w < words; ++w) {
-    uint64_t h = 0, t = 0, nb = 0;
-    for (int b = 0; b < 64; ++b) {
-      const int j = w * 64 + b;
-      const float a2 = (px[j] - px[i]) * (px[j] - px[i]) + (py[j] - py[i]) * (py[j] - py[i]) +
-                       (pz[j] - pz[i]) * (pz[j] - pz[i]);
-      const float b2 = (qx[j] - qx[i]) * (qx[j] - qx[i]) + (qy[j] - qy[i]) * (qy[j] - qy[i]) +
-                       (qz[j] - qz[i]) * (qz[j] - qz[i]);
-      const float c = std::fabs(std::sqrt(a2) - std::sqrt(b2));
-      cbuf[j] = c;
-      h |= static_cast<uint64_t>(c < d) << b;
-      t |= static_cast<uint64_t>(c < d_tight) << b;
-      nb |= static_cast<uint64_t>(a2 < r2) << b;
-    }
-    hard[w] = h;
-    tight[w] = t;
-    nearby[w] = nb;
-  }
-#endif
-  if (fs.n % 64 != 0) {
-    const uint64_t mask = (uint64_t{1} << (fs.n % 64)) - 1;
-    hard[words - 1] &= mask;
-    tight[words - 1] &= mask;
-    nearby[words - 1] &= mask;
-  }
-}
-
-struct Candidate {
-  int sc2;
-  int j;
-};
-
-// Second-order compatibility of seed s with every j it is hard-compatible with:
-// SC2_sj = popcount(T_s & T_j). Cloned for popcnt, which the x86-64 baseline lacks.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("popcnt", "default")))
-#endif
-int seed_sc2(const BitMatrix& hard, const BitMatrix& tight, int s, Candidate* out) {
-  const uint64_t* hs = hard.row(s);
-  const uint64_t* ts = tight.row(s);
-  const int words = hard.words;
-  int m = 0;
-  for (int w = 0; w < words; ++w) {
-    uint64_t bits = hs[w];
-    while (bits) {
-      const int j = w * 64 + __builtin_ctzll(bits);
-      bits &= bits - 1;
-      const uint64_t* tj = tight.row(j);
-      int c = 0;
-      for (int k = 0; k < words; ++k) c += __builtin_popcountll(ts[k] & tj[k]);
-      if (c > 0) out[m++] = {j == s ? std::numeric_limits<int>::max() : c, j};
-    }
-  }
-  return m;
-}
-
-int num_chunks() {
-#ifdef _OPENMP
-  return std::max(1, omp_get_max_threads());
-#else
-  return 1;
-#endif
-}
 
 // Power iteration as in the reference: start at ones, normalise by (‖y‖ + 1e-6), stop when
 // allclose(y, v) (rtol 1e-5, atol 1e-8). The dense variant serves the small consensus sets.
@@ -196,63 +78,85 @@ void leading_eigenvector_dense(const float* m, int n, int iterations, float* v, 
   }
 }
 
-// Builds the bit rows and the sparse soft matrix (parallel over row chunks).
-void build_compatibility(Workspace& ws, double d_thre, double nms_radius) {
+// Builds the bit rows and the sparse soft matrix (parallel over row blocks). `nearby` keeps only
+// its upper triangle (NMS reads it pairwise).
+void build_compatibility(Workspace& ws, double d_thre, double nms_radius, int threads) {
   const FloatSet& fs = ws.fs;
-  const int n = fs.n, chunks = num_chunks();
+  const int n = fs.n;
   ws.hard.resize(n);
   ws.tight.resize(n);
   ws.nearby.resize(n);
-  ws.csr.resize(chunks);
+  ws.csr.resize(kChunks);
+  // Row i has n - 1 - i upper pairs; cut the rows into blocks of about equal pair counts.
+  const double total = 0.5 * n * (n - 1.0);
+  int row = 0;
+  double done = 0;
+  for (int c = 0; c < kChunks; ++c) {
+    ws.csr[c].r0 = row;
+    while (row < n && (c == kChunks - 1 || done < total * (c + 1) / kChunks)) done += n - 1 - row++;
+    ws.csr[c].r1 = row;
+  }
   const float d = static_cast<float>(d_thre), dt = static_cast<float>(d_thre / 2);
   const float r2 = static_cast<float>(nms_radius * nms_radius);
   const float inv_d2 = 1.f / (d * d);
-#pragma omp parallel for schedule(static, 1)
-  for (int c = 0; c < chunks; ++c) {
-    CsrBlock& blk = ws.csr[c];
-    blk.r0 = static_cast<int>(static_cast<long long>(n) * c / chunks);
-    blk.r1 = static_cast<int>(static_cast<long long>(n) * (c + 1) / chunks);
-    blk.begin.assign(1, 0);
-    blk.col.clear();
-    blk.val.clear();
+#pragma omp parallel num_threads(threads)
+  {
     std::vector<float> cbuf(fs.padded);
-    for (int i = blk.r0; i < blk.r1; ++i) {
-      uint64_t* h = ws.hard.row(i);
-      compat_row(fs, i, d, dt, r2, h, ws.tight.row(i), ws.nearby.row(i), cbuf.data());
-      for (int w = 0; w < ws.hard.words; ++w) {
-        for (uint64_t bits = h[w]; bits; bits &= bits - 1) {
-          const int j = w * 64 + __builtin_ctzll(bits);
-          blk.col.push_back(j);
-          blk.val.push_back(1.f - cbuf[j] * cbuf[j] * inv_d2);
+#pragma omp for schedule(dynamic, 1)
+    for (int c = 0; c < kChunks; ++c) {
+      CsrBlock& blk = ws.csr[c];
+      blk.begin.assign(1, 0);
+      blk.col.clear();
+      blk.val.clear();
+      for (int i = blk.r0; i < blk.r1; ++i) {
+        uint64_t* h = ws.hard.row(i);
+        solver_detail::compat_row(fs, i, d, dt, r2, h, ws.tight.row(i), ws.nearby.row(i), cbuf.data());
+        for (int w = i >> 6; w < ws.hard.words; ++w) {
+          for (uint64_t bits = h[w]; bits; bits &= bits - 1) {
+            const int j = w * 64 + __builtin_ctzll(bits);
+            blk.col.push_back(j);
+            blk.val.push_back(1.f - cbuf[j] * cbuf[j] * inv_d2);
+          }
         }
+        blk.begin.push_back(static_cast<int>(blk.col.size()));
       }
-      blk.begin.push_back(static_cast<int>(blk.col.size()));
     }
   }
+  solver_detail::mirror_lower(ws.hard, threads);
+  solver_detail::mirror_lower(ws.tight, threads);
 }
 
-// Leading eigenvector of the sparse soft compatibility matrix into ws.score.
+// Leading eigenvector of the soft compatibility matrix (unit diagonal + symmetric upper CSR)
+// into ws.score. Serial on purpose: ~0.1 ms per step for N = 2000, and two barriers per step cost
+// more than that on a loaded machine.
 void seed_confidence(Workspace& ws, int iterations) {
-  const int n = ws.fs.n, chunks = static_cast<int>(ws.csr.size());
+  const int n = ws.fs.n;
   ws.score.assign(n, 1.f);
-  ws.next.assign(n, 0.f);
   for (int it = 0; it < iterations; ++it) {
-    double norm = 0;
-#pragma omp parallel for schedule(static, 1) reduction(+ : norm)
-    for (int c = 0; c < chunks; ++c) {
-      const CsrBlock& blk = ws.csr[c];
+    const float* x = ws.score.data();
+    float* y = ws.next.data();
+    ws.next.assign(ws.score.begin(), ws.score.end());  // the diagonal
+    y = ws.next.data();
+    for (const CsrBlock& blk : ws.csr) {
+      const int* col = blk.col.data();
+      const float* val = blk.val.data();
       for (int i = blk.r0; i < blk.r1; ++i) {
+        const float xi = x[i];
         float s = 0;
-        for (int e = blk.begin[i - blk.r0]; e < blk.begin[i - blk.r0 + 1]; ++e) s += blk.val[e] * ws.score[blk.col[e]];
-        ws.next[i] = s;
-        norm += static_cast<double>(s) * s;
+        for (int e = blk.begin[i - blk.r0]; e < blk.begin[i - blk.r0 + 1]; ++e) {
+          s += val[e] * x[col[e]];
+          y[col[e]] += val[e] * xi;
+        }
+        y[i] += s;
       }
     }
+    double norm = 0;
+    for (int i = 0; i < n; ++i) norm += static_cast<double>(y[i]) * y[i];
     const float inv = static_cast<float>(1.0 / (std::sqrt(norm) + 1e-6));
     bool close = true;
     for (int i = 0; i < n; ++i) {
-      ws.next[i] *= inv;
-      close = close && std::fabs(ws.next[i] - ws.score[i]) <= 1e-8f + 1e-5f * std::fabs(ws.score[i]);
+      y[i] *= inv;
+      close = close && std::fabs(y[i] - x[i]) <= 1e-8f + 1e-5f * std::fabs(x[i]);
     }
     ws.score.swap(ws.next);
     if (close) break;
@@ -262,16 +166,17 @@ void seed_confidence(Workspace& ws, int iterations) {
 // NMS + top-k seeds, best first.
 std::vector<int> pick_seeds(const Workspace& ws, double seed_ratio) {
   const int n = ws.fs.n;
+  // i is a local maximum iff no source neighbour within the NMS radius scores higher (the
+  // reference's min over (score_i >= score_j) | (dist_ij >= R)); pairs from the upper triangle.
   std::vector<char> is_max(n, 1);
-#pragma omp parallel for schedule(static)
   for (int i = 0; i < n; ++i) {
     const uint64_t* row = ws.nearby.row(i);
-    for (int w = 0; w < ws.nearby.words && is_max[i]; ++w)
-      for (uint64_t bits = row[w]; bits; bits &= bits - 1)
-        if (ws.score[w * 64 + __builtin_ctzll(bits)] > ws.score[i]) {
-          is_max[i] = 0;
-          break;
-        }
+    for (int w = i >> 6; w < ws.nearby.words; ++w)
+      for (uint64_t bits = row[w]; bits; bits &= bits - 1) {
+        const int j = w * 64 + __builtin_ctzll(bits);
+        if (ws.score[j] > ws.score[i]) is_max[i] = 0;
+        if (ws.score[i] > ws.score[j]) is_max[j] = 0;
+      }
   }
   std::vector<int> order(n);
   for (int i = 0; i < n; ++i) order[i] = i;
@@ -288,7 +193,8 @@ std::vector<int> pick_seeds(const Workspace& ws, double seed_ratio) {
 
 // Per-thread scratch for the seed loop (allocated once per call, not per seed).
 struct SeedScratch {
-  std::vector<Candidate> cand;
+  std::vector<Sc2Candidate> cand;
+  std::vector<int> hist;
   std::vector<int> set1, set2, local;
   std::vector<float> m, v, y;
   std::vector<double> w;
@@ -299,20 +205,39 @@ struct SeedScratch {
 bool seed_hypothesis(const Workspace& ws, const CleanSet& set, const std::vector<int>& used, int seed,
                      const Sc2PcrParams& p, SeedScratch& sc, Eigen::Isometry3d& pose) {
   const FloatSet& fs = ws.fs;
-  int m = seed_sc2(ws.hard, ws.tight, seed, sc.cand.data());
+  const int m = solver_detail::seed_sc2(ws.hard, ws.tight, seed, sc.cand.data());
   if (m < 3) return false;
   const int k1 = std::min(p.k1, m);
-  auto by_sc2 = [](const Candidate& a, const Candidate& b) { return a.sc2 != b.sc2 ? a.sc2 > b.sc2 : a.j < b.j; };
-  std::partial_sort(sc.cand.begin(), sc.cand.begin() + k1, sc.cand.begin() + m, by_sc2);
+  // Stage 1: the k1 largest SC2 values (ties: lower j, the candidates come in ascending j).
+  // Counting selection: SC2 <= n; the seed (INT_MAX) is keyed n + 1 so it always ranks first.
+  auto key = [&](const Sc2Candidate& c) { return c.sc2 == std::numeric_limits<int>::max() ? fs.n + 1 : c.sc2; };
+  sc.hist.assign(fs.n + 2, 0);
+  for (int a = 0; a < m; ++a) ++sc.hist[key(sc.cand[a])];
+  int tau = fs.n + 1, above = 0;  // `above` values exceed tau; fill up with values == tau
+  while (above + sc.hist[tau] < k1) above += sc.hist[tau--];
+  int take_eq = k1 - above, filled = 0;
+  for (int a = 0; a < m; ++a) {
+    const int v = key(sc.cand[a]);
+    if (v > tau || (v == tau && take_eq-- > 0)) sc.cand[filled++] = sc.cand[a];
+  }
+  std::sort(sc.cand.begin(), sc.cand.begin() + k1, [](const Sc2Candidate& x, const Sc2Candidate& y) {
+    return x.sc2 != y.sc2 ? x.sc2 > y.sc2 : x.j < y.j;
+  });
   sc.set1.resize(k1);
   for (int a = 0; a < k1; ++a) sc.set1[a] = sc.cand[a].j;
   // Stage 2: rank by the number of hard-compatible members of the set (the reference's
-  // local_hard[:1] @ local_hard; every member is compatible with the seed at set1[0]).
-  sc.local.resize(k1);
-  for (int b = 0; b < k1; ++b) {
-    int cnt = 0;
-    for (int a = 0; a < k1; ++a) cnt += ws.hard.test(sc.set1[a], sc.set1[b]) ? 1 : 0;
-    sc.local[b] = cnt;
+  // local_hard[:1] @ local_hard; every member is compatible with the seed at set1[0]). H is
+  // symmetric with unit diagonal, so count each pair once.
+  sc.local.assign(k1, 1);
+  for (int a = 0; a < k1; ++a) {
+    const uint64_t* row = ws.hard.row(sc.set1[a]);
+    for (int b = a + 1; b < k1; ++b) {
+      const int j = sc.set1[b];
+      if ((row[j >> 6] >> (j & 63)) & 1u) {
+        ++sc.local[a];
+        ++sc.local[b];
+      }
+    }
   }
   const int k2 = std::min(p.k2, k1);
   sc.set2.resize(k1);
@@ -380,14 +305,15 @@ SolverResult solve_sc2pcr(const std::vector<Eigen::Vector3d>& src, const std::ve
   Workspace& ws = tl_workspace;
   ws.fs.build(set, used);
   const double nms_radius = params.nms_radius > 0 ? params.nms_radius : params.d_thre / 2;
-  build_compatibility(ws, params.d_thre, nms_radius);
+  const int threads = solver_detail::thread_count(params.num_threads);
+  build_compatibility(ws, params.d_thre, nms_radius, threads);
   seed_confidence(ws, params.power_iterations);
   const std::vector<int> seeds = pick_seeds(ws, params.seed_ratio);
 
   const int ns = static_cast<int>(seeds.size());
   std::vector<Eigen::Isometry3d, Eigen::aligned_allocator<Eigen::Isometry3d>> poses(ns);
   std::vector<int> fitness(ns, -1);
-#pragma omp parallel
+#pragma omp parallel num_threads(threads)
   {
     SeedScratch sc;
     sc.cand.resize(ws.fs.n);

@@ -34,6 +34,7 @@ struct Sc2PcrParams {
   double nms_radius = 0.0;      // seeds closer than this (source side, m) are suppressed; 0 = d_thre/2
   bool refine = true;           // final weighted Kabsch on all inliers, iterated
   unsigned seed = 0;            // RNG seed for the subsampling rule
+  int num_threads = 0;          // OpenMP threads; 0 = the OpenMP default
   // Empty when valid, else a message naming the bad field.
   std::string validate() const;
 };
@@ -43,8 +44,9 @@ struct RansacParams {
   int max_iterations = 10000;
   double confidence = 0.999;    // adaptive stop: iterations so P(all-inlier sample) >= confidence
   double time_budget_ms = 0;    // > 0: stop when spent (used to compare at equal time)
-  bool refine = true;
-  unsigned seed = 0;
+  bool refine = true;           // iterated weighted Kabsch on the inliers of the best hypothesis
+  unsigned seed = 0;            // RNG seed for the samples
+  int num_threads = 0;          // OpenMP threads scoring a batch of samples; 0 = the OpenMP default
   std::string validate() const;
 };
 

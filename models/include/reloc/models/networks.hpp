@@ -146,4 +146,16 @@ TORCH_MODULE(SceneModel);
 
 int64_t count_parameters(torch::nn::Module& m);
 
+// Multiply-adds x 2 of one inference pass over the batch behind `x` (batch 1 intended): backbone per
+// conv from the actual kernel maps (pairs * Cin * Cout * 2), heads analytically from the stride-8
+// cell count M (LFE includes the M^2 attention terms). Training-only heads (pose, projection) are
+// excluded.
+struct FlopReport {
+  int64_t voxels = 0, cells = 0;
+  std::vector<std::pair<std::string, int64_t>> convs;
+  int64_t backbone = 0, global = 0, lfe = 0, regressor = 0;
+  int64_t total() const { return backbone + global + lfe + regressor; }
+};
+FlopReport count_flops(Backbone& bb, SceneModelImpl& scene, const SparseTensor& x);
+
 }  // namespace reloc::models
