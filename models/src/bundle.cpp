@@ -1,0 +1,308 @@
+#include "reloc/models/bundle.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <limits>
+
+namespace reloc::models {
+
+using nlohmann::json;
+
+namespace {
+
+constexpr std::size_t kMaxHeader = 64u << 20;  // the reference implementation uses 100 MB
+constexpr int kMaxJsonDepth = 32;
+
+[[noreturn]] void fail(const std::string& name, const std::string& what) {
+  throw BundleError(name + ": " + what);
+}
+
+std::string shape_str(const std::vector<int64_t>& s) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < s.size(); ++i) out += (i ? ", " : "") + std::to_string(s[i]);
+  return out + "]";
+}
+
+bool parse_dtype(const std::string& s, DType& t) {
+  static const std::array<std::pair<const char*, DType>, 5> k = {
+      {{"F32", DType::kF32}, {"F64", DType::kF64}, {"I32", DType::kI32}, {"I64", DType::kI64},
+       {"U8", DType::kU8}}};
+  for (const auto& [n, v] : k)
+    if (s == n) {
+      t = v;
+      return true;
+    }
+  return false;
+}
+
+// Rejects absurd nesting before the DOM parser sees it (bounded memory and stack on fuzz input).
+bool depth_ok(const char* p, std::size_t n) {
+  int depth = 0;
+  bool in_str = false;
+  for (std::size_t i = 0; i < n; ++i) {
+    const char c = p[i];
+    if (in_str) {
+      if (c == '\\') ++i;
+      else if (c == '"') in_str = false;
+    } else if (c == '"') {
+      in_str = true;
+    } else if (c == '{' || c == '[') {
+      if (++depth > kMaxJsonDepth) return false;
+    } else if (c == '}' || c == ']') {
+      --depth;
+    }
+  }
+  return true;
+}
+
+std::vector<uint8_t> read_all(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw BundleError(path + ": cannot open");
+  in.seekg(0, std::ios::end);
+  const std::streamoff n = in.tellg();
+  if (n < 0) throw BundleError(path + ": cannot read size");
+  in.seekg(0);
+  std::vector<uint8_t> buf(static_cast<std::size_t>(n));
+  if (n > 0 && !in.read(reinterpret_cast<char*>(buf.data()), n)) throw BundleError(path + ": read failed");
+  return buf;
+}
+
+}  // namespace
+
+const char* dtype_name(DType t) {
+  switch (t) {
+    case DType::kF32: return "F32";
+    case DType::kF64: return "F64";
+    case DType::kI32: return "I32";
+    case DType::kI64: return "I64";
+    case DType::kU8: return "U8";
+  }
+  return "?";
+}
+
+std::size_t dtype_size(DType t) {
+  switch (t) {
+    case DType::kF32: case DType::kI32: return 4;
+    case DType::kF64: case DType::kI64: return 8;
+    case DType::kU8: return 1;
+  }
+  return 1;
+}
+
+std::size_t TensorEntry::numel() const {
+  std::size_t n = 1;
+  for (int64_t s : shape) n *= static_cast<std::size_t>(s);
+  return n;
+}
+
+SafetensorsFile decode_safetensors(const uint8_t* bytes, std::size_t size, const std::string& name) {
+  if (size < 8) fail(name, "truncated: " + std::to_string(size) + " bytes, need at least 8");
+  uint64_t hlen = 0;
+  for (int i = 7; i >= 0; --i) hlen = (hlen << 8) | bytes[i];
+  if (hlen > kMaxHeader) fail(name, "header length " + std::to_string(hlen) + " exceeds the limit");
+  if (hlen > size - 8)
+    fail(name, "truncated: header length " + std::to_string(hlen) + " but only " +
+                   std::to_string(size - 8) + " bytes follow");
+  const char* hp = reinterpret_cast<const char*>(bytes + 8);
+  if (!depth_ok(hp, hlen)) fail(name, "header JSON nested too deeply");
+  json h = json::parse(hp, hp + hlen, nullptr, /*allow_exceptions=*/false);
+  if (h.is_discarded()) fail(name, "header is not valid JSON");
+  if (!h.is_object()) fail(name, "header JSON is not an object");
+
+  SafetensorsFile f;
+  const std::size_t data_size = size - 8 - hlen;
+  std::vector<std::pair<std::size_t, std::size_t>> ranges;
+  for (auto it = h.begin(); it != h.end(); ++it) {
+    const std::string& key = it.key();
+    const json& v = it.value();
+    if (key == "__metadata__") {
+      if (!v.is_object()) fail(name, "__metadata__ is not an object");
+      for (auto m = v.begin(); m != v.end(); ++m) {
+        if (!m.value().is_string()) fail(name, "__metadata__['" + m.key() + "'] is not a string");
+        f.metadata[m.key()] = m.value().get<std::string>();
+      }
+      continue;
+    }
+    const std::string where = "tensor '" + key + "': ";
+    if (!v.is_object()) fail(name, where + "entry is not an object");
+    const auto dt = v.find("dtype");
+    const auto sh = v.find("shape");
+    const auto of = v.find("data_offsets");
+    if (dt == v.end() || !dt->is_string()) fail(name, where + "missing string 'dtype'");
+    if (sh == v.end() || !sh->is_array()) fail(name, where + "missing array 'shape'");
+    if (of == v.end() || !of->is_array() || of->size() != 2) fail(name, where + "'data_offsets' must be [begin, end]");
+    TensorEntry e;
+    if (!parse_dtype(dt->get<std::string>(), e.dtype))
+      fail(name, where + "unsupported dtype '" + dt->get<std::string>() + "'");
+    if (sh->size() > 8) fail(name, where + "more than 8 dimensions");
+    std::size_t numel = 1;
+    for (const json& s : *sh) {
+      if (!s.is_number_unsigned()) fail(name, where + "shape entries must be non-negative integers");
+      const uint64_t d = s.get<uint64_t>();
+      if (d > data_size || (d != 0 && numel > data_size / d)) fail(name, where + "shape larger than the file");
+      numel *= static_cast<std::size_t>(d);
+      e.shape.push_back(static_cast<int64_t>(d));
+    }
+    if (!(*of)[0].is_number_unsigned() || !(*of)[1].is_number_unsigned())
+      fail(name, where + "data_offsets must be non-negative integers");
+    const uint64_t b = (*of)[0].get<uint64_t>(), en = (*of)[1].get<uint64_t>();
+    if (b > en || en > data_size)
+      fail(name, where + "data_offsets [" + std::to_string(b) + ", " + std::to_string(en) +
+                     "] outside the " + std::to_string(data_size) + "-byte data section (truncated?)");
+    if (en - b != numel * dtype_size(e.dtype))
+      fail(name, where + "shape " + shape_str(e.shape) + " x " + dtype_name(e.dtype) + " needs " +
+                     std::to_string(numel * dtype_size(e.dtype)) + " bytes, data_offsets give " +
+                     std::to_string(en - b));
+    e.begin = b;
+    e.end = en;
+    ranges.emplace_back(b, en);
+    f.tensors.emplace(key, std::move(e));
+  }
+  std::sort(ranges.begin(), ranges.end());
+  for (std::size_t i = 1; i < ranges.size(); ++i)
+    if (ranges[i].first < ranges[i - 1].second) fail(name, "tensor data ranges overlap");
+  f.data.assign(bytes + 8 + hlen, bytes + size);
+  return f;
+}
+
+std::vector<uint8_t> encode_safetensors(const SafetensorsFile& f) {
+  json h = json::object();
+  if (!f.metadata.empty()) h["__metadata__"] = f.metadata;
+  std::size_t off = 0;
+  for (const auto& [k, e] : f.tensors) {
+    const std::size_t n = e.end - e.begin;
+    h[k] = {{"dtype", dtype_name(e.dtype)}, {"shape", e.shape}, {"data_offsets", {off, off + n}}};
+    off += n;
+  }
+  std::string hs = h.dump();
+  while (hs.size() % 8) hs.push_back(' ');  // align the data section (allowed by the format)
+  std::vector<uint8_t> out(8 + hs.size() + off);
+  uint64_t hl = hs.size();
+  for (int i = 0; i < 8; ++i) out[i] = static_cast<uint8_t>(hl >> (8 * i));
+  std::memcpy(out.data() + 8, hs.data(), hs.size());
+  std::size_t pos = 8 + hs.size();
+  for (const auto& [k, e] : f.tensors) {
+    if (e.end > f.data.size() || e.begin > e.end) throw BundleError("encode: tensor '" + k + "' out of range");
+    std::memcpy(out.data() + pos, f.data.data() + e.begin, e.end - e.begin);
+    pos += e.end - e.begin;
+  }
+  return out;
+}
+
+SafetensorsFile read_safetensors(const std::string& path) {
+  const std::vector<uint8_t> buf = read_all(path);
+  return decode_safetensors(buf.data(), buf.size(), path);
+}
+
+void write_safetensors(const std::string& path, const SafetensorsFile& f) {
+  const std::vector<uint8_t> buf = encode_safetensors(f);
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw BundleError(path + ": cannot open for writing");
+    out.write(reinterpret_cast<const char*>(buf.data()), static_cast<std::streamsize>(buf.size()));
+    if (!out) throw BundleError(path + ": write failed");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw BundleError(path + ": rename failed");
+}
+
+uint32_t crc32(const uint8_t* data, std::size_t size) {
+  static const auto table = [] {
+    std::array<uint32_t, 256> t{};
+    for (uint32_t i = 0; i < 256; ++i) {
+      uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  uint32_t c = 0xFFFFFFFFu;
+  for (std::size_t i = 0; i < size; ++i) c = table[(c ^ data[i]) & 0xFF] ^ (c >> 8);
+  return c ^ 0xFFFFFFFFu;
+}
+
+std::string checksum_string(const std::vector<uint8_t>& data) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "crc32:%08x", crc32(data.data(), data.size()));
+  return buf;
+}
+
+json BundleManifest::to_json() const {
+  return json{{"format_version", format_version},
+              {"kind", kind},
+              {"scene", scene},
+              {"version", version},
+              {"profile", profile.to_json()},
+              {"global_head", global_head},
+              {"lfe", lfe},
+              {"num_clusters", num_clusters},
+              {"voxel_size", voxel_size},
+              {"coord_mean", {coord_mean.x(), coord_mean.y(), coord_mean.z()}},
+              {"training", training},
+              {"checksum", checksum}};
+}
+
+BundleManifest BundleManifest::from_json(const json& j, const std::string& file) {
+  if (!j.is_object()) throw BundleError(file + ": manifest is not a JSON object");
+  BundleManifest m;
+  auto field = [&](const char* key) -> const json& {
+    auto it = j.find(key);
+    if (it == j.end()) throw BundleError(file + ": manifest field '" + key + "' missing");
+    return *it;
+  };
+  try {
+    m.format_version = field("format_version").get<int>();
+    if (m.format_version != kBundleFormatVersion)
+      throw BundleError(file + ": bundle format version " + std::to_string(m.format_version) +
+                        ", this build reads " + std::to_string(kBundleFormatVersion));
+    m.kind = field("kind").get<std::string>();
+    if (m.kind != "backbone" && m.kind != "scene")
+      throw BundleError(file + ": manifest kind '" + m.kind + "' (expected backbone or scene)");
+    m.scene = field("scene").get<std::string>();
+    m.version = field("version").get<std::string>();
+    m.profile = Profile::from_json(field("profile"));
+    m.global_head = field("global_head").get<std::string>();
+    if (m.global_head != "reloc" && m.global_head != "lightloc")
+      throw BundleError(file + ": global_head '" + m.global_head + "' (expected reloc or lightloc)");
+    m.lfe = field("lfe").get<bool>();
+    m.num_clusters = field("num_clusters").get<int>();
+    if (m.num_clusters < 0 || m.num_clusters > 100000)
+      throw BundleError(file + ": num_clusters out of range");
+    m.voxel_size = field("voxel_size").get<float>();
+    if (!(m.voxel_size > 0.f && m.voxel_size < 100.f))
+      throw BundleError(file + ": voxel_size must be in (0, 100) m");
+    const json& cm = field("coord_mean");
+    if (!cm.is_array() || cm.size() != 3) throw BundleError(file + ": coord_mean must be [x, y, z]");
+    m.coord_mean = {cm[0].get<double>(), cm[1].get<double>(), cm[2].get<double>()};
+    m.training = field("training");
+    m.checksum = field("checksum").get<std::string>();
+  } catch (const BundleError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw BundleError(file + ": bad manifest: " + e.what());
+  }
+  return m;
+}
+
+BundleManifest manifest_of(const SafetensorsFile& f, const std::string& name) {
+  auto it = f.metadata.find("manifest");
+  if (it == f.metadata.end()) fail(name, "no manifest in __metadata__ (not a ReLoc bundle)");
+  if (!depth_ok(it->second.data(), it->second.size())) fail(name, "manifest JSON nested too deeply");
+  json j = json::parse(it->second, nullptr, false);
+  if (j.is_discarded()) fail(name, "manifest is not valid JSON");
+  BundleManifest m = BundleManifest::from_json(j, name);
+  const std::string got = checksum_string(f.data);
+  if (m.checksum != got)
+    fail(name, "checksum mismatch: manifest says " + m.checksum + ", data is " + got +
+                   " (corrupt or modified file)");
+  return m;
+}
+
+BundleManifest read_manifest(const std::string& path) {
+  return manifest_of(read_safetensors(path), path);
+}
+
+}  // namespace reloc::models

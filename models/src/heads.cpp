@@ -1,0 +1,227 @@
+#include <cmath>
+#include <stdexcept>
+
+#include "reloc/models/networks.hpp"
+
+namespace reloc::models {
+
+namespace F = torch::nn::functional;
+
+namespace {
+
+torch::Tensor counts_of(const Offsets& off, torch::Device dev) {
+  std::vector<int64_t> c(off.size() - 1);
+  for (std::size_t b = 0; b + 1 < off.size(); ++b) c[b] = off[b + 1] - off[b];
+  return torch::tensor(c, torch::kInt64).to(dev);
+}
+
+void check(const torch::Tensor& feats, const Offsets& off, int64_t d, const char* who) {
+  if (feats.dim() != 2 || feats.size(1) != d)
+    throw std::invalid_argument(std::string(who) + ": features must be [N, " + std::to_string(d) + "]");
+  if (off.size() < 2 || off.front() != 0 || off.back() != feats.size(0))
+    throw std::invalid_argument(std::string(who) + ": offsets must span the feature rows");
+}
+
+// Regressor residual block: c -> c -> 2c -> c (ReLU between) + identity, then ReLU.
+struct ResBlockImpl : torch::nn::Module {
+  explicit ResBlockImpl(int c)
+      : fc1(register_module("fc1", torch::nn::Linear(c, c))),
+        fc2(register_module("fc2", torch::nn::Linear(c, 2 * c))),
+        fc3(register_module("fc3", torch::nn::Linear(2 * c, c))) {}
+  torch::Tensor forward(const torch::Tensor& x) {
+    return torch::relu(x + fc3(torch::relu(fc2(torch::relu(fc1(x))))));
+  }
+  torch::nn::Linear fc1, fc2, fc3;
+};
+TORCH_MODULE(ResBlock);
+
+}  // namespace
+
+GlobalEmbeddingImpl::GlobalEmbeddingImpl(int d, int k) {
+  tokens = register_parameter("tokens", torch::randn({k, d}) * 0.02);
+  token_ln = register_module("token_ln", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
+  token_fc1 = register_module("token_fc1", torch::nn::Linear(k, k));
+  token_fc2 = register_module("token_fc2", torch::nn::Linear(k, k));
+  channel_ln = register_module("channel_ln", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
+  channel_fc1 = register_module("channel_fc1", torch::nn::Linear(d, d));
+  channel_fc2 = register_module("channel_fc2", torch::nn::Linear(d, d));
+  out_ln = register_module("out_ln", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
+  out_fc = register_module("out_fc", torch::nn::Linear(d, d));
+}
+
+torch::Tensor GlobalEmbeddingImpl::forward(const torch::Tensor& feats, const Offsets& off) {
+  const int64_t d = tokens.size(1), k = tokens.size(0);
+  check(feats, off, d, "GlobalEmbedding");
+  const double scale = 1.0 / std::sqrt(static_cast<double>(d));
+  std::vector<torch::Tensor> per_scan;
+  for (std::size_t b = 0; b + 1 < off.size(); ++b) {
+    const int64_t n = off[b + 1] - off[b];
+    if (n == 0) {  // an empty scan attends to nothing
+      per_scan.push_back(torch::zeros({k, d}, feats.options()));
+      continue;
+    }
+    const torch::Tensor f = feats.narrow(0, off[b], n);
+    const torch::Tensor a = torch::softmax(tokens.mm(f.t()) * scale, 1);  // [K, n]
+    per_scan.push_back(a.mm(f));                                        // [K, d]
+  }
+  torch::Tensor z = torch::stack(per_scan);  // [B, K, d]
+  // MLP-Mixer: token mixing (across the K tokens) then channel mixing.
+  torch::Tensor t = token_ln(z).transpose(1, 2);
+  z = z + token_fc2(F::gelu(token_fc1(t))).transpose(1, 2);
+  z = z + channel_fc2(F::gelu(channel_fc1(channel_ln(z))));
+  z = torch::relu(out_fc(out_ln(z)));
+  return z.mean(1);
+}
+
+PoseHeadImpl::PoseHeadImpl(int d, int layers, float dropout) {
+  trunk = register_module("trunk", torch::nn::Sequential());
+  for (int i = 0; i < layers; ++i) {
+    trunk->push_back(torch::nn::Linear(d, d));
+    trunk->push_back(torch::nn::BatchNorm1d(d));
+    trunk->push_back(torch::nn::ReLU());
+    trunk->push_back(torch::nn::Dropout(dropout));
+  }
+  fc_t = register_module("fc_t", torch::nn::Linear(d, 3));
+  fc_q = register_module("fc_q", torch::nn::Linear(d, 3));
+}
+
+PoseOutput PoseHeadImpl::forward(const torch::Tensor& g) {
+  const torch::Tensor h = trunk->size() ? trunk->forward(g) : g;
+  return {fc_t(h), fc_q(h)};
+}
+
+ProjectionHeadImpl::ProjectionHeadImpl(int d) {
+  fc1 = register_module("fc1", torch::nn::Linear(d, d / 2));
+  fc2 = register_module("fc2", torch::nn::Linear(d / 2, d / 2));
+}
+
+torch::Tensor ProjectionHeadImpl::forward(const torch::Tensor& g) { return fc2(torch::relu(fc1(g))); }
+
+LightLocHeadImpl::LightLocHeadImpl(int d, std::array<int, 2> h, float dropout, int clusters) {
+  if (clusters < 1) throw std::invalid_argument("LightLocHead: need at least one cluster");
+  mlp = register_module(
+      "mlp", torch::nn::Sequential(torch::nn::Linear(d, h[0]), torch::nn::BatchNorm1d(h[0]),
+                                   torch::nn::ReLU(), torch::nn::Dropout(dropout),
+                                   torch::nn::Linear(h[0], h[1]), torch::nn::BatchNorm1d(h[1]),
+                                   torch::nn::ReLU(), torch::nn::Dropout(dropout),
+                                   torch::nn::Linear(h[1], clusters)));
+}
+
+torch::Tensor LightLocHeadImpl::forward(const torch::Tensor& feats, const Offsets& off) {
+  std::vector<torch::Tensor> pooled;
+  for (std::size_t b = 0; b + 1 < off.size(); ++b) {
+    const int64_t n = off[b + 1] - off[b];
+    pooled.push_back(n ? feats.narrow(0, off[b], n).mean(0) : torch::zeros({feats.size(1)}, feats.options()));
+  }
+  return mlp->forward(torch::stack(pooled));
+}
+
+LfeImpl::LfeImpl(int d, int heads, int mult, float dropout, float beta_) : beta(beta_) {
+  ln1 = register_module("ln1", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
+  attn = register_module("attn", torch::nn::MultiheadAttention(
+                                     torch::nn::MultiheadAttentionOptions(d, heads).dropout(dropout).bias(false)));
+  ln2 = register_module("ln2", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
+  ffn1 = register_module("ffn1", torch::nn::Linear(d, mult * d));
+  ffn2 = register_module("ffn2", torch::nn::Linear(mult * d, d));
+  drop = register_module("drop", torch::nn::Dropout(dropout));
+}
+
+torch::Tensor LfeImpl::forward(const torch::Tensor& feats, const Offsets& off) {
+  check(feats, off, ln1->options.normalized_shape()[0], "Lfe");
+  std::vector<torch::Tensor> out;
+  for (std::size_t b = 0; b + 1 < off.size(); ++b) {
+    const int64_t n = off[b + 1] - off[b];
+    if (n == 0) continue;
+    const torch::Tensor f = feats.narrow(0, off[b], n);
+    torch::Tensor x = f.unsqueeze(1);  // (L, N=1, E)
+    const torch::Tensor h = ln1(x);
+    x = x + drop(std::get<0>(attn->forward(h, h, h, torch::Tensor(), /*need_weights=*/false)));
+    x = x + drop(ffn2(F::gelu(ffn1(ln2(x)))));
+    out.push_back(f + beta * F::normalize(x.squeeze(1), F::NormalizeFuncOptions().dim(1)));
+  }
+  if (out.empty()) return feats.clone();
+  return torch::cat(out, 0);
+}
+
+RegressorImpl::RegressorImpl(int in, int c, int n_blocks) {
+  if (in != c) input = register_module("input", torch::nn::Linear(in, c));
+  blocks = register_module("blocks", torch::nn::ModuleList());
+  for (int i = 0; i < n_blocks; ++i) blocks->push_back(ResBlock(c));
+  head1 = register_module("head1", torch::nn::Linear(c, c));
+  head2 = register_module("head2", torch::nn::Linear(c, 2 * c));
+  head3 = register_module("head3", torch::nn::Linear(2 * c, 3));
+}
+
+torch::Tensor RegressorImpl::forward(const torch::Tensor& x_in) {
+  torch::Tensor x = input ? torch::relu(input(x_in)) : x_in;
+  for (const auto& m : *blocks) x = m->as<ResBlockImpl>()->forward(x);
+  return head3(torch::relu(head2(torch::relu(head1(x)))));
+}
+
+torch::Tensor regressor_input(const torch::Tensor& global, const torch::Tensor& local,
+                              const Offsets& off, double noise_std) {
+  if (global.dim() != 2 || global.size(0) + 1 != static_cast<int64_t>(off.size()))
+    throw std::invalid_argument("regressor_input: one global row per scan expected");
+  torch::Tensor g = F::normalize(global, F::NormalizeFuncOptions().dim(1));
+  if (noise_std > 0) g = g + torch::randn_like(g) * noise_std;
+  return torch::cat({torch::repeat_interleave(g, counts_of(off, g.device()), 0), local}, 1);
+}
+
+torch::Tensor barlow_twins_loss(const torch::Tensor& z1, const torch::Tensor& z2, double lambda) {
+  if (z1.sizes() != z2.sizes() || z1.dim() != 2 || z1.size(0) < 2)
+    throw std::invalid_argument("barlow_twins_loss: two [B >= 2, D] views of the same shape");
+  auto standardise = [](const torch::Tensor& z) {
+    const torch::Tensor mu = z.mean(0, true);
+    const torch::Tensor var = z.var(0, /*unbiased=*/false, true);
+    return (z - mu) / torch::sqrt(var + 1e-5);  // BatchNorm1d(affine=false), training statistics
+  };
+  const torch::Tensor c = standardise(z1).t().mm(standardise(z2)) / static_cast<double>(z1.size(0));
+  const torch::Tensor diag = torch::diagonal(c);
+  const torch::Tensor on = (diag - 1).pow(2).sum();
+  const torch::Tensor off = c.pow(2).sum() - diag.pow(2).sum();
+  return on + lambda * off;
+}
+
+torch::Tensor pose_loss(const PoseOutput& pred, const torch::Tensor& t, const torch::Tensor& logq,
+                        double beta) {
+  return F::l1_loss(pred.t, t) + beta * F::l1_loss(pred.logq, logq);
+}
+
+torch::Tensor lightloc_loss(const torch::Tensor& logits, const torch::Tensor& labels, double smoothing) {
+  return F::cross_entropy(logits, labels, F::CrossEntropyFuncOptions().label_smoothing(smoothing));
+}
+
+SceneModelImpl::SceneModelImpl(const Profile& p, const std::string& head, bool lfe_on, int clusters)
+    : profile(p), global_head(head), use_lfe(lfe_on), num_clusters(clusters) {
+  const std::string err = p.validate();
+  if (!err.empty()) throw std::invalid_argument("SceneModel: profile: " + err);
+  int g_dim = p.d;
+  if (head == "reloc") {
+    global = register_module("global", GlobalEmbedding(p.d, p.tokens));
+    pose = register_module("pose", PoseHead(p.d, p.pose_layers, p.pose_dropout));
+    proj = register_module("proj", ProjectionHead(p.d));
+  } else if (head == "lightloc") {
+    lightloc = register_module("lightloc", LightLocHead(p.d, p.lightloc_hidden, p.lightloc_dropout, clusters));
+    g_dim = clusters;
+  } else {
+    throw std::invalid_argument("SceneModel: global head must be 'reloc' or 'lightloc', got '" + head + "'");
+  }
+  if (use_lfe) lfe = register_module("lfe", Lfe(p.d, p.lfe_heads, p.lfe_ffn_mult, p.lfe_dropout, p.lfe_beta));
+  const int in = g_dim + p.d;
+  regressor = register_module("regressor",
+                              Regressor(in, p.regressor_width > 0 ? p.regressor_width : in, p.regressor_blocks));
+}
+
+torch::Tensor SceneModelImpl::descriptor(const torch::Tensor& feats, const Offsets& off) {
+  return global ? global->forward(feats, off) : lightloc->forward(feats, off);
+}
+
+torch::Tensor SceneModelImpl::local(const torch::Tensor& feats, const Offsets& off) {
+  return lfe ? lfe->forward(feats, off) : feats;
+}
+
+torch::Tensor SceneModelImpl::forward(const torch::Tensor& feats, const Offsets& off, double noise_std) {
+  return regressor->forward(regressor_input(descriptor(feats, off), local(feats, off), off, noise_std));
+}
+
+}  // namespace reloc::models

@@ -1,0 +1,252 @@
+// The query pipeline behind localizer.hpp: one backbone pass for the whole batch (scans of several
+// scenes concatenated with a batch index), then per-scene heads, then one solver call per scan.
+#include "reloc/models/localizer.hpp"
+
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "reloc/common/voxelize.hpp"
+#include "reloc/models/model_io.hpp"
+
+namespace reloc {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+constexpr int kOutputStride = 8;
+constexpr int kMinCells = 3;  // fewer stride-8 cells cannot constrain a pose
+
+struct LoadedScene {
+  models::SceneBundle bundle;
+  SceneInfo info;
+};
+
+class LocalizerImpl final : public Localizer {
+ public:
+  LocalizerImpl(const std::string& backbone_path, const LocalizerOptions& opt)
+      : opt_(opt), device_(parse_device(opt.device)) {
+    const int threads = opt.threads > 0 ? opt.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    torch::set_num_threads(threads);
+    try {
+      at::set_num_interop_threads(threads);
+    } catch (const std::exception&) {
+      // Only settable once per process, before any inter-op work: keep the first setting.
+    }
+    if (opt.solver == SolverKind::kSc2Pcr) {
+      const std::string e = opt.sc2pcr.validate();
+      if (!e.empty()) throw std::invalid_argument("LocalizerOptions.sc2pcr: " + e);
+    } else {
+      const std::string e = opt.ransac.validate();
+      if (!e.empty()) throw std::invalid_argument("LocalizerOptions.ransac: " + e);
+    }
+    backbone_ = models::load_backbone(backbone_path, device_);
+  }
+
+  SceneInfo load_scene(const std::string& path) override {
+    auto s = std::make_shared<LoadedScene>();
+    s->bundle = models::load_scene(path, backbone_.manifest, device_);  // throws: old one stays
+    const auto& m = s->bundle.manifest;
+    s->info = {m.scene, m.version, m.profile.name, m.global_head, m.lfe, m.voxel_size, s->bundle.bytes, path};
+    std::lock_guard<std::mutex> lock(mu_);
+    scenes_[m.scene] = s;  // in-flight queries keep their shared_ptr to the old model
+    return s->info;
+  }
+
+  bool has_scene(const std::string& scene) const override {
+    std::lock_guard<std::mutex> lock(mu_);
+    return scenes_.count(scene) > 0;
+  }
+
+  SceneInfo scene_info(const std::string& scene) const override {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = scenes_.find(scene);
+    if (it == scenes_.end()) throw std::out_of_range("scene '" + scene + "' is not loaded");
+    return it->second->info;
+  }
+
+  std::vector<SceneInfo> scenes() const override {
+    std::lock_guard<std::mutex> lock(mu_);
+    std::vector<SceneInfo> out;
+    for (const auto& [k, s] : scenes_) out.push_back(s->info);
+    return out;
+  }
+
+  std::size_t backbone_bytes() const override { return backbone_.bytes; }
+
+  std::vector<LocalizeResult> localize(const std::vector<LocalizeQuery>& batch, bool keep) const override;
+
+ private:
+  static torch::Device parse_device(const std::string& d) {
+    if (d == "cpu") return torch::kCPU;
+    if (d == "cuda") {
+      if (!torch::cuda::is_available())
+        throw std::invalid_argument("device 'cuda' requested but this libtorch/machine has no CUDA");
+      return torch::kCUDA;
+    }
+    throw std::invalid_argument("device must be 'cpu' or 'cuda', got '" + d + "'");
+  }
+
+  std::shared_ptr<LoadedScene> find(const std::string& scene) const {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = scenes_.find(scene);
+    return it == scenes_.end() ? nullptr : it->second;
+  }
+
+  LocalizerOptions opt_;
+  torch::Device device_;
+  mutable models::BackboneBundle backbone_;  // forward() is non-const in libtorch; eval mode, no state change
+  mutable std::mutex mu_;
+  std::map<std::string, std::shared_ptr<LoadedScene>> scenes_;
+};
+
+struct Work {
+  std::size_t query = 0;
+  std::shared_ptr<LoadedScene> scene;
+  VoxelGrid grid;
+  PooledCells cells;
+  int batch_row = 0;  // index in the backbone batch
+};
+
+std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQuery>& batch, bool keep) const {
+  const auto t_call = Clock::now();
+  std::vector<LocalizeResult> results(batch.size());
+  std::vector<Work> work;
+  const float voxel = backbone_.manifest.voxel_size;
+  for (std::size_t q = 0; q < batch.size(); ++q) {
+    LocalizeResult& r = results[q];
+    r.scene = batch[q].scene;
+    const auto t0 = Clock::now();
+    Work w;
+    w.query = q;
+    w.scene = find(batch[q].scene);
+    if (!w.scene) {
+      r.error = "unknown scene '" + batch[q].scene + "'";
+      continue;
+    }
+    r.model_version = w.scene->info.version;
+    if (!batch[q].cloud) {
+      r.error = "no point cloud";
+      continue;
+    }
+    r.num_points = static_cast<int>(batch[q].cloud->size());
+    w.grid = voxelize(*batch[q].cloud, voxel);
+    r.num_voxels = static_cast<int>(w.grid.size());
+    w.cells = pool_to_stride(w.grid.coords, kOutputStride);
+    r.timings.voxelize_ms = ms_since(t0);
+    if (static_cast<int>(w.cells.coords.size()) < kMinCells) {
+      r.error = "too few voxels: " + std::to_string(r.num_voxels) + " voxels in " +
+                std::to_string(w.cells.coords.size()) + " stride-8 cells (need " + std::to_string(kMinCells) + ")";
+      continue;
+    }
+    w.batch_row = static_cast<int>(work.size());
+    work.push_back(std::move(w));
+  }
+  if (work.empty()) return results;
+
+  c10::InferenceMode inference;
+  // One backbone pass over every valid scan.
+  auto t0 = Clock::now();
+  std::vector<const VoxelGrid*> grids;
+  for (const Work& w : work) grids.push_back(&w.grid);
+  torch::Tensor feats;
+  models::Offsets off;
+  try {
+    const models::SparseTensor x = models::make_input(grids, device_);
+    const models::SparseTensor f = backbone_.net->forward(x);
+    feats = f.feats;
+    off = f.offsets();
+  } catch (const std::exception& e) {
+    for (const Work& w : work) results[w.query].error = std::string("backbone: ") + e.what();
+    return results;
+  }
+  const double backbone_ms = ms_since(t0);
+
+  // Heads per scene on that scene's rows.
+  std::map<const LoadedScene*, std::vector<const Work*>> by_scene;
+  for (const Work& w : work) by_scene[w.scene.get()].push_back(&w);
+  std::vector<torch::Tensor> pred(work.size());
+  for (auto& [scene, items] : by_scene) {
+    std::vector<torch::Tensor> parts;
+    models::Offsets so{0};
+    for (const Work* w : items) {
+      const int64_t n = off[w->batch_row + 1] - off[w->batch_row];
+      parts.push_back(feats.narrow(0, off[w->batch_row], n));
+      so.push_back(so.back() + n);
+    }
+    const torch::Tensor fs = parts.size() == 1 ? parts[0] : torch::cat(parts, 0);
+    models::SceneModelImpl& net = *items.front()->scene->bundle.net;
+    PhaseTimings pt;
+    torch::Tensor xyz;
+    try {
+      auto t = Clock::now();
+      const torch::Tensor g = net.descriptor(fs, so);
+      pt.global_ms = ms_since(t);
+      t = Clock::now();
+      const torch::Tensor loc = net.local(fs, so);
+      pt.lfe_ms = ms_since(t);
+      t = Clock::now();
+      xyz = net.regressor->forward(models::regressor_input(g, loc, so)).to(torch::kCPU).contiguous();
+      pt.regressor_ms = ms_since(t);
+    } catch (const std::exception& e) {
+      for (const Work* w : items) results[w->query].error = std::string("scene model: ") + e.what();
+      continue;
+    }
+    for (std::size_t i = 0; i < items.size(); ++i) {
+      LocalizeResult& r = results[items[i]->query];
+      r.timings.backbone_ms = backbone_ms;
+      r.timings.global_ms = pt.global_ms;
+      r.timings.lfe_ms = pt.lfe_ms;
+      r.timings.regressor_ms = pt.regressor_ms;
+      pred[static_cast<std::size_t>(items[i]->batch_row)] = xyz.narrow(0, so[i], so[i + 1] - so[i]);
+    }
+  }
+
+  // Correspondences and the solver, per scan.
+  for (const Work& w : work) {
+    LocalizeResult& r = results[w.query];
+    if (!pred[static_cast<std::size_t>(w.batch_row)].defined()) continue;
+    const torch::Tensor& p = pred[static_cast<std::size_t>(w.batch_row)];
+    if (p.size(0) != static_cast<int64_t>(w.cells.coords.size())) {
+      r.error = "internal: backbone produced " + std::to_string(p.size(0)) + " cells, expected " +
+                std::to_string(w.cells.coords.size());
+      continue;
+    }
+    const auto t = Clock::now();
+    const std::vector<Eigen::Vector3f> lidar = pool_mean(w.cells, w.grid.mean);
+    const Eigen::Vector3d mean = w.scene->bundle.manifest.coord_mean;
+    const float* pp = p.data_ptr<float>();
+    std::vector<Eigen::Vector3d> src(lidar.size()), dst(lidar.size());
+    for (std::size_t i = 0; i < lidar.size(); ++i) {
+      src[i] = lidar[i].cast<double>();
+      dst[i] = Eigen::Vector3d(pp[3 * i], pp[3 * i + 1], pp[3 * i + 2]) + mean;
+    }
+    r.num_correspondences = static_cast<int>(src.size());
+    r.solve = opt_.solver == SolverKind::kSc2Pcr ? solve_sc2pcr(src, dst, opt_.sc2pcr)
+                                                  : solve_ransac(src, dst, opt_.ransac);
+    r.timings.solver_ms = ms_since(t);
+    r.ok = r.solve.valid;
+    if (!r.ok) r.error = "solver: " + r.solve.reason;
+    if (keep) {
+      r.corr_lidar = lidar;
+      r.corr_world.resize(dst.size());
+      for (std::size_t i = 0; i < dst.size(); ++i) r.corr_world[i] = dst[i].cast<float>();
+    }
+    r.timings.total_ms = ms_since(t_call);
+  }
+  return results;
+}
+
+}  // namespace
+
+std::unique_ptr<Localizer> Localizer::open(const std::string& backbone_path, const LocalizerOptions& options) {
+  return std::make_unique<LocalizerImpl>(backbone_path, options);
+}
+
+}  // namespace reloc

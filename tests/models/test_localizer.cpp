@@ -1,0 +1,132 @@
+// The Localizer end to end on a synthetic scan with a random tiny model: results and timings are
+// filled, batching equals one-by-one, bad input gives ok=false with an error, reloads are atomic.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "reloc/models/bundle.hpp"
+#include "reloc/models/localizer.hpp"
+#include "reloc/models/model_io.hpp"
+
+using namespace reloc;
+
+namespace {
+
+PointCloud street_scan(unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  PointCloud c;
+  for (int i = 0; i < 12000; ++i) {
+    const float r = 3.f + 35.f * std::abs(u(rng)), a = 3.14159f * u(rng);
+    c.push_back({r * std::cos(a), r * std::sin(a), -1.7f + 0.03f * u(rng)}, 0.f);  // ground
+  }
+  for (int i = 0; i < 6000; ++i) {
+    c.push_back({30.f * u(rng), 9.f + 0.05f * u(rng), -1.7f + 4.f * (u(rng) + 1.f)}, 0.f);  // facade
+    c.push_back({-6.f + 0.05f * u(rng), 30.f * u(rng), -1.7f + 3.f * (u(rng) + 1.f)}, 0.f);
+  }
+  return c;
+}
+
+struct Fixture : ::testing::Test {
+  void SetUp() override {
+    dir = (std::filesystem::temp_directory_path() / ("reloc_loc_" + std::to_string(::getpid()))).string();
+    paths = models::init_random_bundles(models::Profile::builtin("tiny"), dir, "town", 5);
+    models::init_random_bundles(models::Profile::builtin("tiny"), dir + "/b", "village", 6);
+    LocalizerOptions o;
+    o.threads = 2;
+    loc = Localizer::open(paths.backbone, o);
+    loc->load_scene(paths.scene);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir); }
+  std::string dir;
+  models::InitPaths paths;
+  std::unique_ptr<Localizer> loc;
+};
+
+}  // namespace
+
+TEST_F(Fixture, EndToEndFillsResultAndTimings) {
+  const PointCloud scan = street_scan(1);
+  const auto res = loc->localize({{"town", &scan}}, true);
+  ASSERT_EQ(res.size(), 1u);
+  const LocalizeResult& r = res[0];
+  EXPECT_EQ(r.num_points, int(scan.size()));
+  EXPECT_GT(r.num_voxels, 1000);
+  EXPECT_GT(r.num_correspondences, 10);
+  EXPECT_EQ(r.corr_lidar.size(), std::size_t(r.num_correspondences));
+  EXPECT_EQ(r.corr_world.size(), std::size_t(r.num_correspondences));
+  EXPECT_EQ(r.solve.num_correspondences, r.num_correspondences);
+  EXPECT_GT(r.timings.voxelize_ms, 0);
+  EXPECT_GT(r.timings.backbone_ms, 0);
+  EXPECT_GT(r.timings.global_ms, 0);
+  EXPECT_GT(r.timings.lfe_ms, 0);
+  EXPECT_GT(r.timings.regressor_ms, 0);
+  EXPECT_GT(r.timings.solver_ms, 0);
+  EXPECT_GE(r.timings.total_ms, r.timings.backbone_ms + r.timings.solver_ms);
+  EXPECT_EQ(r.model_version, "random-seed-5");
+  // An untrained model may or may not give a valid pose; either way the result is self-consistent.
+  EXPECT_EQ(r.ok, r.solve.valid);
+  if (!r.ok) EXPECT_FALSE(r.error.empty());
+}
+
+TEST_F(Fixture, BatchOfScenesEqualsOneByOne) {
+  loc->load_scene(dir + "/b/village.safetensors");
+  EXPECT_EQ(loc->scenes().size(), 2u);
+  const PointCloud a = street_scan(2), b = street_scan(3);
+  const auto batch = loc->localize({{"town", &a}, {"village", &b}, {"town", &b}}, true);
+  const auto one_a = loc->localize({{"town", &a}}, true);
+  const auto one_b = loc->localize({{"village", &b}}, true);
+  ASSERT_EQ(batch.size(), 3u);
+  auto same = [](const LocalizeResult& x, const LocalizeResult& y) {
+    ASSERT_EQ(x.corr_world.size(), y.corr_world.size());
+    for (std::size_t i = 0; i < x.corr_world.size(); ++i)
+      ASSERT_LT((x.corr_world[i] - y.corr_world[i]).norm(), 1e-3f) << i;
+  };
+  same(batch[0], one_a[0]);
+  same(batch[1], one_b[0]);
+  EXPECT_EQ(batch[1].scene, "village");
+  // Same scan, different scene models: different predictions.
+  EXPECT_GT((batch[1].corr_world[0] - batch[2].corr_world[0]).norm(), 1e-4f);
+}
+
+TEST_F(Fixture, BadInputGivesAnErrorNotACrash) {
+  const PointCloud empty;
+  PointCloud one;
+  one.push_back({1.f, 2.f, 3.f});
+  PointCloud nan;
+  nan.push_back({std::nanf(""), 0.f, 0.f});
+  const PointCloud good = street_scan(4);
+  const auto res = loc->localize({{"town", &empty}, {"town", &one}, {"nowhere", &good}, {"town", nullptr},
+                                  {"town", &nan}, {"town", &good}});
+  ASSERT_EQ(res.size(), 6u);
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_FALSE(res[i].ok) << i;
+    EXPECT_FALSE(res[i].error.empty()) << i;
+  }
+  EXPECT_NE(res[2].error.find("unknown scene"), std::string::npos) << res[2].error;
+  EXPECT_GT(res[5].num_correspondences, 0);  // the good query in the same batch still ran
+  EXPECT_TRUE(loc->localize({}).empty());
+}
+
+TEST_F(Fixture, FailedReloadKeepsTheOldModel) {
+  const SceneInfo before = loc->scene_info("town");
+  const std::string bad = dir + "/town_bad.safetensors";
+  std::ofstream(bad, std::ios::binary) << "garbage";
+  EXPECT_THROW(loc->load_scene(bad), BundleError);
+  EXPECT_EQ(loc->scene_info("town").version, before.version);
+  EXPECT_THROW(loc->scene_info("nowhere"), std::out_of_range);
+  // A successful reload replaces it.
+  models::init_random_bundles(models::Profile::builtin("tiny"), dir + "/c", "town", 9);
+  EXPECT_EQ(loc->load_scene(dir + "/c/town.safetensors").version, "random-seed-9");
+  EXPECT_EQ(loc->scene_info("town").version, "random-seed-9");
+  EXPECT_GT(loc->backbone_bytes(), 0u);
+}
+
+TEST(Localizer, OpenRejectsBadBundleAndDevice) {
+  EXPECT_THROW(Localizer::open("/nonexistent/backbone.safetensors"), BundleError);
+  LocalizerOptions o;
+  o.device = "tpu";
+  EXPECT_THROW(Localizer::open("/nonexistent", o), std::invalid_argument);
+}
