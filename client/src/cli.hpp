@@ -1,0 +1,43 @@
+#pragma once
+// Shared pieces of the reloc_client subcommands.
+#include <CLI/CLI.hpp>
+
+#include <future>
+#include <map>
+#include <string>
+
+#include "reloc/client/client.hpp"
+#include "reloc/common/results_csv.hpp"
+
+namespace reloc::client::cli {
+
+struct CommonOptions {
+  ClientOptions client;
+  std::string scene;
+  bool raw = false;
+  float voxel_size = 0;
+  double wait_server_s = 30;
+  std::string out_csv;
+};
+
+void add_common_options(CLI::App& cmd, CommonOptions& o);
+// Starts the client and waits for a server declaring the scene; throws with a clear message.
+std::unique_ptr<Client> connect(const CommonOptions& o);
+ResultRow to_row(const ClientResult& r, const std::string& sequence, int index, double timestamp);
+
+// Per-status counts printed at the end and as a machine-readable `summary:` JSON line.
+struct Summary {
+  std::map<std::string, int> statuses;
+  int requests = 0;
+  double latency_sum = 0;
+  void add(const ClientResult& r);
+  void print(const Client& client, double wall_s) const;
+};
+
+int run_replay(const CommonOptions& o, const std::string& dataset, const std::string& sequence,
+               const std::string& format, double rate, int max_in_flight, int limit, bool progress);
+int run_once(const CommonOptions& o, const std::string& file, const std::string& format);
+int run_live(const CommonOptions& o, int port, const std::string& pcap, const std::string& model,
+             int max_in_flight);
+
+}  // namespace reloc::client::cli

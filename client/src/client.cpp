@@ -1,0 +1,294 @@
+#include "reloc/client/client.hpp"
+
+#include <LocalizationPubSubTypes.h>
+#include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <spdlog/spdlog.h>
+
+#include <cctype>
+#include <cmath>
+#include <condition_variable>
+#include <map>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+
+#include "reloc/dds/convert.hpp"
+
+namespace reloc::client {
+
+namespace fdds = eprosima::fastdds::dds;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+bool valid_robot_id(const std::string& id) {
+  if (id.empty() || id.size() > 64) return false;
+  for (char c : id)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.'))
+      return false;
+  return true;
+}
+
+double ms_between(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+}  // namespace
+
+struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
+  struct Pending {
+    // Shared so a (re-)send can write it without holding the mutex: intra-process delivery is
+    // synchronous and the reply callback takes the mutex on the writer's thread.
+    std::shared_ptr<const msg::ScanRequest> request;
+    std::promise<ClientResult> promise;
+    Clock::time_point first_sent, last_sent;
+    int attempts = 0;
+  };
+
+  ClientOptions opt;
+  std::unique_ptr<dds::Participant> participant;
+  fdds::DataWriter* writer = nullptr;
+  fdds::DataReader* reply_reader = nullptr;
+  fdds::DataReader* status_reader = nullptr;
+  bool filtered = false;
+
+  mutable std::mutex mutex;
+  std::condition_variable cv;
+  std::map<uint64_t, Pending> pending;
+  std::map<std::string, msg::ServerStatus> statuses;  // by server_id
+  int matched_servers = 0;
+  bool resend_all = false;
+  bool stopping = false;
+  uint64_t next_id = 0;
+  std::atomic<uint64_t> foreign{0}, unmatched{0};
+  std::thread timer;
+
+  explicit Impl(ClientOptions o) : opt(std::move(o)) {
+    if (!valid_robot_id(opt.robot_id))
+      throw std::invalid_argument("robot id '" + opt.robot_id +
+                                  "' must be 1-64 characters of [A-Za-z0-9_.-]");
+    if (!(opt.timeout_s > 0)) throw std::invalid_argument("client timeout must be > 0");
+    // Ids are unique across client restarts: a server remembers answered ids per robot.
+    next_id = static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
+                                        std::chrono::system_clock::now().time_since_epoch())
+                                        .count());
+    participant = std::make_unique<dds::Participant>(opt.dds, "reloc_client/" + opt.robot_id);
+    auto* req_topic = participant->topic<msg::ScanRequestPubSubType>(dds::kScanRequestTopic);
+    auto* rep_topic = participant->topic<msg::PoseReplyPubSubType>(dds::kPoseReplyTopic);
+    auto* st_topic = participant->topic<msg::ServerStatusPubSubType>(dds::kServerStatusTopic);
+    writer = participant->writer(req_topic, dds::kRequestWriterQos, this);
+    fdds::TopicDescription* rep_desc = participant->filtered_topic(
+        rep_topic, std::string(dds::kPoseReplyTopic) + "/" + opt.robot_id, "robot_id = %0",
+        {"'" + opt.robot_id + "'"});
+    filtered = rep_desc != nullptr;
+    if (!filtered) {
+      spdlog::warn("content filter on robot_id unavailable; filtering replies in the reader");
+      rep_desc = rep_topic;
+    }
+    reply_reader = participant->reader(rep_desc, dds::kReplyReaderQos, this);
+    status_reader = participant->reader(st_topic, dds::kStatusReaderQos, this);
+    timer = std::thread([this] { timer_loop(); });
+  }
+
+  ~Impl() override {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      stopping = true;
+    }
+    cv.notify_all();
+    if (timer.joinable()) timer.join();
+    participant->shutdown();
+    ClientResult r;
+    r.status = "cancelled";
+    for (auto& [id, p] : pending) {
+      r.request_id = id;
+      p.promise.set_value(r);
+    }
+  }
+
+  // Without the mutex held (see Pending::request).
+  void write(const std::shared_ptr<const msg::ScanRequest>& req) {
+    if (!writer->write(const_cast<msg::ScanRequest*>(req.get())))
+      spdlog::warn("request {} not written (DDS write failed); will retry", req->request_id());
+  }
+
+  std::future<ClientResult> send(msg::ScanRequest req) {
+    std::shared_ptr<const msg::ScanRequest> shared;
+    std::future<ClientResult> fut;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      req.robot_id(opt.robot_id);
+      req.request_id(next_id++);
+      const uint64_t id = req.request_id();
+      Pending& p = pending[id];
+      p.request = shared = std::make_shared<const msg::ScanRequest>(std::move(req));
+      p.first_sent = p.last_sent = Clock::now();
+      p.attempts = 1;
+      fut = p.promise.get_future();
+    }
+    write(shared);
+    return fut;
+  }
+
+  void timer_loop() {
+    std::unique_lock<std::mutex> lock(mutex);
+    std::vector<std::shared_ptr<const msg::ScanRequest>> resend;
+    while (!stopping) {
+      cv.wait_for(lock, std::chrono::milliseconds(20));
+      if (stopping) break;
+      resend.clear();
+      const auto now = Clock::now();
+      const bool all = resend_all;
+      resend_all = false;
+      for (auto it = pending.begin(); it != pending.end();) {
+        Pending& p = it->second;
+        if (ms_between(p.first_sent, now) > opt.timeout_s * 1e3) {
+          ClientResult r;
+          r.status = "timeout";
+          r.request_id = it->first;
+          r.robot_id = opt.robot_id;
+          r.attempts = p.attempts;
+          r.latency_ms = ms_between(p.first_sent, now);
+          r.message = "no reply within " + std::to_string(opt.timeout_s) + " s";
+          p.promise.set_value(std::move(r));
+          it = pending.erase(it);
+          continue;
+        }
+        const bool due = all || (opt.retry_interval_s > 0 &&
+                                 ms_between(p.last_sent, now) > opt.retry_interval_s * 1e3);
+        if (due && p.attempts <= opt.max_retries) {
+          spdlog::debug("re-sending request {} (attempt {})", it->first, p.attempts + 1);
+          p.last_sent = now;
+          ++p.attempts;
+          resend.push_back(p.request);
+        }
+        ++it;
+      }
+      if (!resend.empty()) {
+        lock.unlock();
+        for (const auto& r : resend) write(r);
+        lock.lock();
+      }
+    }
+  }
+
+  void on_publication_matched(fdds::DataWriter*, const fdds::PublicationMatchedStatus& s) override {
+    std::lock_guard<std::mutex> lock(mutex);
+    matched_servers = s.current_count;
+    // A new server (e.g. a restart) never saw requests written before it matched.
+    if (s.current_count_change > 0 && !pending.empty()) resend_all = true;
+    cv.notify_all();
+  }
+
+  void on_data_available(fdds::DataReader* reader) override {
+    fdds::SampleInfo info;
+    if (reader == status_reader) {
+      msg::ServerStatus st;
+      while (reader->take_next_sample(&st, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+        if (!info.valid_data) continue;
+        std::lock_guard<std::mutex> lock(mutex);
+        statuses[st.server_id()] = st;
+        cv.notify_all();
+      }
+      return;
+    }
+    msg::PoseReply rep;
+    while (reader->take_next_sample(&rep, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      if (rep.robot_id() != opt.robot_id) {
+        ++foreign;  // only possible without the content filter; never delivered to the caller
+        continue;
+      }
+      std::lock_guard<std::mutex> lock(mutex);
+      auto it = pending.find(rep.request_id());
+      if (it == pending.end()) {
+        ++unmatched;
+        continue;
+      }
+      // A re-sent request the server already holds: the real reply is still coming.
+      if (rep.status() == msg::STATUS_DUPLICATE && it->second.attempts > 1) continue;
+      ClientResult r;
+      r.replied = true;
+      r.code = rep.status();
+      r.status = dds::status_name(rep.status());
+      r.message = rep.message();
+      r.request_id = rep.request_id();
+      r.server_id = rep.server_id();
+      r.robot_id = rep.robot_id();
+      r.result = dds::reply_to_result(rep);
+      r.attempts = it->second.attempts;
+      r.latency_ms = ms_between(it->second.first_sent, Clock::now());
+      it->second.promise.set_value(std::move(r));
+      pending.erase(it);
+    }
+  }
+};
+
+Client::Client(ClientOptions options) : impl_(std::make_unique<Impl>(std::move(options))) {}
+Client::~Client() = default;
+
+bool Client::wait_for_server(double timeout_s) {
+  std::unique_lock<std::mutex> lock(impl_->mutex);
+  return impl_->cv.wait_for(lock, std::chrono::duration<double>(timeout_s),
+                            [&] { return impl_->matched_servers > 0; });
+}
+
+std::optional<SceneDeclaration> Client::wait_for_scene(const std::string& scene, double timeout_s) {
+  std::unique_lock<std::mutex> lock(impl_->mutex);
+  std::optional<SceneDeclaration> found;
+  auto lookup = [&] {
+    for (const auto& [sid, st] : impl_->statuses)
+      for (const auto& e : st.scenes())
+        if (e.scene() == scene) {
+          found = SceneDeclaration{e.scene(), e.version(), sid, e.voxel_size(), st.max_points()};
+          return true;
+        }
+    return false;
+  };
+  impl_->cv.wait_for(lock, std::chrono::duration<double>(timeout_s), lookup);
+  return found;
+}
+
+std::optional<msg::ServerStatus> Client::latest_status() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  if (impl_->statuses.empty()) return std::nullopt;
+  const msg::ServerStatus* best = nullptr;
+  for (const auto& [sid, st] : impl_->statuses)
+    if (!best || st.stamp().sec() > best->stamp().sec()) best = &st;
+  return *best;
+}
+
+std::future<ClientResult> Client::localize(const PointCloud& scan, const std::string& scene,
+                                           const ScanOptions& o) {
+  msg::ScanRequest req;
+  req.scene(scene);
+  req.frame_id(o.frame_id);
+  const double sec = std::floor(o.stamp);
+  req.stamp().sec(static_cast<int32_t>(sec));
+  req.stamp().nanosec(static_cast<uint32_t>((o.stamp - sec) * 1e9));
+  float voxel = 0.f;
+  if (!o.raw) {
+    voxel = o.voxel_size;
+    if (!(voxel > 0)) {
+      auto decl = wait_for_scene(scene, 0.0);
+      if (!decl)
+        throw std::runtime_error("no server declares scene '" + scene +
+                                 "' (wait_for_scene first, or send raw points)");
+      voxel = decl->voxel_size;
+    }
+  }
+  dds::fill_scan_points(scan, voxel, o.with_intensity, req);
+  return impl_->send(std::move(req));
+}
+
+std::future<ClientResult> Client::send(msg::ScanRequest request) {
+  return impl_->send(std::move(request));
+}
+
+const std::string& Client::robot_id() const { return impl_->opt.robot_id; }
+uint64_t Client::foreign_replies() const { return impl_->foreign.load(); }
+uint64_t Client::unmatched_replies() const { return impl_->unmatched.load(); }
+bool Client::content_filtered() const { return impl_->filtered; }
+
+}  // namespace reloc::client

@@ -1,0 +1,10 @@
+# DDS layer, client library, Velodyne decoder; multi-process server tests when the server exists.
+reloc_add_gtest(dds_unit_test SOURCES velodyne_test.cpp convert_test.cpp
+  LIBS reloc_client_lib LABELS fast TIMEOUT 60)
+reloc_add_gtest(dds_client_test SOURCES client_loopback_test.cpp
+  LIBS reloc_client_lib LABELS fast TIMEOUT 120)
+if(TARGET reloc_server AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server_test.cpp)
+  reloc_add_gtest(dds_server_test SOURCES server_test.cpp
+    LIBS reloc_server_lib reloc_client_lib LABELS fast TIMEOUT 300)
+  add_dependencies(dds_server_test reloc_server reloc_client)
+endif()
