@@ -1,0 +1,117 @@
+// The reloc_sim executable: help, bad flags (clear message + non-zero exit), unwritable output,
+// preview output, and a killed run that must not leave a manifest.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "sim_test_util.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+std::string exe() {
+  const char* b = std::getenv("RELOC_BUILD_DIR");
+  return std::string(b ? b : ".") + "/tools/sim/reloc_sim";
+}
+
+// Runs a shell command, returns (exit code, stdout+stderr).
+std::pair<int, std::string> run(const std::string& args) {
+  const std::string cmd = exe() + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return {-1, ""};
+  std::string out;
+  std::array<char, 512> buf{};
+  while (fgets(buf.data(), buf.size(), p)) out += buf.data();
+  const int st = pclose(p);
+  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
+}
+
+class SimCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!fs::exists(exe())) GTEST_SKIP() << "reloc_sim not built at " << exe();
+  }
+};
+}  // namespace
+
+TEST_F(SimCli, HelpDocumentsSubcommandsAndFlags) {
+  auto [rc, out] = run("--help");
+  EXPECT_EQ(rc, 0);
+  EXPECT_NE(out.find("generate"), std::string::npos);
+  EXPECT_NE(out.find("preview"), std::string::npos);
+  std::tie(rc, out) = run("generate --help");
+  EXPECT_EQ(rc, 0);
+  for (const char* flag : {"--preset", "--seed", "--train", "--test", "--scans", "--sensor", "--beams", "--az-res", "--out"})
+    EXPECT_NE(out.find(flag), std::string::npos) << flag;
+}
+
+TEST_F(SimCli, BadFlagsGiveAMessageAndNonZeroExit) {
+  const std::string dir = reloc::sim::testing::temp_dir("cli_bad");
+  const struct {
+    std::string args, expect;
+  } cases[] = {
+      {"generate --preset tiny --scans -3 --out " + dir, "--scans"},
+      {"generate --preset tiny --train -1 --out " + dir, "--train"},
+      {"generate --preset nope --out " + dir, "unknown preset"},
+      {"generate --preset tiny --sensor ouster --out " + dir, "unknown sensor"},
+      {"generate --preset tiny --az-res 0 --out " + dir, "--az-res"},
+      {"generate --preset tiny --scans lots --out " + dir, "scans"},
+      {"generate --preset tiny", "--out"},
+      {"frobnicate", "subcommand"},
+  };
+  for (const auto& c : cases) {
+    const auto [rc, out] = run(c.args);
+    EXPECT_NE(rc, 0) << c.args;
+    EXPECT_NE(out.find(c.expect), std::string::npos) << c.args << " said: " << out;
+  }
+  EXPECT_FALSE(fs::exists(fs::path(dir) / "dataset.json"));
+  fs::remove_all(dir);
+}
+
+TEST_F(SimCli, UnwritableOutputDirectory) {
+  const std::string dir = reloc::sim::testing::temp_dir("cli_ro");
+  const fs::path file = fs::path(dir) / "a_file";
+  std::ofstream(file) << "x";
+  auto [rc, out] = run("generate --preset tiny --scans 2 --no-progress --out " + (file / "sub").string());
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("cannot create output directory"), std::string::npos) << out;
+  std::tie(rc, out) = run("generate --preset tiny --scans 2 --no-progress --out /proc/reloc_sim_test");
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("error"), std::string::npos) << out;
+  fs::remove_all(dir);
+}
+
+TEST_F(SimCli, GeneratesAndPreviews) {
+  const std::string dir = reloc::sim::testing::temp_dir("cli_ok");
+  auto [rc, out] = run("generate --preset tiny --scans 3 --train 1 --test 1 --seed 5 --no-progress --out " + dir + "/ds");
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_TRUE(fs::exists(fs::path(dir) / "ds" / "dataset.json"));
+  EXPECT_TRUE(fs::exists(fs::path(dir) / "ds" / "test_00" / "velodyne" / "000002.bin"));
+  std::tie(rc, out) = run("preview --preset tiny --out " + dir + "/w.svg");
+  ASSERT_EQ(rc, 0) << out;
+  std::ifstream svg(dir + "/w.svg");
+  std::string head(5, ' ');
+  svg.read(head.data(), 5);
+  EXPECT_EQ(head, "<svg ");
+  std::tie(rc, out) = run("preview --preset tiny --scan train_00:2 --out " + dir + "/w.png");
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_GT(fs::file_size(dir + "/w.png"), 1000u);
+  std::tie(rc, out) = run("preview --preset tiny --scan nope:2 --out " + dir + "/x.png");
+  EXPECT_NE(rc, 0);
+  fs::remove_all(dir);
+}
+
+TEST_F(SimCli, KilledRunLeavesNoManifest) {
+  const std::string dir = reloc::sim::testing::temp_dir("cli_kill");
+  // The bench preset takes minutes; killing it after a second interrupts it mid-way.
+  const std::string cmd = "timeout -s KILL 1.5 " + exe() + " generate --preset bench --no-progress --out " + dir + " >/dev/null 2>&1";
+  const int st = std::system(cmd.c_str());
+  EXPECT_NE(st, 0);
+  EXPECT_FALSE(fs::exists(fs::path(dir) / "dataset.json"));
+  fs::remove_all(dir);
+}

@@ -1,0 +1,60 @@
+#pragma once
+// Dataset generation: presets, the generation loop and its native-layout output.
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "lidar.hpp"
+#include "traversal.hpp"
+#include "world.hpp"
+
+namespace reloc::sim {
+
+struct GenConfig {
+  std::string preset = "tiny";
+  uint64_t seed = 1;
+  int train = 2, test = 1, scans = 30;
+  SensorModel sensor = sensor_preset("hdl32");
+  std::string sensor_name = "hdl32";
+  WorldParams world;
+  TrafficParams traffic;
+  double speed_min = 8, speed_max = 12;  // m/s
+  std::string out;
+  bool progress = true;
+};
+
+// "tiny" | "demo" | "bench"; throws std::invalid_argument otherwise.
+GenConfig preset_config(const std::string& name);
+const std::vector<std::string>& preset_names();
+// Throws std::invalid_argument with a message naming the bad field.
+void validate(const GenConfig& cfg);
+
+// Everything about a configuration that does not need ray casting: world, loop, drives.
+struct Plan {
+  World world;
+  Loop loop;
+  std::vector<Drive> drives;
+};
+Plan make_plan(const GenConfig& cfg);
+
+// Called after each scan with (done, total); return false to stop (the run then throws
+// std::runtime_error("generation aborted") and leaves no dataset.json).
+using ScanCallback = std::function<bool(long done, long total)>;
+
+// Writes cfg.out: per-sequence velodyne/ + labels/ + poses.txt + times.txt, then dataset.json
+// last (atomically). A dataset.json left by an earlier run is removed first.
+nlohmann::json generate_dataset(const GenConfig& cfg, const ScanCallback& on_scan = {});
+
+// Seed of the random stream of scan k of a drive (used by tests / benchmarks for a single scan).
+uint64_t scan_key(uint64_t seed, int drive_index, int scan);
+
+// Top-down picture of the world with every traversal drawn (train blue, test red, dashed);
+// SVG, or PNG when the path ends in ".png". With a scan and its pose, the scan's points are
+// drawn on top (coloured by class) and the view zooms to them.
+void write_preview(const Plan& plan, const std::string& path, const Scan* scan = nullptr,
+                   const Pose* scan_pose = nullptr);
+
+}  // namespace reloc::sim
