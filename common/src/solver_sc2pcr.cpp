@@ -134,9 +134,8 @@ void seed_confidence(Workspace& ws, int iterations) {
   ws.score.assign(n, 1.f);
   for (int it = 0; it < iterations; ++it) {
     const float* x = ws.score.data();
+    ws.next.assign(ws.score.begin(), ws.score.end());  // the unit diagonal
     float* y = ws.next.data();
-    ws.next.assign(ws.score.begin(), ws.score.end());  // the diagonal
-    y = ws.next.data();
     for (const CsrBlock& blk : ws.csr) {
       const int* col = blk.col.data();
       const float* val = blk.val.data();
@@ -209,11 +208,15 @@ bool seed_hypothesis(const Workspace& ws, const CleanSet& set, const std::vector
   if (m < 3) return false;
   const int k1 = std::min(p.k1, m);
   // Stage 1: the k1 largest SC2 values (ties: lower j, the candidates come in ascending j).
-  // Counting selection: SC2 <= n; the seed (INT_MAX) is keyed n + 1 so it always ranks first.
-  auto key = [&](const Sc2Candidate& c) { return c.sc2 == std::numeric_limits<int>::max() ? fs.n + 1 : c.sc2; };
-  sc.hist.assign(fs.n + 2, 0);
+  // Counting selection over the SC2 values (<= the largest one, top); the seed (INT_MAX) is
+  // keyed top + 1 so it always ranks first.
+  int top = 0;
+  for (int a = 0; a < m; ++a)
+    if (sc.cand[a].sc2 != std::numeric_limits<int>::max()) top = std::max(top, sc.cand[a].sc2);
+  auto key = [&](const Sc2Candidate& c) { return c.sc2 == std::numeric_limits<int>::max() ? top + 1 : c.sc2; };
+  sc.hist.assign(top + 2, 0);
   for (int a = 0; a < m; ++a) ++sc.hist[key(sc.cand[a])];
-  int tau = fs.n + 1, above = 0;  // `above` values exceed tau; fill up with values == tau
+  int tau = top + 1, above = 0;  // `above` values exceed tau; fill up with values == tau
   while (above + sc.hist[tau] < k1) above += sc.hist[tau--];
   int take_eq = k1 - above, filled = 0;
   for (int a = 0; a < m; ++a) {

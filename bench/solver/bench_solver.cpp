@@ -1,0 +1,136 @@
+// Solver benchmark on synthetic correspondence sets (tests/solver/synthetic_correspondences.hpp).
+//   bench_solver [google-benchmark flags]   timings of SC2-PCR / RANSAC per (N, outlier ratio)
+//   bench_solver --sweep [--trials T]       success/error/time table (markdown) for
+//                                           N in {500, 2000, 8000} x outliers {0.5 .. 0.95}
+// Success = valid && t_err < 0.5 m && r_err < 1 deg. In the sweep RANSAC gets, per trial, the
+// time SC2-PCR took on the same set as its time budget (and max_iterations 10^7, confidence 0.999).
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "reloc/common/solver.hpp"
+#include "synthetic_correspondences.hpp"
+
+namespace {
+
+using reloc::testing::make_synthetic;
+
+constexpr double kMaxT = 0.5, kMaxR = 1.0;
+constexpr double kSigma = 0.05;
+
+bool success(const reloc::SolverResult& r, const Eigen::Isometry3d& gt) {
+  return r.valid && reloc::testing::t_error(gt, r.pose) < kMaxT &&
+         reloc::testing::r_error_deg(gt, r.pose) < kMaxR;
+}
+
+void BM_Sc2Pcr(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const double ratio = state.range(1) / 100.0;
+  const auto s = make_synthetic(n, ratio, kSigma, 7);
+  int ok = 0, runs = 0;
+  for (auto _ : state) {
+    const reloc::SolverResult r = reloc::solve_sc2pcr(s.src, s.dst);
+    benchmark::DoNotOptimize(r.pose);
+    ok += success(r, s.gt);
+    ++runs;
+  }
+  state.counters["success"] = runs ? static_cast<double>(ok) / runs : 0;
+}
+
+void BM_Ransac(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const double ratio = state.range(1) / 100.0;
+  const auto s = make_synthetic(n, ratio, kSigma, 7);
+  reloc::RansacParams p;
+  p.time_budget_ms = 5.0;
+  p.max_iterations = 10000000;
+  int ok = 0, runs = 0;
+  for (auto _ : state) {
+    ++p.seed;
+    const reloc::SolverResult r = reloc::solve_ransac(s.src, s.dst, p);
+    benchmark::DoNotOptimize(r.pose);
+    ok += success(r, s.gt);
+    ++runs;
+  }
+  state.counters["success"] = runs ? static_cast<double>(ok) / runs : 0;
+}
+
+void args(benchmark::internal::Benchmark* b) {
+  for (int n : {500, 2000, 8000})
+    for (int pct : {50, 90}) b->Args({n, pct});
+  b->Unit(benchmark::kMillisecond);
+}
+BENCHMARK(BM_Sc2Pcr)->Apply(args);
+BENCHMARK(BM_Ransac)->Apply(args);
+
+struct Stats {
+  int ok = 0, total = 0;
+  std::vector<double> t_err, r_err, ms;
+  void add(const reloc::SolverResult& r, const Eigen::Isometry3d& gt) {
+    ++total;
+    ms.push_back(r.time_ms);
+    if (!success(r, gt)) return;
+    ++ok;
+    t_err.push_back(reloc::testing::t_error(gt, r.pose));
+    r_err.push_back(reloc::testing::r_error_deg(gt, r.pose));
+  }
+};
+
+double med(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+int sweep(int trials) {
+  std::printf("| N | outliers | SC2-PCR success | SC2-PCR t / r err (median) | SC2-PCR ms (median) "
+              "| RANSAC@same-time success | RANSAC t / r err | RANSAC iters (median) |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
+  for (int n : {500, 2000, 8000}) {
+    for (double ratio : {0.5, 0.7, 0.8, 0.9, 0.95}) {
+      Stats sc2, ran;
+      std::vector<double> iters;
+      for (int t = 0; t < trials; ++t) {
+        const unsigned seed = 1000u * static_cast<unsigned>(n) + static_cast<unsigned>(ratio * 100) * 100u +
+                              static_cast<unsigned>(t);
+        const auto s = make_synthetic(n, ratio, kSigma, seed);
+        const reloc::SolverResult a = reloc::solve_sc2pcr(s.src, s.dst);
+        sc2.add(a, s.gt);
+        reloc::RansacParams p;
+        p.seed = seed;
+        p.max_iterations = 10000000;
+        p.time_budget_ms = a.time_ms;
+        const reloc::SolverResult b = reloc::solve_ransac(s.src, s.dst, p);
+        ran.add(b, s.gt);
+        iters.push_back(b.iterations);
+      }
+      std::printf("| %d | %.0f %% | %.1f %% | %.3f m / %.3f deg | %.2f | %.1f %% | %.3f m / %.3f deg | %.0f |\n", n,
+                  ratio * 100, 100.0 * sc2.ok / sc2.total, med(sc2.t_err), med(sc2.r_err), med(sc2.ms),
+                  100.0 * ran.ok / ran.total, med(ran.t_err), med(ran.r_err), med(iters));
+      std::fflush(stdout);
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--sweep") == 0) {
+      int trials = 100;
+      for (int j = 1; j + 1 < argc; ++j)
+        if (std::strcmp(argv[j], "--trials") == 0) trials = std::max(1, std::atoi(argv[j + 1]));
+      return sweep(trials);
+    }
+  }
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
