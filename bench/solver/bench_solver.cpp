@@ -7,6 +7,7 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <ctime>
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -80,6 +81,14 @@ struct Stats {
   }
 };
 
+// CPU time of the whole process (all threads), ms: on a shared machine it shows the work done
+// independently of how much of the wall time other processes took.
+double process_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
 double med(std::vector<double> v) {
   if (v.empty()) return 0;
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
@@ -87,18 +96,20 @@ double med(std::vector<double> v) {
 }
 
 int sweep(int trials) {
-  std::printf("| N | outliers | SC2-PCR success | SC2-PCR t / r err (median) | SC2-PCR ms (median) "
-              "| RANSAC@same-time success | RANSAC t / r err | RANSAC iters (median) |\n");
-  std::printf("|---|---|---|---|---|---|---|---|\n");
+  std::printf("| N | outliers | SC2-PCR success | SC2-PCR t / r err (median) | SC2-PCR wall ms (median) "
+              "| SC2-PCR CPU ms (median) | RANSAC@same-time success | RANSAC t / r err | RANSAC iters (median) |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|\n");
   for (int n : {500, 2000, 8000}) {
     for (double ratio : {0.5, 0.7, 0.8, 0.9, 0.95}) {
       Stats sc2, ran;
-      std::vector<double> iters;
+      std::vector<double> iters, cpu;
       for (int t = 0; t < trials; ++t) {
         const unsigned seed = 1000u * static_cast<unsigned>(n) + static_cast<unsigned>(ratio * 100) * 100u +
                               static_cast<unsigned>(t);
         const auto s = make_synthetic(n, ratio, kSigma, seed);
+        const double c0 = process_cpu_ms();
         const reloc::SolverResult a = reloc::solve_sc2pcr(s.src, s.dst);
+        cpu.push_back(process_cpu_ms() - c0);
         sc2.add(a, s.gt);
         reloc::RansacParams p;
         p.seed = seed;
@@ -108,8 +119,8 @@ int sweep(int trials) {
         ran.add(b, s.gt);
         iters.push_back(b.iterations);
       }
-      std::printf("| %d | %.0f %% | %.1f %% | %.3f m / %.3f deg | %.2f | %.1f %% | %.3f m / %.3f deg | %.0f |\n", n,
-                  ratio * 100, 100.0 * sc2.ok / sc2.total, med(sc2.t_err), med(sc2.r_err), med(sc2.ms),
+      std::printf("| %d | %.0f %% | %.1f %% | %.3f m / %.3f deg | %.2f | %.2f | %.1f %% | %.3f m / %.3f deg | %.0f |\n",
+                  n, ratio * 100, 100.0 * sc2.ok / sc2.total, med(sc2.t_err), med(sc2.r_err), med(sc2.ms), med(cpu),
                   100.0 * ran.ok / ran.total, med(ran.t_err), med(ran.r_err), med(iters));
       std::fflush(stdout);
     }

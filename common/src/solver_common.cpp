@@ -166,6 +166,10 @@ void FloatSet::build(const CleanSet& set, const std::vector<int>& idx) {
   }
 }
 
+// Cloned for AVX-512 (16 residuals per step) where the CPU has it; the baseline is SSE2.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("avx512f", "default")))
+#endif
 int count_inliers(const FloatSet& fs, const Eigen::Isometry3d& pose, double thr) {
   // In the centred frames: q - cq = R (p - cp) + (R cp + t - cq).
   const Eigen::Matrix3f r = pose.linear().cast<float>();

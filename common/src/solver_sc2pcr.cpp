@@ -129,7 +129,7 @@ void build_compatibility(Workspace& ws, double d_thre, double nms_radius, int th
 // Leading eigenvector of the soft compatibility matrix (unit diagonal + symmetric upper CSR)
 // into ws.score. Serial on purpose: ~0.1 ms per step for N = 2000, and two barriers per step cost
 // more than that on a loaded machine.
-void seed_confidence(Workspace& ws, int iterations) {
+__attribute__((noinline)) void seed_confidence(Workspace& ws, int iterations) {
   const int n = ws.fs.n;
   ws.score.assign(n, 1.f);
   for (int it = 0; it < iterations; ++it) {
@@ -201,7 +201,7 @@ struct SeedScratch {
 };
 
 // The hypothesis of one seed; false if its consensus set is too small or degenerate.
-bool seed_hypothesis(const Workspace& ws, const CleanSet& set, const std::vector<int>& used, int seed,
+__attribute__((noinline)) bool seed_hypothesis(const Workspace& ws, const CleanSet& set, const std::vector<int>& used, int seed,
                      const Sc2PcrParams& p, SeedScratch& sc, Eigen::Isometry3d& pose) {
   const FloatSet& fs = ws.fs;
   const int m = solver_detail::seed_sc2(ws.hard, ws.tight, seed, sc.cand.data());
