@@ -1,0 +1,10 @@
+#include "reloc/common/cloud_io.hpp"
+#include "reloc/common/io_error.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  try {
+    reloc::decode_oxford_bin(data, size, "fuzz");
+  } catch (const reloc::IoError&) {
+  }
+  return 0;
+}

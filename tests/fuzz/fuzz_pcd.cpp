@@ -1,0 +1,12 @@
+#include "fuzz_file.hpp"
+#include "reloc/common/cloud_io.hpp"
+#include "reloc/common/io_error.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  const std::string path = reloc::fuzz::to_temp_file(data, size, ".pcd");
+  try {
+    reloc::read_pcd(path);
+  } catch (const reloc::IoError&) {
+  }
+  return 0;
+}
