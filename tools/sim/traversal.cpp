@@ -71,8 +71,10 @@ Loop make_loop(const World& world, double target_length) {
         for (std::size_t j1 = j0 + 1; j1 < ry.size(); ++j1) {
           const double per = 2 * ((rx[i1] - rx[i0]) + (ry[j1] - ry[j0]));
           const double cx = 0.5 * (rx[i0] + rx[i1]), cy = 0.5 * (ry[j0] + ry[j1]);
-          const double score = std::abs(per - target_length) / std::max(target_length, 1.0) +
-                               1.5 * std::hypot(cx, cy) / size;
+          // Length ratio (log: too long and too short weigh alike) plus a pull to the centre,
+          // where the sensor sees the most world.
+          const double score = std::abs(std::log(per / std::max(target_length, 1.0))) +
+                               3.0 * std::hypot(cx, cy) / size;
           if (score < best) {
             best = score;
             bi0 = i0, bi1 = i1, bj0 = j0, bj1 = j1;
@@ -223,13 +225,13 @@ Drive make_drive(const World& world, const Loop& loop, const TraversalSpec& spec
       const Eigen::Vector2d a = P[i] - P[i - 1], b = P[i + 1] - P[i];
       const double ang = std::abs(std::atan2(a.x() * b.y() - a.y() * b.x(), a.dot(b)));
       const double kappa = ang / std::max(1e-6, 0.5 * (a.norm() + b.norm()));
-      if (kappa > 1e-4) v[i] = std::min(v[i], std::max(1.5, std::sqrt(2.0 / kappa)));
+      if (kappa > 1e-4) v[i] = std::min(v[i], std::max(1.5, std::sqrt(3.0 / kappa)));
     }
   }
   for (std::size_t i = n - 1; i-- > 0;)
     v[i] = std::min(v[i], std::sqrt(v[i + 1] * v[i + 1] + 2 * 2.5 * (S[i + 1] - S[i])));
   for (std::size_t i = 1; i < n; ++i)
-    v[i] = std::min(v[i], std::sqrt(v[i - 1] * v[i - 1] + 2 * 1.5 * (S[i] - S[i - 1])));
+    v[i] = std::min(v[i], std::sqrt(v[i - 1] * v[i - 1] + 2 * 2.0 * (S[i] - S[i - 1])));
 
   const double vib_p[4] = {rng.uniform(0, 6.3), rng.uniform(0, 6.3), rng.uniform(0, 6.3), rng.uniform(0, 6.3)};
   double s = 0;
