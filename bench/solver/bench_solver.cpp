@@ -2,8 +2,11 @@
 //   bench_solver [google-benchmark flags]   timings of SC2-PCR / RANSAC per (N, outlier ratio)
 //   bench_solver --sweep [--trials T]       success/error/time table (markdown) for
 //                                           N in {500, 2000, 8000} x outliers {0.5 .. 0.95}
-// Success = valid && t_err < 0.5 m && r_err < 1 deg. In the sweep RANSAC gets, per trial, the
-// time SC2-PCR took on the same set as its time budget (and max_iterations 10^7, confidence 0.999).
+// Success = valid && t_err < 0.5 m && r_err < 1 deg. In the sweep RANSAC runs twice per trial:
+//  - same wall time: time_budget_ms = the wall time SC2-PCR took on the same set;
+//  - same CPU work: max_iterations = SC2-PCR's process CPU ms x RANSAC's hypotheses per CPU ms
+//    (calibrated once per configuration), which a loaded shared machine does not distort.
+// Both with confidence 0.999 (the adaptive stop may end them earlier).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -95,14 +98,28 @@ double med(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+// RANSAC hypotheses per process-CPU millisecond on an (n, ratio) set: 2000 samples, no early stop.
+double ransac_rate(int n, double ratio) {
+  const auto s = make_synthetic(n, ratio, kSigma, 99);
+  reloc::RansacParams p;
+  p.max_iterations = 2000;
+  p.confidence = 1 - 1e-12;
+  p.refine = false;
+  const double c0 = process_cpu_ms();
+  const reloc::SolverResult r = reloc::solve_ransac(s.src, s.dst, p);
+  return r.iterations / std::max(1e-3, process_cpu_ms() - c0);
+}
+
 int sweep(int trials) {
   std::printf("| N | outliers | SC2-PCR success | SC2-PCR t / r err (median) | SC2-PCR wall ms (median) "
-              "| SC2-PCR CPU ms (median) | RANSAC@same-time success | RANSAC t / r err | RANSAC iters (median) |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|\n");
+              "| SC2-PCR CPU ms (median) | RANSAC same-wall success | RANSAC same-wall iters (median) "
+              "| RANSAC same-CPU success | RANSAC same-CPU iters (median) | RANSAC t / r err |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (int n : {500, 2000, 8000}) {
     for (double ratio : {0.5, 0.7, 0.8, 0.9, 0.95}) {
-      Stats sc2, ran;
-      std::vector<double> iters, cpu;
+      Stats sc2, ran, ran_cpu;
+      std::vector<double> iters, iters_cpu, cpu;
+      const double rate = ransac_rate(n, ratio);
       for (int t = 0; t < trials; ++t) {
         const unsigned seed = 1000u * static_cast<unsigned>(n) + static_cast<unsigned>(ratio * 100) * 100u +
                               static_cast<unsigned>(t);
@@ -118,10 +135,17 @@ int sweep(int trials) {
         const reloc::SolverResult b = reloc::solve_ransac(s.src, s.dst, p);
         ran.add(b, s.gt);
         iters.push_back(b.iterations);
+        p.time_budget_ms = 0;
+        p.max_iterations = std::max(1, static_cast<int>(cpu.back() * rate));
+        const reloc::SolverResult c = reloc::solve_ransac(s.src, s.dst, p);
+        ran_cpu.add(c, s.gt);
+        iters_cpu.push_back(c.iterations);
       }
-      std::printf("| %d | %.0f %% | %.1f %% | %.3f m / %.3f deg | %.2f | %.2f | %.1f %% | %.3f m / %.3f deg | %.0f |\n",
+      std::printf("| %d | %.0f %% | %.1f %% | %.3f m / %.3f deg | %.2f | %.2f | %.1f %% | %.0f | %.1f %% | %.0f "
+                  "| %.3f m / %.3f deg |\n",
                   n, ratio * 100, 100.0 * sc2.ok / sc2.total, med(sc2.t_err), med(sc2.r_err), med(sc2.ms), med(cpu),
-                  100.0 * ran.ok / ran.total, med(ran.t_err), med(ran.r_err), med(iters));
+                  100.0 * ran.ok / ran.total, med(iters), 100.0 * ran_cpu.ok / ran_cpu.total, med(iters_cpu),
+                  med(ran_cpu.t_err), med(ran_cpu.r_err));
       std::fflush(stdout);
     }
   }

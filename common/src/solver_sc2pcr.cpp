@@ -41,7 +41,7 @@ using solver_detail::Sc2Candidate;
 struct CsrBlock {
   int r0 = 0, r1 = 0;
   std::vector<int> begin;  // r1 - r0 + 1 offsets
-  std::vector<int> col;
+  std::vector<uint16_t> col;  // n <= 20000 (Sc2PcrParams::validate) fits; less memory traffic
   std::vector<float> val;
 };
 
@@ -114,7 +114,7 @@ void build_compatibility(Workspace& ws, double d_thre, double nms_radius, int th
         for (int w = i >> 6; w < ws.hard.words; ++w) {
           for (uint64_t bits = h[w]; bits; bits &= bits - 1) {
             const int j = w * 64 + __builtin_ctzll(bits);
-            blk.col.push_back(j);
+            blk.col.push_back(static_cast<uint16_t>(j));
             blk.val.push_back(1.f - cbuf[j] * cbuf[j] * inv_d2);
           }
         }
@@ -137,7 +137,7 @@ __attribute__((noinline)) void seed_confidence(Workspace& ws, int iterations) {
     ws.next.assign(ws.score.begin(), ws.score.end());  // the unit diagonal
     float* y = ws.next.data();
     for (const CsrBlock& blk : ws.csr) {
-      const int* col = blk.col.data();
+      const uint16_t* col = blk.col.data();
       const float* val = blk.val.data();
       for (int i = blk.r0; i < blk.r1; ++i) {
         const float xi = x[i];

@@ -1,6 +1,17 @@
 #pragma once
 // Robust pose from 3D-3D correspondences (LiDAR-frame point -> predicted world point):
 // SC2-PCR (Chen et al., CVPR 2022) and classic 3-point RANSAC as the baseline.
+//
+// Both solvers first drop pairs with a non-finite coordinate. SC2-PCR then uses at most
+// max_correspondences of the rest, chosen by a seeded uniform random subset without replacement
+// (partial Fisher-Yates on splitmix64 seeded by Sc2PcrParams::seed; same input size + seed = same
+// subset on every platform), never "the first N". The final pose is evaluated on ALL finite input
+// pairs: inliers (residual < inlier_threshold), their count, ratio and mean residual, and
+// `covariance`, the Gauss-Newton approximation sigma^2 (J^T J)^-1 over the inliers, with J the
+// 3x6 residual Jacobian of r = T·exp([w; v])·p - q at 0 (right perturbation: rotation w, then
+// translation v, both in the LiDAR frame) and sigma^2 = sum r^2 / (3n - 6).
+// valid = false (with `reason`) for: size mismatch, < 3 finite pairs, all source or target points
+// coincident/collinear, no hypothesis with >= 3 inliers, or inliers that do not fix all 6 DOF.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <string>
@@ -19,8 +30,8 @@ struct SolverResult {
   double inlier_ratio = 0;             // num_inliers / num_correspondences
   double mean_residual = 0;            // mean inlier residual (m)
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();  // [rot; trans]
-  int iterations = 0;                  // hypotheses evaluated
-  double time_ms = 0;
+  int iterations = 0;                  // hypotheses evaluated (RANSAC: samples drawn)
+  double time_ms = 0;                  // wall time of the whole call
 };
 
 struct Sc2PcrParams {
