@@ -115,3 +115,25 @@ TEST(SimLidar, SameResultForAnyThreadCount) {
   GTEST_SKIP() << "built without OpenMP";
 #endif
 }
+
+TEST(SimLidar, OtherSensorPresetsScan) {
+  for (const char* name : {"vlp16", "hdl64"}) {
+    GenConfig cfg = fx().cfg;
+    cfg.sensor = sensor_preset(name);
+    cfg.sensor.az_res_deg = 0.4;
+    const Scan s = scan_of(fx().plan, fx().caster, cfg, 0, 1);
+    const auto& el = cfg.sensor.elevations_deg;
+    std::vector<int> per_beam(el.size(), 0);
+    for (const auto& p : s.cloud.xyz) {
+      const double e = std::atan2(p.z(), std::hypot(p.x(), p.y())) * 180.0 / M_PI;
+      const auto it = std::min_element(el.begin(), el.end(), [&](double a, double b) {
+        return std::abs(a - e) < std::abs(b - e);
+      });
+      ASSERT_LT(std::abs(*it - e), 0.01) << name;
+      ++per_beam[static_cast<std::size_t>(it - el.begin())];
+    }
+    const int lit = static_cast<int>(std::count_if(per_beam.begin(), per_beam.end(), [](int n) { return n > 50; }));
+    EXPECT_GE(lit, cfg.sensor.beams() * 3 / 4) << name;
+    EXPECT_GT(s.cloud.size(), static_cast<std::size_t>(cfg.sensor.beams()) * cfg.sensor.az_steps() / 3) << name;
+  }
+}

@@ -227,7 +227,7 @@ void parking_cars(World& world, Rng& rng) {
       const int kind = kind_r < 0.6 ? 0 : (kind_r < 0.9 ? 1 : 2);
       const Eigen::Vector2d d(std::cos(slot.yaw), std::sin(slot.yaw));
       const Eigen::Vector2d xy = slot.xy + d * rng.uniform(-0.4, 0.4);
-      add_car(world.prims, xy, world.ground.terrain(xy.x(), xy.y()), slot.yaw + rng.uniform(-0.03, 0.03),
+      add_car(world.prims, xy, world.ground.height(xy.x(), xy.y()), slot.yaw + rng.uniform(-0.03, 0.03),
               kind, rng.uniform(-0.6, 0.8), PointClass::kParkedCar, kLabelTransientFlag, g);
     }
   }
