@@ -168,6 +168,39 @@ TEST(Sc2Pcr, SubsamplesLargeInputsDeterministically) {
   EXPECT_TRUE(r1.pose.isApprox(r2.pose, 0));
 }
 
+TEST(Solvers, ResultDoesNotDependOnThreadCount) {
+  const auto s = make_synthetic(1500, 0.85, 0.05, 60);
+  Sc2PcrParams a, b;
+  a.num_threads = 1;
+  b.num_threads = 2;
+  const SolverResult ra = solve_sc2pcr(s.src, s.dst, a), rb = solve_sc2pcr(s.src, s.dst, b);
+  ASSERT_TRUE(ra.valid) << ra.reason;
+  EXPECT_TRUE(ra.pose.isApprox(rb.pose, 0));
+  EXPECT_EQ(ra.inliers, rb.inliers);
+  RansacParams c, d;
+  c.num_threads = 1;
+  d.num_threads = 2;
+  c.seed = d.seed = 4;
+  const SolverResult rc = solve_ransac(s.src, s.dst, c), rd = solve_ransac(s.src, s.dst, d);
+  ASSERT_TRUE(rc.valid) << rc.reason;
+  EXPECT_TRUE(rc.pose.isApprox(rd.pose, 0));
+  EXPECT_EQ(rc.iterations, rd.iterations);
+}
+
+TEST(Sc2Pcr, SmallAndWordBoundarySizes) {
+  // Fewer points than k1/k2, and sizes around the 64-bit word of the bit rows.
+  for (int n : {3, 4, 7, 63, 64, 65, 128, 129}) {
+    const auto s = make_synthetic(n, 0.0, 0.0, 70 + n);
+    const SolverResult r = solve_sc2pcr(s.src, s.dst);
+    ASSERT_TRUE(r.valid) << "n = " << n << ": " << r.reason;
+    EXPECT_LT(t_error(s.gt, r.pose), 1e-6) << n;
+    EXPECT_EQ(r.num_inliers, n);
+    const SolverResult q = solve_ransac(s.src, s.dst);
+    ASSERT_TRUE(q.valid) << "n = " << n << ": " << q.reason;
+    EXPECT_LT(t_error(s.gt, q.pose), 1e-6) << n;
+  }
+}
+
 TEST(WeightedKabsch, RecoversPoseAndIgnoresZeroWeights) {
   const auto s = make_synthetic(50, 0.2, 0.0, 50);
   std::vector<double> w(50);

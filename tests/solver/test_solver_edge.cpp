@@ -116,6 +116,7 @@ TEST(SolverParams, BadValuesAreRejectedNamingTheField) {
       {"max_correspondences", [](Sc2PcrParams& p) { p.max_correspondences = 2; }},
       {"max_correspondences", [](Sc2PcrParams& p) { p.max_correspondences = 1000000; }},
       {"nms_radius", [](Sc2PcrParams& p) { p.nms_radius = -0.5; }},
+      {"num_threads", [](Sc2PcrParams& p) { p.num_threads = -1; }},
   };
   for (const auto& [field, mutate] : sc2) {
     Sc2PcrParams p;
@@ -129,6 +130,7 @@ TEST(SolverParams, BadValuesAreRejectedNamingTheField) {
       {"confidence", [](RansacParams& p) { p.confidence = 1.0; }},
       {"confidence", [](RansacParams& p) { p.confidence = 0.0; }},
       {"time_budget_ms", [](RansacParams& p) { p.time_budget_ms = -1; }},
+      {"num_threads", [](RansacParams& p) { p.num_threads = -2; }},
       {"time_budget_ms", [](RansacParams& p) { p.time_budget_ms = std::numeric_limits<double>::infinity(); }},
   };
   for (const auto& [field, mutate] : ransac) {
