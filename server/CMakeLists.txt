@@ -1,0 +1,10 @@
+# The localization service: library (tests link it) + the reloc_server executable.
+add_library(reloc_server_lib STATIC src/server.cpp src/reload.cpp src/stats.cpp)
+target_include_directories(reloc_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(reloc_server_lib PUBLIC reloc_dds reloc_models)
+reloc_set_warnings(reloc_server_lib)
+
+add_executable(reloc_server src/main.cpp)
+target_link_libraries(reloc_server PRIVATE reloc_server_lib CLI11::CLI11)
+reloc_set_warnings(reloc_server)
+install(TARGETS reloc_server RUNTIME DESTINATION bin)

@@ -1,0 +1,58 @@
+#pragma once
+// The localization service: ScanRequest in, exactly one PoseReply out per request (keyed by
+// robot_id), a bounded queue with immediate overloaded replies, a worker pool that localizes
+// requests that arrived together in one Localizer::localize call, a 1 s ServerStatus heartbeat,
+// and hot reload of scene bundles (ModelReady events, SIGHUP rescans) with atomic swaps.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "reloc/dds/convert.hpp"
+#include "reloc/dds/participant.hpp"
+#include "reloc/models/localizer.hpp"
+
+namespace reloc::server {
+
+struct ServerOptions {
+  dds::DdsConfig dds;
+  std::string server_id;                  // empty: <hostname>-<pid>
+  std::string backbone_path;              // for ModelReady backbone checks
+  std::string scenes_dir;                 // every scene bundle (*.safetensors) in it
+  std::vector<std::string> scene_bundles; // and/or explicit bundle files
+  int workers = 0;                        // 0: one per core
+  std::size_t queue_capacity = 32;
+  std::size_t max_batch = 4;              // requests localized together
+  dds::ScanLimits limits;
+  int min_inliers = 20;                   // below: STATUS_LOW_CONFIDENCE
+  double min_inlier_ratio = 0.1;
+  double heartbeat_s = 1.0;
+  std::size_t duplicate_window = 4096;    // request ids remembered per robot
+};
+
+class Server {
+ public:
+  // The localizer holds the backbone (loaded once); scenes are loaded by start().
+  Server(ServerOptions options, std::shared_ptr<Localizer> localizer);
+  ~Server();
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+
+  // Loads the initial scenes (a failing bundle is logged and skipped), then starts DDS, the
+  // workers and the heartbeat. Throws when no scene could be loaded or DDS fails.
+  void start();
+  // Stops taking requests, answers what is queued, joins all threads. Idempotent.
+  void stop();
+  // Rescan scenes_dir and the listed bundles in the background (SIGHUP).
+  void request_rescan();
+  const std::string& server_id() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Scene bundles found in a directory: regular *.safetensors files whose manifest kind is
+// "scene" (backbones and unreadable files are skipped, the latter logged), sorted by path.
+std::vector<std::string> find_scene_bundles(const std::string& dir);
+
+}  // namespace reloc::server

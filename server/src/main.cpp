@@ -1,0 +1,85 @@
+// reloc_server: the localization service over DDS.
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <csignal>
+#include <thread>
+#include <pthread.h>
+
+#include "reloc/common/log.hpp"
+#include "reloc/server/server.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"ReLoc localization server: answers ScanRequests over DDS with poses"};
+  reloc::server::ServerOptions opt;
+  std::string log_level, device = "cpu";
+  int torch_threads = 0;
+  app.add_option("--backbone", opt.backbone_path, "shared backbone bundle (loaded once)")
+      ->required()->check(CLI::ExistingFile);
+  app.add_option("--scenes", opt.scenes_dir, "directory of scene bundles (*.safetensors); SIGHUP rescans it")
+      ->check(CLI::ExistingDirectory);
+  app.add_option("--scene-bundle", opt.scene_bundles, "scene bundle file (repeatable)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--server-id", opt.server_id, "id in replies and heartbeats (default host-pid)");
+  app.add_option("--workers", opt.workers, "worker threads (0 = one per core)")->capture_default_str();
+  app.add_option("--queue", opt.queue_capacity, "queued requests before 'overloaded' replies")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--max-batch", opt.max_batch, "requests that arrived together localized in one pass")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--max-points", opt.limits.max_points, "reject scans with more points")->capture_default_str();
+  app.add_option("--min-points", opt.limits.min_points, "reject scans with fewer points")->capture_default_str();
+  app.add_option("--max-coordinate", opt.limits.max_abs_coordinate,
+                 "reject coordinates beyond this many metres")->capture_default_str();
+  app.add_option("--min-inliers", opt.min_inliers, "below: low_confidence")->capture_default_str();
+  app.add_option("--min-inlier-ratio", opt.min_inlier_ratio, "below: low_confidence")->capture_default_str();
+  app.add_option("--heartbeat", opt.heartbeat_s, "status heartbeat period (s)")->capture_default_str();
+  app.add_option("--device", device, "cpu or cuda")->capture_default_str();
+  app.add_option("--torch-threads", torch_threads, "torch threads per worker (0 = cores / workers)")
+      ->capture_default_str();
+  app.add_option("--log-level", log_level, "trace|debug|info|warn|error (default $RELOC_LOG_LEVEL or info)");
+  reloc::dds::add_dds_options(app, opt.dds);
+  CLI11_PARSE(app, argc, argv);
+  reloc::setup_logging(log_level, "reloc_server");
+  if (opt.scenes_dir.empty() && opt.scene_bundles.empty()) {
+    spdlog::error("give --scenes DIR and/or --scene-bundle FILE");
+    return 2;
+  }
+
+  // Signals are taken synchronously by sigwait on this thread; every thread started later
+  // (workers, DDS, torch) inherits the block.
+  sigset_t sigs;
+  sigemptyset(&sigs);
+  sigaddset(&sigs, SIGINT);
+  sigaddset(&sigs, SIGTERM);
+  sigaddset(&sigs, SIGHUP);
+  pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
+
+  try {
+    const int cores = std::max(1u, std::thread::hardware_concurrency());
+    const int workers = opt.workers > 0 ? opt.workers : cores;
+    reloc::LocalizerOptions lo;
+    lo.device = device;
+    lo.threads = torch_threads > 0 ? torch_threads : std::max(1, cores / workers);
+    std::shared_ptr<reloc::Localizer> localizer = reloc::Localizer::open(opt.backbone_path, lo);
+    spdlog::info("backbone {} loaded ({} bytes)", opt.backbone_path, localizer->backbone_bytes());
+    reloc::server::Server server(opt, localizer);
+    server.start();
+    for (;;) {
+      int sig = 0;
+      if (sigwait(&sigs, &sig) != 0) continue;
+      if (sig == SIGHUP) {
+        spdlog::info("SIGHUP: rescanning scenes");
+        server.request_rescan();
+        continue;
+      }
+      spdlog::info("signal {}: shutting down", sig);
+      break;
+    }
+    server.stop();
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}

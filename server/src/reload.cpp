@@ -1,0 +1,162 @@
+// Scene bundles: initial load, SIGHUP rescans and ModelReady events, all loaded on one background
+// thread; Localizer::load_scene swaps atomically and keeps the old model when a load throws.
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <filesystem>
+
+#include "reloc/models/bundle.hpp"
+#include "server_impl.hpp"
+
+namespace reloc::server {
+
+namespace fs = std::filesystem;
+
+namespace {
+std::pair<long long, uintmax_t> file_stamp(const std::string& path) {
+  std::error_code ec;
+  auto t = fs::last_write_time(path, ec);
+  auto size = fs::file_size(path, ec);
+  return {ec ? 0 : static_cast<long long>(t.time_since_epoch().count()), ec ? 0 : size};
+}
+}  // namespace
+
+std::vector<std::string> find_scene_bundles(const std::string& dir) {
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (!e.is_regular_file() || e.path().extension() != ".safetensors") continue;
+    try {
+      if (models::read_manifest(e.path().string()).kind == "scene") out.push_back(e.path().string());
+    } catch (const std::exception& ex) {
+      spdlog::warn("skipping {}: {}", e.path().string(), ex.what());
+    }
+  }
+  if (ec) spdlog::error("cannot list scenes directory {}: {}", dir, ec.message());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+void Server::Impl::note_failure(const std::string& what) {
+  ++reload_failures;
+  spdlog::error("{}", what);
+  std::lock_guard<std::mutex> lock(error_mutex);
+  last_reload_error = what;
+}
+
+bool Server::Impl::try_load(const std::string& path, const std::string& reason) {
+  attempted[path] = file_stamp(path);
+  try {
+    SceneInfo info = localizer->load_scene(path);
+    ++reloads_total;
+    spdlog::info("scene '{}' version {} loaded from {} ({}, {} bytes, voxel {} m)", info.scene,
+                 info.version, path, reason, info.bytes, info.voxel_size);
+    return true;
+  } catch (const std::exception& e) {
+    note_failure("bundle " + path + " rejected (" + reason + "): " + e.what() +
+                 "; the previous model keeps serving");
+    return false;
+  }
+}
+
+int Server::Impl::load_initial() {
+  std::vector<std::string> paths = opt.scene_bundles;
+  if (!opt.scenes_dir.empty()) {
+    auto found = find_scene_bundles(opt.scenes_dir);
+    paths.insert(paths.end(), found.begin(), found.end());
+  }
+  int ok = 0;
+  for (const auto& p : paths) ok += try_load(p, "start-up") ? 1 : 0;
+  // try_load counted these as swaps; start-up loads are not reloads.
+  reloads_total = 0;
+  return ok;
+}
+
+void Server::Impl::enqueue_reload(ReloadJob job) {
+  {
+    std::lock_guard<std::mutex> lock(reload_mutex);
+    reload_jobs.push_back(std::move(job));
+  }
+  reload_cv.notify_all();
+}
+
+void Server::Impl::reloader_loop() {
+  std::unique_lock<std::mutex> lock(reload_mutex);
+  while (running) {
+    reload_cv.wait_for(lock, std::chrono::milliseconds(200),
+                       [&] { return !running || !reload_jobs.empty(); });
+    while (running && !reload_jobs.empty()) {
+      ReloadJob job = std::move(reload_jobs.front());
+      reload_jobs.pop_front();
+      lock.unlock();
+      run_reload(job);
+      lock.lock();
+    }
+  }
+}
+
+void Server::Impl::run_reload(const ReloadJob& job) {
+  if (job.rescan) {
+    rescan();
+    return;
+  }
+  std::error_code ec;
+  if (!job.backbone_path.empty() && !opt.backbone_path.empty() &&
+      !fs::equivalent(job.backbone_path, opt.backbone_path, ec)) {
+    note_failure("model-ready for scene '" + job.expect_scene + "' needs backbone " +
+                 job.backbone_path + " but this server runs " + opt.backbone_path +
+                 " (restart the server with it); ignored");
+    return;
+  }
+  // Check the manifest before swapping: a bundle of another scene must not replace anything.
+  try {
+    models::BundleManifest m = models::read_manifest(job.path);
+    if (m.kind != "scene") throw std::runtime_error("kind '" + m.kind + "', expected 'scene'");
+    if (!job.expect_scene.empty() && m.scene != job.expect_scene)
+      throw std::runtime_error("bundle is scene '" + m.scene + "', event named '" +
+                               job.expect_scene + "'");
+  } catch (const std::exception& e) {
+    note_failure("bundle " + job.path + " rejected (" + job.reason + "): " + e.what() +
+                 "; the previous model keeps serving");
+    return;
+  }
+  try_load(job.path, job.reason);
+}
+
+void Server::Impl::rescan() {
+  std::vector<std::string> paths = opt.scene_bundles;
+  if (!opt.scenes_dir.empty()) {
+    auto found = find_scene_bundles(opt.scenes_dir);
+    paths.insert(paths.end(), found.begin(), found.end());
+  }
+  int changed = 0;
+  for (const auto& p : paths) {
+    auto it = attempted.find(p);
+    if (it != attempted.end() && it->second == file_stamp(p)) continue;  // unchanged since tried
+    ++changed;
+    try_load(p, "rescan");
+  }
+  spdlog::info("rescan: {} bundle(s), {} new or changed", paths.size(), changed);
+}
+
+void Server::Impl::on_model_ready(const msg::ModelReady& ev) {
+  if (localizer->has_scene(ev.scene())) {
+    try {
+      if (localizer->scene_info(ev.scene()).version == ev.version()) {
+        spdlog::info("model-ready {} {}: already serving it", ev.scene(), ev.version());
+        return;
+      }
+    } catch (const std::out_of_range&) {
+    }
+  }
+  spdlog::info("model-ready: scene '{}' version {} at {}", ev.scene(), ev.version(), ev.path());
+  ReloadJob job;
+  job.path = ev.path();
+  job.expect_scene = ev.scene();
+  job.expect_version = ev.version();
+  job.backbone_path = ev.backbone_path();
+  job.reason = "model-ready " + ev.version();
+  enqueue_reload(std::move(job));
+}
+
+}  // namespace reloc::server

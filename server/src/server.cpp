@@ -1,0 +1,291 @@
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <stdexcept>
+
+#include "server_impl.hpp"
+
+namespace reloc::server {
+
+using eprosima::fastrtps::types::ReturnCode_t;
+
+namespace {
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+void set_stamp(msg::Time& t) {
+  const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                      std::chrono::system_clock::now().time_since_epoch()).count();
+  t.sec(static_cast<int32_t>(ns / 1000000000));
+  t.nanosec(static_cast<uint32_t>(ns % 1000000000));
+}
+}  // namespace
+
+bool DuplicateFilter::seen(const std::string& robot, uint64_t id) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  // A fleet far beyond this is a bug or an attack; forgetting is safer than growing forever.
+  if (robots_.size() > 4096 && !robots_.count(robot)) robots_.clear();
+  Ids& ids = robots_[robot];
+  if (!ids.set.insert(id).second) return true;
+  ids.order.push_back(id);
+  if (ids.order.size() > per_robot_) {
+    ids.set.erase(ids.order.front());
+    ids.order.pop_front();
+  }
+  return false;
+}
+
+Server::Impl::Impl(ServerOptions o, std::shared_ptr<Localizer> l)
+    : opt(std::move(o)), localizer(std::move(l)), queue(opt.queue_capacity),
+      duplicates(opt.duplicate_window) {}
+
+Server::Server(ServerOptions options, std::shared_ptr<Localizer> localizer) {
+  if (!localizer) throw std::invalid_argument("server needs a localizer");
+  if (options.server_id.empty()) {
+    char host[256] = {0};
+    gethostname(host, sizeof(host) - 1);
+    options.server_id = std::string(host) + "-" + std::to_string(::getpid());
+  }
+  if (options.workers <= 0)
+    options.workers = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  if (options.queue_capacity == 0) throw std::invalid_argument("queue capacity must be > 0");
+  if (options.max_batch == 0) throw std::invalid_argument("max batch must be > 0");
+  if (!(options.heartbeat_s > 0)) throw std::invalid_argument("heartbeat period must be > 0");
+  impl_ = std::make_unique<Impl>(std::move(options), std::move(localizer));
+}
+
+Server::~Server() { stop(); }
+const std::string& Server::server_id() const { return impl_->opt.server_id; }
+
+void Server::start() {
+  Impl& s = *impl_;
+  const int loaded = s.load_initial();
+  if (loaded == 0) throw std::runtime_error("no scene bundle could be loaded");
+  s.participant = std::make_unique<dds::Participant>(s.opt.dds, "reloc_server/" + s.opt.server_id);
+  auto* req_t = s.participant->topic<msg::ScanRequestPubSubType>(dds::kScanRequestTopic);
+  auto* rep_t = s.participant->topic<msg::PoseReplyPubSubType>(dds::kPoseReplyTopic);
+  auto* st_t = s.participant->topic<msg::ServerStatusPubSubType>(dds::kServerStatusTopic);
+  auto* mr_t = s.participant->topic<msg::ModelReadyPubSubType>(dds::kModelReadyTopic);
+  s.reply_writer = s.participant->writer(rep_t, dds::kReplyWriterQos);
+  s.status_writer = s.participant->writer(st_t, dds::kStatusWriterQos);
+  s.running = true;
+  s.accepting = true;
+  for (int i = 0; i < s.opt.workers; ++i) s.workers.emplace_back([&s] { s.worker_loop(); });
+  s.reloader = std::thread([&s] { s.reloader_loop(); });
+  s.publish_status();
+  s.heartbeat = std::thread([&s] { s.heartbeat_loop(); });
+  // Readers last: a request can only arrive once everything that answers it runs.
+  fdds::StatusMask data = fdds::StatusMask::data_available();
+  s.request_reader = s.participant->reader(req_t, dds::kRequestReaderQos, &s, data);
+  s.model_ready_reader = s.participant->reader(mr_t, dds::kEventReaderQos, &s, data);
+  spdlog::info("server {} ready: domain {}, profile {}, {} scene(s), {} worker(s), queue {}, batch {}",
+               s.opt.server_id, s.participant->config().domain, s.participant->config().profile,
+               loaded, s.opt.workers, s.opt.queue_capacity, s.opt.max_batch);
+}
+
+void Server::stop() {
+  if (!impl_) return;
+  Impl& s = *impl_;
+  if (!s.running.exchange(false)) return;
+  s.accepting = false;
+  // Listeners off first so no request slips in, then drain: queued requests still get replies.
+  if (s.request_reader) s.request_reader->set_listener(nullptr);
+  if (s.model_ready_reader) s.model_ready_reader->set_listener(nullptr);
+  s.queue.close();
+  for (auto& w : s.workers) w.join();
+  s.workers.clear();
+  s.reload_cv.notify_all();
+  if (s.reloader.joinable()) s.reloader.join();
+  if (s.heartbeat.joinable()) s.heartbeat.join();
+  s.participant->shutdown();
+  spdlog::info("server {} stopped after {} request(s)", s.opt.server_id,
+               s.stats.snapshot().requests_total);
+}
+
+void Server::request_rescan() {
+  ReloadJob job;
+  job.rescan = true;
+  job.reason = "rescan";
+  impl_->enqueue_reload(std::move(job));
+}
+
+std::optional<float> Server::Impl::scene_voxel(const std::string& scene) const {
+  if (!localizer->has_scene(scene)) return std::nullopt;
+  try {
+    return localizer->scene_info(scene).voxel_size;
+  } catch (const std::out_of_range&) {
+    return std::nullopt;
+  }
+}
+
+void Server::Impl::on_data_available(fdds::DataReader* reader) {
+  fdds::SampleInfo info;
+  if (reader == model_ready_reader) {
+    msg::ModelReady ev;
+    while (reader->take_next_sample(&ev, &info) == ReturnCode_t::RETCODE_OK)
+      if (info.valid_data) on_model_ready(ev);
+    return;
+  }
+  msg::ScanRequest req;
+  while (reader->take_next_sample(&req, &info) == ReturnCode_t::RETCODE_OK)
+    if (info.valid_data) intake(req);
+}
+
+// Runs on the DDS receive thread: only cheap checks here; compute happens in the workers.
+void Server::Impl::intake(msg::ScanRequest& req) {
+  const auto received = Clock::now();
+  if (!accepting) {
+    reply_now(req, msg::STATUS_OVERLOADED, "server shutting down", received);
+    return;
+  }
+  if (duplicates.seen(req.robot_id(), req.request_id())) {
+    reply_now(req, msg::STATUS_DUPLICATE,
+              "request id " + std::to_string(req.request_id()) + " already received", received);
+    return;
+  }
+  if (auto err = dds::validate_scan_request(req, opt.limits,
+                                            [this](const std::string& s) { return scene_voxel(s); })) {
+    spdlog::debug("request {}/{} rejected: {}", req.robot_id(), req.request_id(), err->message);
+    reply_now(req, err->status, err->message, received);
+    return;
+  }
+  Job job{std::move(req), received};
+  if (!queue.try_push(job)) {
+    reply_now(job.request, msg::STATUS_OVERLOADED,
+              "queue full (" + std::to_string(queue.capacity()) + " requests)", received);
+  }
+  req = msg::ScanRequest();  // moved-from: reset for the next take
+}
+
+void Server::Impl::reply_now(const msg::ScanRequest& req, msg::ReplyStatus status,
+                             const std::string& message, Clock::time_point received) {
+  msg::PoseReply rep;
+  rep.robot_id(req.robot_id());
+  rep.request_id(req.request_id());
+  rep.scene(req.scene().substr(0, opt.limits.max_scene_name));
+  rep.stamp(req.stamp());
+  rep.status(status);
+  rep.message(message);
+  rep.orientation({0, 0, 0, 1});
+  send_reply(rep, received);
+}
+
+void Server::Impl::send_reply(msg::PoseReply& rep, Clock::time_point received) {
+  rep.server_id(opt.server_id);
+  rep.timings().total_ms(static_cast<float>(ms_since(received)));
+  if (!reply_writer->write(&rep))
+    spdlog::warn("reply {}/{} could not be written", rep.robot_id(), rep.request_id());
+  stats.record(rep.status(), ms_since(received));
+}
+
+void Server::Impl::worker_loop() {
+  for (;;) {
+    std::vector<Job> batch = queue.pop_batch(opt.max_batch, std::chrono::milliseconds(200));
+    if (batch.empty()) {
+      if (queue.closed()) return;
+      continue;
+    }
+    process(batch);
+  }
+}
+
+void Server::Impl::process(std::vector<Job>& batch) {
+  const auto start = Clock::now();
+  std::vector<PointCloud> clouds(batch.size());
+  std::vector<LocalizeQuery> queries(batch.size());
+  for (std::size_t i = 0; i < batch.size(); ++i) {
+    clouds[i] = dds::scan_request_to_cloud(batch[i].request);
+    queries[i].scene = batch[i].request.scene();
+    queries[i].cloud = &clouds[i];
+  }
+  std::vector<LocalizeResult> results;
+  std::string failure;
+  try {
+    results = localizer->localize(queries);
+    if (results.size() != batch.size()) failure = "localizer returned a wrong result count";
+  } catch (const std::exception& e) {
+    failure = e.what();
+  }
+  for (std::size_t i = 0; i < batch.size(); ++i) {
+    const msg::ScanRequest& req = batch[i].request;
+    if (!failure.empty()) {
+      spdlog::error("batch of {} failed: {}", batch.size(), failure);
+      reply_now(req, msg::STATUS_INTERNAL, "localization failed: " + failure, batch[i].received);
+      continue;
+    }
+    const LocalizeResult& r = results[i];
+    msg::PoseReply rep;
+    rep.robot_id(req.robot_id());
+    rep.request_id(req.request_id());
+    rep.stamp(req.stamp());
+    dds::result_to_reply(r, rep);
+    if (rep.scene().empty()) rep.scene(req.scene());
+    rep.timings().queue_ms(
+        static_cast<float>(std::chrono::duration<double, std::milli>(start - batch[i].received).count()));
+    if (!r.ok) {
+      rep.status(msg::STATUS_BAD_INPUT);  // the localizer's own input checks (e.g. too few voxels)
+      rep.message(r.error);
+    } else if (!r.solve.valid) {
+      rep.status(msg::STATUS_LOW_CONFIDENCE);
+      rep.message("no pose: " + r.solve.reason);
+    } else if (r.solve.num_inliers < opt.min_inliers || r.solve.inlier_ratio < opt.min_inlier_ratio) {
+      rep.status(msg::STATUS_LOW_CONFIDENCE);
+      rep.message(std::to_string(r.solve.num_inliers) + " inliers, ratio " +
+                  std::to_string(r.solve.inlier_ratio) + " (thresholds " +
+                  std::to_string(opt.min_inliers) + ", " + std::to_string(opt.min_inlier_ratio) + ")");
+    } else {
+      rep.status(msg::STATUS_OK);
+    }
+    send_reply(rep, batch[i].received);
+  }
+}
+
+void Server::Impl::heartbeat_loop() {
+  const auto period = std::chrono::duration<double>(opt.heartbeat_s);
+  auto next = Clock::now();
+  while (running) {
+    next += std::chrono::duration_cast<Clock::duration>(period);
+    // Short sleeps so stop() is never held up by a long period.
+    while (running && Clock::now() < next) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (!running) break;
+    publish_status();
+  }
+}
+
+void Server::Impl::publish_status() {
+  msg::ServerStatus st;
+  st.server_id(opt.server_id);
+  st.seq(heartbeat_seq++);
+  set_stamp(st.stamp());
+  for (const SceneInfo& info : localizer->scenes()) {
+    msg::SceneEntry e;
+    e.scene(info.scene);
+    e.version(info.version);
+    e.profile(info.profile);
+    e.voxel_size(info.voxel_size);
+    st.scenes().push_back(e);
+  }
+  st.queue_depth(static_cast<uint32_t>(queue.size()));
+  st.queue_capacity(static_cast<uint32_t>(queue.capacity()));
+  st.workers(static_cast<uint32_t>(opt.workers));
+  st.max_points(opt.limits.max_points);
+  st.max_batch(static_cast<uint32_t>(opt.max_batch));
+  StatsSnapshot snap = stats.snapshot();
+  st.requests_per_s(snap.requests_per_s);
+  st.requests_total(snap.requests_total);
+  st.errors_total(snap.errors_total);
+  st.overloaded_total(snap.overloaded_total);
+  st.latency_p50_ms(snap.latency_p50_ms);
+  st.latency_p99_ms(snap.latency_p99_ms);
+  st.reloads_total(reloads_total.load());
+  st.reload_failures(reload_failures.load());
+  {
+    std::lock_guard<std::mutex> lock(error_mutex);
+    st.last_reload_error(last_reload_error);
+  }
+  status_writer->write(&st);
+}
+
+}  // namespace reloc::server

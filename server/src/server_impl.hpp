@@ -1,0 +1,107 @@
+#pragma once
+// Server internals shared by server.cpp (requests, workers, heartbeat) and reload.cpp (scenes).
+#include <LocalizationPubSubTypes.h>
+#include <TrainingPubSubTypes.h>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <thread>
+#include <unordered_set>
+
+#include "reloc/server/server.hpp"
+#include "reloc/server/stats.hpp"
+#include "reloc/server/work_queue.hpp"
+
+namespace reloc::server {
+
+namespace fdds = eprosima::fastdds::dds;
+using Clock = std::chrono::steady_clock;
+
+struct Job {
+  msg::ScanRequest request;
+  Clock::time_point received;
+};
+
+// Request ids seen per robot (bounded), for STATUS_DUPLICATE.
+class DuplicateFilter {
+ public:
+  explicit DuplicateFilter(std::size_t per_robot) : per_robot_(per_robot) {}
+  // true if (robot, id) was seen before; records it otherwise.
+  bool seen(const std::string& robot, uint64_t id);
+
+ private:
+  struct Ids {
+    std::unordered_set<uint64_t> set;
+    std::deque<uint64_t> order;
+  };
+  std::mutex mutex_;
+  std::size_t per_robot_;
+  std::map<std::string, Ids> robots_;
+};
+
+struct ReloadJob {
+  std::string path;
+  std::string expect_scene;    // non-empty for ModelReady: the bundle must be this scene
+  std::string expect_version;  // non-empty for ModelReady
+  std::string backbone_path;
+  std::string reason;
+  bool rescan = false;         // rescan the directory and the listed bundles instead
+};
+
+struct Server::Impl : fdds::DataReaderListener {
+  ServerOptions opt;
+  std::shared_ptr<Localizer> localizer;
+  std::unique_ptr<dds::Participant> participant;
+  fdds::DataWriter* reply_writer = nullptr;
+  fdds::DataWriter* status_writer = nullptr;
+  fdds::DataReader* request_reader = nullptr;
+  fdds::DataReader* model_ready_reader = nullptr;
+
+  BoundedQueue<Job> queue;
+  DuplicateFilter duplicates;
+  ServerStats stats;
+  std::vector<std::thread> workers;
+  std::thread heartbeat, reloader;
+  std::atomic<bool> running{false};
+  std::atomic<bool> accepting{false};
+  uint64_t heartbeat_seq = 0;
+
+  // Reload state.
+  std::mutex reload_mutex;
+  std::condition_variable reload_cv;
+  std::deque<ReloadJob> reload_jobs;
+  std::map<std::string, std::pair<long long, uintmax_t>> attempted;  // path -> (mtime, size)
+  std::atomic<uint64_t> reloads_total{0}, reload_failures{0};
+  std::mutex error_mutex;
+  std::string last_reload_error;
+
+  Impl(ServerOptions o, std::shared_ptr<Localizer> l);
+
+  // server.cpp
+  void on_data_available(fdds::DataReader* reader) override;
+  void intake(msg::ScanRequest& req);
+  void reply_now(const msg::ScanRequest& req, msg::ReplyStatus status, const std::string& message,
+                 Clock::time_point received);
+  void send_reply(msg::PoseReply& reply, Clock::time_point received);
+  void worker_loop();
+  void process(std::vector<Job>& batch);
+  void heartbeat_loop();
+  void publish_status();
+  std::optional<float> scene_voxel(const std::string& scene) const;
+
+  // reload.cpp
+  int load_initial();
+  void reloader_loop();
+  void enqueue_reload(ReloadJob job);
+  void run_reload(const ReloadJob& job);
+  void rescan();
+  bool try_load(const std::string& path, const std::string& reason);
+  void on_model_ready(const msg::ModelReady& ev);
+  void note_failure(const std::string& what);
+};
+
+}  // namespace reloc::server

@@ -1,0 +1,374 @@
+// Multi-process tests of reloc_server + reloc_client on private DDS domains, with a tiny random
+// bundle (reloc_model init) and a tiny simulated sequence (reloc_sim generate).
+#include <LocalizationPubSubTypes.h>
+#include <TrainingPubSubTypes.h>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <limits>
+#include <map>
+#include <set>
+
+#include "dds_test_util.hpp"
+#include "reloc/client/client.hpp"
+#include "reloc/common/dataset.hpp"
+#include "reloc/common/results_csv.hpp"
+#include "reloc/dds/convert.hpp"
+
+namespace fs = std::filesystem;
+namespace rdds = reloc::dds;
+using reloc::test::Process;
+using namespace std::chrono_literals;
+
+namespace {
+
+std::string bin(const std::string& rel) {
+  return (fs::path(reloc::test::env_or("RELOC_BUILD_DIR", ".")) / rel).string();
+}
+
+int run(const std::vector<std::string>& args, const fs::path& log, double timeout_s = 120) {
+  Process p(args, log.string());
+  int rc = p.wait(timeout_s);
+  if (rc != 0) ADD_FAILURE() << args[0] << " failed (" << rc << "):\n" << p.log();
+  return rc;
+}
+
+// Shared fixtures: built once per test binary run.
+struct World {
+  fs::path dir, backbone, scene, scene_v2, data;
+  std::string sequence;
+  std::size_t scans = 0;
+};
+
+const World& world() {
+  static World w = [] {
+    World w;
+    w.dir = reloc::test::make_temp_dir("dds_server");
+    run({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", (w.dir / "models").string(),
+         "--scene", "town", "--seed", "1"}, w.dir / "init1.log");
+    run({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", (w.dir / "models_v2").string(),
+         "--scene", "town", "--seed", "2"}, w.dir / "init2.log");
+    w.backbone = w.dir / "models" / "backbone.safetensors";
+    w.scene = w.dir / "models" / "town.safetensors";
+    w.scene_v2 = w.dir / "models_v2" / "town.safetensors";
+    w.data = w.dir / "data";
+    run({bin("tools/sim/reloc_sim"), "generate", "--preset", "tiny", "--out", w.data.string(), "--train", "0",
+         "--test", "1", "--scans", "12"}, w.dir / "sim.log", 300);
+    reloc::Dataset ds = reloc::load_dataset(w.data.string());
+    w.sequence = ds.sequences.at(0).name;
+    w.scans = ds.sequences.at(0).size();
+    return w;
+  }();
+  return w;
+}
+
+std::unique_ptr<Process> start_server(int domain, const fs::path& log, std::vector<std::string> extra) {
+  const World& w = world();
+  std::vector<std::string> args = {bin("server/reloc_server"), "--backbone", w.backbone.string(),
+                                   "--domain", std::to_string(domain), "--server-id", "test_server",
+                                   "--heartbeat", "0.2", "--log-level", "info"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  auto p = std::make_unique<Process>(args, log.string());
+  EXPECT_TRUE(p->wait_for_log("ready", 60)) << p->log();
+  return p;
+}
+
+reloc::client::ClientOptions client_options(int domain, const std::string& robot) {
+  reloc::client::ClientOptions o;
+  o.dds.domain = domain;
+  o.robot_id = robot;
+  o.timeout_s = 60;
+  o.retry_interval_s = 0;
+  return o;
+}
+
+nlohmann::json summary_of(const std::string& log) {
+  const auto at = log.rfind("summary: ");
+  if (at == std::string::npos) return {};
+  return nlohmann::json::parse(log.substr(at + 9, log.find('\n', at) - at - 9));
+}
+
+reloc::msg::ScanRequest request_from(const reloc::PointCloud& c, const std::string& scene, float voxel) {
+  reloc::msg::ScanRequest r;
+  r.scene(scene);
+  rdds::fill_scan_points(c, voxel, false, r);
+  return r;
+}
+
+}  // namespace
+
+TEST(ServerProcess, TwoRobotsReplayExactlyOnceAndBadInputs) {
+  const World& w = world();
+  ASSERT_GT(w.scans, 0u);
+  const int domain = reloc::test::test_domain();
+  const fs::path dir = reloc::test::make_temp_dir("two_robots");
+  // Batch 1: the in-process comparison below localizes one scan at a time too.
+  auto server = start_server(domain, dir / "server.log",
+                             {"--scene-bundle", w.scene.string(), "--max-batch", "1",
+                              "--max-points", "300000", "--workers", "2"});
+  std::vector<std::unique_ptr<Process>> robots;
+  for (std::string r : {"robot_a", "robot_b"})
+    robots.push_back(std::make_unique<Process>(
+        std::vector<std::string>{bin("client/reloc_client"), "replay", w.data.string(), "--scene", "town",
+                                 "--sequence", w.sequence, "--rate", "0", "--robot-id", r, "--domain",
+                                 std::to_string(domain), "--out", (dir / (r + ".csv")).string(),
+                                 "--no-progress"},
+        (dir / (r + ".log")).string()));
+
+  // Meanwhile: every bad request of the list gets its status, and the server keeps serving.
+  reloc::client::Client bad(client_options(domain, "robot_bad"));
+  ASSERT_TRUE(bad.wait_for_scene("town", 30));
+  reloc::PointCloud scan = reloc::load_dataset(w.data.string()).sequences[0].scan(0);
+  using reloc::msg::ReplyStatus;
+  std::vector<std::pair<std::string, std::pair<reloc::msg::ScanRequest, ReplyStatus>>> cases;
+  auto good = request_from(scan, "town", 0.25f);
+  auto add = [&](const std::string& name, reloc::msg::ScanRequest r, ReplyStatus s) {
+    cases.push_back({name, {std::move(r), s}});
+  };
+  { auto r = good; r.scene("atlantis"); add("unknown scene", r, reloc::msg::STATUS_UNKNOWN_SCENE); }
+  { auto r = good; r.points().clear(); r.num_points(0); add("empty", r, reloc::msg::STATUS_BAD_INPUT); }
+  { auto r = good; r.points().resize(30); r.num_points(10); add("too few", r, reloc::msg::STATUS_BAD_INPUT); }
+  { auto r = good; r.num_points(10'000'000); add("too many", r, reloc::msg::STATUS_BAD_INPUT); }
+  { auto r = good; r.points()[4] = std::numeric_limits<float>::quiet_NaN(); add("nan", r, reloc::msg::STATUS_BAD_INPUT); }
+  { auto r = good; r.points()[5] = std::numeric_limits<float>::infinity(); add("inf", r, reloc::msg::STATUS_BAD_INPUT); }
+  { auto r = good; r.points()[6] = 5e4f; add("absurd", r, reloc::msg::STATUS_BAD_INPUT); }
+  { auto r = good; r.layout(static_cast<reloc::msg::PointLayout>(7)); add("layout", r, reloc::msg::STATUS_BAD_INPUT); }
+  { auto r = good; r.points().pop_back(); add("length", r, reloc::msg::STATUS_BAD_INPUT); }
+  { auto r = good; r.voxel_size(0.5f); add("voxel size", r, reloc::msg::STATUS_BAD_INPUT); }
+  { auto r = good; r.scene(""); add("empty scene", r, reloc::msg::STATUS_BAD_INPUT); }
+  { auto r = good; r.scene(std::string(1000, 's')); add("long scene", r, reloc::msg::STATUS_BAD_INPUT); }
+  for (auto& [name, c] : cases) {
+    auto res = bad.send(c.first).get();
+    ASSERT_TRUE(res.replied) << name;
+    EXPECT_EQ(res.code, c.second) << name << ": " << res.status << " " << res.message;
+    EXPECT_FALSE(res.message.empty()) << name;
+  }
+  auto ok = bad.send(good).get();
+  ASSERT_TRUE(ok.replied);
+  EXPECT_TRUE(ok.code == reloc::msg::STATUS_OK || ok.code == reloc::msg::STATUS_LOW_CONFIDENCE) << ok.message;
+  EXPECT_EQ(ok.result.model_version, "random-seed-1");
+  EXPECT_EQ(ok.server_id, "test_server");
+
+  // Duplicate request id: a raw writer sends the same id twice.
+  {
+    rdds::DdsConfig c;
+    c.domain = domain;
+    rdds::Participant raw(c, "dup_sender");
+    auto* w_t = raw.topic<reloc::msg::ScanRequestPubSubType>(rdds::kScanRequestTopic);
+    auto* r_t = raw.topic<reloc::msg::PoseReplyPubSubType>(rdds::kPoseReplyTopic);
+    auto* writer = raw.writer(w_t, rdds::kRequestWriterQos);
+    auto* reader = raw.reader(raw.filtered_topic(r_t, "dup", "robot_id = %0", {"'robot_dup'"}),
+                              rdds::kReplyReaderQos);
+    auto dup = good;
+    dup.robot_id("robot_dup");
+    dup.request_id(77);
+    const auto t0 = std::chrono::steady_clock::now();
+    eprosima::fastdds::dds::PublicationMatchedStatus pm;
+    eprosima::fastdds::dds::SubscriptionMatchedStatus sm;
+    while (std::chrono::steady_clock::now() - t0 < 10s) {
+      writer->get_publication_matched_status(pm);
+      reader->get_subscription_matched_status(sm);
+      if (pm.current_count > 0 && sm.current_count > 0) break;
+      std::this_thread::sleep_for(20ms);
+    }
+    std::this_thread::sleep_for(300ms);
+    writer->write(&dup);
+    writer->write(&dup);
+    std::vector<ReplyStatus> got;
+    while (got.size() < 2 && std::chrono::steady_clock::now() - t0 < 30s) {
+      reloc::msg::PoseReply rep;
+      eprosima::fastdds::dds::SampleInfo info;
+      if (reader->take_next_sample(&rep, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK &&
+          info.valid_data) {
+        EXPECT_EQ(rep.request_id(), 77u);
+        got.push_back(rep.status());
+      } else {
+        std::this_thread::sleep_for(20ms);
+      }
+    }
+    ASSERT_EQ(got.size(), 2u);
+    EXPECT_EQ(std::count(got.begin(), got.end(), reloc::msg::STATUS_DUPLICATE), 1);
+  }
+
+  // Both replays: every scan answered exactly once, each robot saw only its own replies.
+  for (std::size_t i = 0; i < robots.size(); ++i) {
+    ASSERT_EQ(robots[i]->wait(180), 0) << robots[i]->log();
+    nlohmann::json s = summary_of(robots[i]->log());
+    ASSERT_FALSE(s.is_null()) << robots[i]->log();
+    EXPECT_EQ(s["requests"].get<std::size_t>(), w.scans);
+    EXPECT_EQ(s["foreign_replies"].get<int>(), 0);
+    EXPECT_EQ(s["unmatched_replies"].get<int>(), 0);
+    EXPECT_FALSE(s["statuses"].contains("timeout")) << s.dump();
+  }
+  auto rows_a = reloc::read_results_csv((dir / "robot_a.csv").string());
+  auto rows_b = reloc::read_results_csv((dir / "robot_b.csv").string());
+  ASSERT_EQ(rows_a.size(), w.scans);
+  ASSERT_EQ(rows_b.size(), w.scans);
+
+  // The server's poses are what the Localizer gives in-process on the same (voxelized) input.
+  auto loc = reloc::Localizer::open(w.backbone.string());
+  loc->load_scene(w.scene.string());
+  const auto& seq = reloc::load_dataset(w.data.string()).sequences[0];
+  int compared = 0;
+  for (std::size_t i = 0; i < w.scans; ++i) {
+    EXPECT_EQ(rows_a[i].index, static_cast<int>(i));
+    auto req = request_from(seq.scan(i), "town", 0.25f);
+    reloc::PointCloud sent = rdds::scan_request_to_cloud(req);
+    auto res = loc->localize({reloc::LocalizeQuery{"town", &sent}}).at(0);
+    for (const auto* rows : {&rows_a, &rows_b}) {
+      const auto& row = (*rows)[i];
+      ASSERT_EQ(row.has_pose(), res.ok && res.solve.valid) << row.status << " " << res.error;
+      if (!row.has_pose()) continue;
+      EXPECT_LT((row.t - res.solve.pose.translation()).norm(), 1e-3) << "scan " << i;
+      EXPECT_EQ(row.inliers, res.solve.num_inliers) << "scan " << i;
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 0);
+  auto st = bad.latest_status();
+  ASSERT_TRUE(st.has_value());
+  EXPECT_EQ(st->scenes().size(), 1u);
+  EXPECT_GE(st->errors_total(), cases.size() + 1);
+  server->signal(SIGTERM);
+  EXPECT_EQ(server->wait(30), 0) << server->log();
+}
+
+TEST(ServerProcess, OverloadGetsImmediateRepliesNeverSilence) {
+  const World& w = world();
+  const int domain = reloc::test::test_domain();
+  const fs::path dir = reloc::test::make_temp_dir("overload");
+  auto server = start_server(domain, dir / "server.log",
+                             {"--scene-bundle", w.scene.string(), "--queue", "1", "--workers", "1",
+                              "--max-batch", "1"});
+  reloc::client::Client c(client_options(domain, "robot_o"));
+  ASSERT_TRUE(c.wait_for_scene("town", 30));
+  auto req = request_from(reloc::load_dataset(w.data.string()).sequences[0].scan(0), "town", 0.25f);
+  std::vector<std::future<reloc::client::ClientResult>> futs;
+  for (int i = 0; i < 12; ++i) futs.push_back(c.send(req));
+  std::map<std::string, int> counts;
+  for (auto& f : futs) {
+    auto r = f.get();
+    ASSERT_TRUE(r.replied) << r.status;
+    ++counts[r.status];
+  }
+  EXPECT_GT(counts["overloaded"], 0);
+  EXPECT_GT(counts["ok"] + counts["low_confidence"], 0);
+  EXPECT_EQ(counts["overloaded"] + counts["ok"] + counts["low_confidence"], 12);
+}
+
+namespace {
+void publish_model_ready(int domain, const std::string& scene, const std::string& version,
+                         const std::string& path, const std::string& backbone) {
+  rdds::DdsConfig c;
+  c.domain = domain;
+  rdds::Participant p(c, "test_trainer");
+  auto* t = p.topic<reloc::msg::ModelReadyPubSubType>(rdds::kModelReadyTopic);
+  auto* w = p.writer(t, rdds::kEventWriterQos);
+  eprosima::fastdds::dds::PublicationMatchedStatus st;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (w->get_publication_matched_status(st) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK &&
+         st.current_count == 0 && std::chrono::steady_clock::now() - t0 < 10s)
+    std::this_thread::sleep_for(20ms);
+  reloc::msg::ModelReady ev;
+  ev.scene(scene);
+  ev.version(version);
+  ev.path(path);
+  ev.backbone_path(backbone);
+  w->write(&ev);
+  // Reliable delivery needs the writer alive until acknowledged.
+  w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
+}
+
+std::string scene_version(reloc::client::Client& c) {
+  auto st = c.latest_status();
+  if (!st) return "";
+  for (const auto& e : st->scenes())
+    if (e.scene() == "town") return e.version();
+  return "";
+}
+}  // namespace
+
+TEST(ServerProcess, ModelSwapUnderLoadFailsNoRequest) {
+  const World& w = world();
+  const int domain = reloc::test::test_domain();
+  const fs::path dir = reloc::test::make_temp_dir("swap");
+  auto server = start_server(domain, dir / "server.log",
+                             {"--scenes", w.backbone.parent_path().string(), "--workers", "2"});
+  reloc::client::Client c(client_options(domain, "robot_s"));
+  ASSERT_TRUE(c.wait_for_scene("town", 30));
+  const auto& seq = reloc::load_dataset(w.data.string()).sequences[0];
+  std::atomic<bool> stop{false};
+  std::vector<reloc::client::ClientResult> results;
+  std::thread load([&] {
+    std::size_t i = 0;
+    std::deque<std::future<reloc::client::ClientResult>> flight;
+    while (!stop) {
+      flight.push_back(c.localize(seq.scan(i++ % seq.size()), "town"));
+      if (flight.size() >= 3) {
+        results.push_back(flight.front().get());
+        flight.pop_front();
+      }
+    }
+    for (auto& f : flight) results.push_back(f.get());
+  });
+  std::this_thread::sleep_for(1500ms);
+  publish_model_ready(domain, "town", "random-seed-2", w.scene_v2.string(), w.backbone.string());
+  const auto t0 = std::chrono::steady_clock::now();
+  while (scene_version(c) != "random-seed-2" && std::chrono::steady_clock::now() - t0 < 30s)
+    std::this_thread::sleep_for(50ms);
+  std::this_thread::sleep_for(1500ms);
+  stop = true;
+  load.join();
+  EXPECT_EQ(scene_version(c), "random-seed-2") << server->log();
+  std::set<std::string> versions;
+  for (const auto& r : results) {
+    ASSERT_TRUE(r.replied) << r.status;
+    EXPECT_TRUE(r.code == reloc::msg::STATUS_OK || r.code == reloc::msg::STATUS_LOW_CONFIDENCE)
+        << r.status << ": " << r.message;
+    versions.insert(r.result.model_version);
+  }
+  EXPECT_TRUE(versions.count("random-seed-1")) << results.size() << " results";
+  EXPECT_TRUE(versions.count("random-seed-2")) << results.size() << " results";
+}
+
+TEST(ServerProcess, CorruptBundleKeepsTheOldModelServing) {
+  const World& w = world();
+  const int domain = reloc::test::test_domain();
+  const fs::path dir = reloc::test::make_temp_dir("corrupt");
+  const fs::path scenes = dir / "scenes";
+  fs::create_directories(scenes);
+  fs::copy_file(w.scene, scenes / "town.safetensors");
+  auto server = start_server(domain, dir / "server.log",
+                             {"--scenes", scenes.string(), "--workers", "1"});
+  reloc::client::Client c(client_options(domain, "robot_c"));
+  ASSERT_TRUE(c.wait_for_scene("town", 30));
+  // A copy of the v2 bundle with flipped data bytes: its checksum no longer matches.
+  const fs::path bad = dir / "town_bad.safetensors";
+  fs::copy_file(w.scene_v2, bad);
+  {
+    std::fstream f(bad, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(fs::file_size(bad) - 64));
+    const char junk[16] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16};
+    f.write(junk, sizeof(junk));
+  }
+  publish_model_ready(domain, "town", "random-seed-2", bad.string(), w.backbone.string());
+  const auto t0 = std::chrono::steady_clock::now();
+  auto failures = [&] { auto s = c.latest_status(); return s ? s->reload_failures() : 0ull; };
+  while (failures() == 0 && std::chrono::steady_clock::now() - t0 < 20s) std::this_thread::sleep_for(50ms);
+  ASSERT_EQ(failures(), 1u) << server->log();
+  EXPECT_NE(c.latest_status()->last_reload_error().find("town_bad"), std::string::npos);
+  EXPECT_EQ(scene_version(c), "random-seed-1");
+  // SIGHUP with a truncated bundle in the scenes dir: rejected too, old model still serving.
+  fs::copy_file(w.scene_v2, scenes / "town_v2.safetensors");
+  fs::resize_file(scenes / "town_v2.safetensors", fs::file_size(w.scene_v2) / 2);
+  server->signal(SIGHUP);
+  EXPECT_TRUE(server->wait_for_log("rescan:", 20)) << server->log();
+  auto req = request_from(reloc::load_dataset(w.data.string()).sequences[0].scan(1), "town", 0.25f);
+  auto r = c.send(req).get();
+  ASSERT_TRUE(r.replied);
+  EXPECT_TRUE(r.code == reloc::msg::STATUS_OK || r.code == reloc::msg::STATUS_LOW_CONFIDENCE) << r.message;
+  EXPECT_EQ(r.result.model_version, "random-seed-1");
+  server->signal(SIGTERM);
+  EXPECT_EQ(server->wait(30), 0) << server->log();
+}
