@@ -19,6 +19,9 @@
 // Subsampling when more than max_correspondences finite pairs are given: a seeded uniform random
 // subset (solver_detail::subsample_indices). Inliers, residual and covariance are then evaluated on
 // ALL finite input pairs, with indices into the caller's vectors.
+// Cost: only the upper triangle of the pairwise test is computed (AVX-512 where available), H and
+// T are mirrored by 64x64 bit transposes; OpenMP runs the pairwise rows (8 fixed row blocks) and
+// the seeds; the power iteration is serial. Results do not depend on the thread count.
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
@@ -129,7 +132,7 @@ void build_compatibility(Workspace& ws, double d_thre, double nms_radius, int th
 // Leading eigenvector of the soft compatibility matrix (unit diagonal + symmetric upper CSR)
 // into ws.score. Serial on purpose: ~0.1 ms per step for N = 2000, and two barriers per step cost
 // more than that on a loaded machine.
-__attribute__((noinline)) void seed_confidence(Workspace& ws, int iterations) {
+void seed_confidence(Workspace& ws, int iterations) {
   const int n = ws.fs.n;
   ws.score.assign(n, 1.f);
   for (int it = 0; it < iterations; ++it) {
@@ -201,7 +204,7 @@ struct SeedScratch {
 };
 
 // The hypothesis of one seed; false if its consensus set is too small or degenerate.
-__attribute__((noinline)) bool seed_hypothesis(const Workspace& ws, const CleanSet& set, const std::vector<int>& used, int seed,
+bool seed_hypothesis(const Workspace& ws, const CleanSet& set, const std::vector<int>& used, int seed,
                      const Sc2PcrParams& p, SeedScratch& sc, Eigen::Isometry3d& pose) {
   const FloatSet& fs = ws.fs;
   const int m = solver_detail::seed_sc2(ws.hard, ws.tight, seed, sc.cand.data());
