@@ -92,6 +92,14 @@ TEST(SimDataset, InterruptedRunLeavesNoManifest) {
   EXPECT_THROW(generate_dataset(cfg, [](long done, long) { return done < 5; }), std::runtime_error);
   EXPECT_FALSE(fs::exists(fs::path(out) / "dataset.json"));
   EXPECT_THROW(load_dataset(out), std::exception);
+  // A shorter run into the same directory leaves no stale scans behind.
+  cfg.scans = 2;
+  generate_dataset(cfg);
+  const Dataset ds = load_dataset(out);
+  for (const Sequence& s : ds.sequences) {
+    EXPECT_EQ(s.size(), 2u);
+    EXPECT_EQ(std::distance(fs::directory_iterator(fs::path(out) / s.name / "velodyne"), fs::directory_iterator{}), 2);
+  }
   fs::remove_all(out);
 }
 

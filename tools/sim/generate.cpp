@@ -128,9 +128,13 @@ nlohmann::json generate_dataset(const GenConfig& cfg, const ScanCallback& on_sca
   long points = 0;
   for (const Drive& d : plan.drives) {
     const fs::path dir = fs::path(cfg.out) / d.spec.name;
+    // Scans left by an earlier, longer run would not match this run's poses.txt.
+    fs::remove_all(dir / "velodyne");
+    fs::remove_all(dir / "labels");
+    fs::remove(dir / "poses.txt");
+    fs::remove(dir / "times.txt");
     fs::create_directories(dir / "velodyne");
     fs::create_directories(dir / "labels");
-    fs::remove(dir / "poses.txt");
     for (std::size_t k = 0; k < d.poses.size(); ++k) {
       const DynamicScene dyn(dynamic_prims(plan.world, d, k), d.poses[k].translation(), cfg.sensor.max_range);
       const Scan scan = simulate_scan(caster, cfg.sensor, d.poses[k], d.group_on, &dyn,
