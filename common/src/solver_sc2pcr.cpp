@@ -20,8 +20,8 @@
 // subset (solver_detail::subsample_indices). Inliers, residual and covariance are then evaluated on
 // ALL finite input pairs, with indices into the caller's vectors.
 // Cost: only the upper triangle of the pairwise test is computed (AVX-512 where available), H and
-// T are mirrored by 64x64 bit transposes; OpenMP runs the pairwise rows (8 fixed row blocks) and
-// the seeds; the power iteration is serial. Results do not depend on the thread count.
+// T are mirrored by 64x64 bit transposes; OpenMP runs the pairwise rows, the power steps (8 fixed
+// row blocks) and the seeds. Results do not depend on the thread count.
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
@@ -55,7 +55,7 @@ struct Workspace {
   FloatSet fs;
   BitMatrix hard, tight, nearby;
   std::vector<CsrBlock> csr;
-  std::vector<float> score, next;
+  std::vector<float> score, next, partial;
 };
 
 // Power iteration as in the reference: start at ones, normalise by (‖y‖ + 1e-6), stop when
@@ -130,16 +130,23 @@ void build_compatibility(Workspace& ws, double d_thre, double nms_radius, int th
 }
 
 // Leading eigenvector of the soft compatibility matrix (unit diagonal + symmetric upper CSR)
-// into ws.score. Serial on purpose: ~0.1 ms per step for N = 2000, and two barriers per step cost
-// more than that on a loaded machine.
-void seed_confidence(Workspace& ws, int iterations) {
+// into ws.score. One parallel region for all steps: each row block scatters into its own partial
+// vector, partials are summed in block order, so the numbers do not depend on the thread count.
+void seed_confidence(Workspace& ws, int iterations, int threads) {
   const int n = ws.fs.n;
   ws.score.assign(n, 1.f);
-  for (int it = 0; it < iterations; ++it) {
+  ws.next.assign(n, 0.f);
+  ws.partial.assign(static_cast<size_t>(kChunks) * n, 0.f);
+  double normpart[kChunks] = {};
+  bool stop = false;
+#pragma omp parallel num_threads(threads)
+  for (int it = 0; it < iterations && !stop; ++it) {
     const float* x = ws.score.data();
-    ws.next.assign(ws.score.begin(), ws.score.end());  // the unit diagonal
-    float* y = ws.next.data();
-    for (const CsrBlock& blk : ws.csr) {
+#pragma omp for schedule(dynamic, 1)
+    for (int c = 0; c < kChunks; ++c) {
+      const CsrBlock& blk = ws.csr[c];
+      float* y = ws.partial.data() + static_cast<size_t>(c) * n;
+      std::fill(y, y + n, 0.f);
       const uint16_t* col = blk.col.data();
       const float* val = blk.val.data();
       for (int i = blk.r0; i < blk.r1; ++i) {
@@ -152,16 +159,30 @@ void seed_confidence(Workspace& ws, int iterations) {
         y[i] += s;
       }
     }
-    double norm = 0;
-    for (int i = 0; i < n; ++i) norm += static_cast<double>(y[i]) * y[i];
-    const float inv = static_cast<float>(1.0 / (std::sqrt(norm) + 1e-6));
-    bool close = true;
-    for (int i = 0; i < n; ++i) {
-      y[i] *= inv;
-      close = close && std::fabs(y[i] - x[i]) <= 1e-8f + 1e-5f * std::fabs(x[i]);
+#pragma omp for schedule(static)
+    for (int c = 0; c < kChunks; ++c) {
+      double nn = 0;
+      for (int i = n * c / kChunks; i < n * (c + 1) / kChunks; ++i) {
+        float s = x[i];  // the unit diagonal
+        for (int k = 0; k < kChunks; ++k) s += ws.partial[static_cast<size_t>(k) * n + i];
+        ws.next[i] = s;
+        nn += static_cast<double>(s) * s;
+      }
+      normpart[c] = nn;
     }
-    ws.score.swap(ws.next);
-    if (close) break;
+#pragma omp single
+    {
+      double norm = 0;
+      for (int c = 0; c < kChunks; ++c) norm += normpart[c];
+      const float inv = static_cast<float>(1.0 / (std::sqrt(norm) + 1e-6));
+      bool close = true;
+      for (int i = 0; i < n; ++i) {
+        ws.next[i] *= inv;
+        close = close && std::fabs(ws.next[i] - x[i]) <= 1e-8f + 1e-5f * std::fabs(x[i]);
+      }
+      ws.score.swap(ws.next);
+      stop = close;
+    }
   }
 }
 
@@ -313,7 +334,7 @@ SolverResult solve_sc2pcr(const std::vector<Eigen::Vector3d>& src, const std::ve
   const double nms_radius = params.nms_radius > 0 ? params.nms_radius : params.d_thre / 2;
   const int threads = solver_detail::thread_count(params.num_threads);
   build_compatibility(ws, params.d_thre, nms_radius, threads);
-  seed_confidence(ws, params.power_iterations);
+  seed_confidence(ws, params.power_iterations, threads);
   const std::vector<int> seeds = pick_seeds(ws, params.seed_ratio);
 
   const int ns = static_cast<int>(seeds.size());
