@@ -88,7 +88,10 @@ int thread_count(int requested) {
 
 std::string sanitize(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
                      CleanSet& out) {
-  out = CleanSet{};
+  // clear(), not reassignment: a reused CleanSet keeps its capacity (no page faults per call).
+  out.src.clear();
+  out.dst.clear();
+  out.orig.clear();
   out.input_size = static_cast<int>(src.size());
   if (src.size() != dst.size()) {
     std::ostringstream os;
@@ -221,8 +224,9 @@ bool kabsch(const Eigen::Vector3d* src, const Eigen::Vector3d* dst, const double
 Eigen::Isometry3d refine_pose(const CleanSet& set, const Eigen::Isometry3d& init, double thr,
                               int max_iterations) {
   Eigen::Isometry3d pose = init;
-  std::vector<Eigen::Vector3d> s, d;
-  std::vector<double> w;
+  // Per-thread scratch reused across calls (the caller's thread; never inside a parallel region).
+  thread_local std::vector<Eigen::Vector3d> s, d;
+  thread_local std::vector<double> w;
   s.reserve(set.src.size());
   d.reserve(set.src.size());
   w.reserve(set.src.size());

@@ -20,7 +20,8 @@ SolverResult solve_ransac(const std::vector<Eigen::Vector3d>& src, const std::ve
   const auto t0 = std::chrono::steady_clock::now();
   SolverResult res;
   res.num_correspondences = static_cast<int>(src.size());
-  solver_detail::CleanSet set;
+  thread_local solver_detail::CleanSet tl_set;  // reused: keeps its capacity across calls
+  solver_detail::CleanSet& set = tl_set;
   if (std::string why = solver_detail::sanitize(src, dst, set); !why.empty()) {
     res.reason = std::move(why);
     res.time_ms = solver_detail::elapsed_ms(t0);

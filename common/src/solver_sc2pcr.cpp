@@ -316,7 +316,8 @@ SolverResult solve_sc2pcr(const std::vector<Eigen::Vector3d>& src, const std::ve
   const auto t0 = std::chrono::steady_clock::now();
   SolverResult res;
   res.num_correspondences = static_cast<int>(src.size());
-  CleanSet set;
+  thread_local CleanSet tl_set;  // reused: keeps its capacity across calls
+  CleanSet& set = tl_set;
   if (std::string why = solver_detail::sanitize(src, dst, set); !why.empty()) {
     res.reason = std::move(why);
     res.time_ms = solver_detail::elapsed_ms(t0);
