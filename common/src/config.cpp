@@ -30,6 +30,8 @@ nlohmann::json parse_json_text(const std::string& text, const std::string& name)
     long line = 1;
     for (std::size_t i = 0; i < text.size() && i < e.byte; ++i) line += text[i] == '\n';
     throw IoError(name, line, std::string("invalid JSON: ") + e.what());
+  } catch (const nlohmann::json::exception& e) {  // e.g. out_of_range: a number that overflows
+    throw IoError(name, 0, std::string("invalid JSON: ") + e.what());
   }
 }
 
