@@ -1,5 +1,6 @@
 #include "reloc/models/sparse.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -120,21 +121,26 @@ const torch::Tensor& CoordContext::coords(int stride) {
   while (s < stride) {
     const int next = 2 * s;
     if (!coords_.count(next)) {
-      // floor(c / 2) of sorted rows stays sorted: de-duplicate consecutive rows, O(N).
+      // floor(c / 2), then sort + unique by the packed (order-preserving) key.
       const torch::Tensor& src = coords_.at(s);
       const int64_t n = src.size(0);
       const int32_t* c = src.data_ptr<int32_t>();
-      std::vector<int32_t> out;
-      out.reserve(static_cast<std::size_t>(n) * 2);
-      for (int64_t i = 0; i < n; ++i) {
-        const int32_t r[4] = {c[4 * i], floordiv2(c[4 * i + 1]), floordiv2(c[4 * i + 2]),
-                              floordiv2(c[4 * i + 3])};
-        const std::size_t m = out.size();
-        if (m >= 4 && out[m - 4] == r[0] && out[m - 3] == r[1] && out[m - 2] == r[2] && out[m - 1] == r[3])
-          continue;
-        out.insert(out.end(), r, r + 4);
+      std::vector<uint64_t> keys(static_cast<std::size_t>(n));
+      for (int64_t i = 0; i < n; ++i)
+        keys[static_cast<std::size_t>(i)] =
+            pack(c[4 * i], floordiv2(c[4 * i + 1]), floordiv2(c[4 * i + 2]), floordiv2(c[4 * i + 3]));
+      std::sort(keys.begin(), keys.end());
+      keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+      std::vector<int32_t> out(keys.size() * 4);
+      constexpr uint64_t m18 = (1u << 18) - 1;
+      for (std::size_t i = 0; i < keys.size(); ++i) {
+        const uint64_t k = keys[i];
+        out[4 * i] = static_cast<int32_t>(k >> 54);
+        out[4 * i + 1] = static_cast<int32_t>(int64_t((k >> 36) & m18) - kAxisBias);
+        out[4 * i + 2] = static_cast<int32_t>(int64_t((k >> 18) & m18) - kAxisBias);
+        out[4 * i + 3] = static_cast<int32_t>(int64_t(k & m18) - kAxisBias);
       }
-      const int64_t rows = static_cast<int64_t>(out.size() / 4);
+      const int64_t rows = static_cast<int64_t>(keys.size());
       coords_[next] = torch::from_blob(out.data(), {rows, 4}, torch::kInt32).clone();
     }
     s = next;

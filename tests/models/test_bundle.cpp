@@ -53,8 +53,8 @@ TEST(Bundle, SaveLoadGivesIdenticalOutputs) {
   const std::string dir = tmpdir("roundtrip");
   const Profile p = Profile::builtin("tiny");
   const InitPaths paths = init_random_bundles(p, dir, "town", 42);
-  const BackboneBundle bb = load_backbone(paths.backbone);
-  const SceneBundle sb = load_scene(paths.scene, bb.manifest);
+  BackboneBundle bb = load_backbone(paths.backbone);
+  SceneBundle sb = load_scene(paths.scene, bb.manifest);
   EXPECT_EQ(sb.manifest.scene, "town");
   EXPECT_EQ(sb.manifest.profile.to_json(), p.to_json());
   EXPECT_GT(bb.bytes, 0u);

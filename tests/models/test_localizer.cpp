@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <cstdio>
 #include <fstream>
 #include <random>
 
@@ -35,7 +36,7 @@ struct Fixture : ::testing::Test {
     paths = models::init_random_bundles(models::Profile::builtin("tiny"), dir, "town", 5);
     models::init_random_bundles(models::Profile::builtin("tiny"), dir + "/b", "village", 6);
     LocalizerOptions o;
-    o.threads = 2;
+    o.threads = 1;  // robust timing when the machine is shared
     loc = Localizer::open(paths.backbone, o);
     loc->load_scene(paths.scene);
   }
@@ -66,9 +67,14 @@ TEST_F(Fixture, EndToEndFillsResultAndTimings) {
   EXPECT_GT(r.timings.solver_ms, 0);
   EXPECT_GE(r.timings.total_ms, r.timings.backbone_ms + r.timings.solver_ms);
   EXPECT_EQ(r.model_version, "random-seed-5");
+  std::printf("voxels %d cells %d: voxelize %.1f backbone %.1f global %.1f lfe %.1f regressor %.1f solver %.1f total %.1f ms\n",
+              r.num_voxels, r.num_correspondences, r.timings.voxelize_ms, r.timings.backbone_ms, r.timings.global_ms,
+              r.timings.lfe_ms, r.timings.regressor_ms, r.timings.solver_ms, r.timings.total_ms);
   // An untrained model may or may not give a valid pose; either way the result is self-consistent.
   EXPECT_EQ(r.ok, r.solve.valid);
-  if (!r.ok) EXPECT_FALSE(r.error.empty());
+  if (!r.ok) {
+    EXPECT_FALSE(r.error.empty());
+  }
 }
 
 TEST_F(Fixture, BatchOfScenesEqualsOneByOne) {
