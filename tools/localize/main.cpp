@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <filesystem>
+#include <fstream>
 
 #include "reloc/common/dataset.hpp"
 #include "reloc/common/log.hpp"
@@ -16,7 +17,8 @@ using namespace reloc;
 
 int main(int argc, char** argv) {
   CLI::App app{"Localize a dataset's test scans in-process and write a results CSV"};
-  std::string backbone, scene_bundle, dataset, sequence, out, corr_out, solver = "sc2pcr", log_level;
+  std::string backbone, scene_bundle, dataset, sequence, out, corr_out, timings_out, solver = "sc2pcr",
+      log_level;
   LocalizerOptions opt;
   int every = 1, batch = 1;
   app.add_option("--backbone", backbone, "shared backbone bundle")->required()->check(CLI::ExistingFile);
@@ -25,6 +27,7 @@ int main(int argc, char** argv) {
   app.add_option("--sequence", sequence, "one sequence (default: every test sequence)");
   app.add_option("--out", out, "results CSV")->required();
   app.add_option("--correspondences", corr_out, "also write per-correspondence records here");
+  app.add_option("--timings", timings_out, "per-query phase timings CSV (speed benchmark)");
   app.add_option("--solver", solver, "sc2pcr | ransac")->check(CLI::IsMember({"sc2pcr", "ransac"}));
   app.add_option("--ransac-budget-ms", opt.ransac.time_budget_ms, "RANSAC time budget per query (0 = adaptive only)");
   app.add_option("--every", every, "localize every N-th scan")->check(CLI::PositiveNumber);
@@ -45,6 +48,13 @@ int main(int argc, char** argv) {
     std::filesystem::remove(out);
     std::unique_ptr<eval::CorrespondenceCsvWriter> corr;
     if (!corr_out.empty()) corr = std::make_unique<eval::CorrespondenceCsvWriter>(corr_out);
+    std::ofstream timings;
+    if (!timings_out.empty()) {
+      timings.open(timings_out, std::ios::trunc);
+      if (!timings) throw std::runtime_error("cannot write " + timings_out);
+      timings << "sequence,index,batch,voxels,voxelize_ms,backbone_ms,global_ms,lfe_ms,regressor_ms,"
+                 "solver_ms,total_ms\n";
+    }
     long total = 0, done = 0;
     for (auto* s : seqs) total += (static_cast<long>(s->size()) + every - 1) / every;
     ProgressBar bar("localize " + info.scene, total);
@@ -75,6 +85,12 @@ int main(int argc, char** argv) {
           // Per-query latency: a batch's time is shared by its scans.
           row.latency_ms = r.timings.total_ms;
           append_result_row(out, row);
+          if (timings.is_open()) {
+            const PhaseTimings& t = r.timings;
+            timings << s->name << ',' << i << ',' << results.size() << ',' << r.num_voxels << ','
+                    << t.voxelize_ms << ',' << t.backbone_ms << ',' << t.global_ms << ',' << t.lfe_ms
+                    << ',' << t.regressor_ms << ',' << t.solver_ms << ',' << t.total_ms << '\n';
+          }
           if (corr) {
             std::vector<bool> inl(r.corr_lidar.size(), false);
             for (int j : r.solve.inliers)
