@@ -12,7 +12,7 @@ RUN RELOC_JOBS=$(nproc) scripts/build -DRELOC_BUILD_TESTS=OFF -DRELOC_BUILD_BENC
  && mkdir -p /out/bin /out/share \
  && cp build/server/reloc_server build/client/reloc_client build/trainer/reloc_trainer \
        build/tools/sim/reloc_sim build/tools/model/reloc_model /out/bin/ \
- && cp dds/profiles/reloc_profiles.xml /out/share/ \
+ && cp dds/profiles/reloc_profiles.xml docker/reloc_discovery_profiles.xml /out/share/ \
  && cp scripts/install-deps scripts/healthcheck /out/bin/
 
 # Shared runtime base: non-root user, volumes for models and datasets, DDS profile from the env.
