@@ -1,5 +1,5 @@
 # Thin DDS layer shared by server, client and trainer service: profiles, topics, conversions.
-add_library(reloc_dds STATIC src/participant.cpp src/convert.cpp)
+add_library(reloc_dds STATIC src/participant.cpp src/convert.cpp src/security.cpp)
 target_include_directories(reloc_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   # Only the torch-free Localizer header (plain structs); reloc_dds never links the models.
   ${CMAKE_SOURCE_DIR}/models/include)

@@ -26,6 +26,7 @@ void add_dds_options(CLI::App& app, DdsConfig& config) {
                  "default $RELOC_DDS_PROFILE or shm");
   app.add_option("--dds-profiles-file", config.profiles_file,
                  "Fast DDS XML profiles file; default $RELOC_DDS_PROFILES_FILE or the shipped one");
+  add_security_options(app, config.security);
 }
 
 std::string default_profiles_file() {
@@ -95,10 +96,15 @@ Participant::Participant(const DdsConfig& cfg, const std::string& name) : config
   if (factory->get_participant_qos_from_profile(config_.profile, qos) != ReturnCode_t::RETCODE_OK)
     throw DdsError("DDS profile '" + config_.profile + "' not in " + config_.profiles_file);
   qos.name(name + "@" + std::to_string(::getpid()));
+  const SecurityConfig sec = resolve_security_config(config_.security, name);
+  apply_security(qos, sec);
   participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(config_.domain), qos);
   if (!participant_)
     throw DdsError("cannot create DDS participant (domain " + std::to_string(config_.domain) +
-                   ", profile " + config_.profile + ")");
+                   ", profile " + config_.profile + ")" +
+                   (enabled(sec) ? "; DDS Security identity '" + sec.identity +
+                                       "': check its certificate and permissions, RELOC_DDS_VERBOSE=1 "
+                                       "shows Fast DDS's reason" : ""));
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
   if (!publisher_ || !subscriber_) {

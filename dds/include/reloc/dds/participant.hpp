@@ -17,6 +17,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "reloc/dds/security.hpp"
+
 namespace CLI {
 class App;
 }
@@ -53,9 +55,10 @@ struct DdsConfig {
   int domain = 0;
   std::string profile;        // "shm" | "udp"; empty: $RELOC_DDS_PROFILE, else "shm"
   std::string profiles_file;  // empty: $RELOC_DDS_PROFILES_FILE, else the shipped file
+  SecurityConfig security;    // off unless a PKI dir is given (security.hpp)
 };
 
-// Adds --domain, --dds-profile and --dds-profiles-file to a CLI11 app.
+// Adds --domain, --dds-profile, --dds-profiles-file and the security options to a CLI11 app.
 void add_dds_options(CLI::App& app, DdsConfig& config);
 // Fills the empty fields from the environment and defaults; throws DdsError on a bad profile
 // name, a domain outside 0..232 or a missing profiles file.
