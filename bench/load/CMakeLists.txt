@@ -1,0 +1,6 @@
+# Load test: K clients x R Hz x T s against a running reloc_server (run-load starts one).
+if(TARGET reloc_client_lib)
+  add_executable(reloc_load load.cpp)
+  target_link_libraries(reloc_load PRIVATE reloc_client_lib CLI11::CLI11)
+  reloc_set_warnings(reloc_load)
+endif()

@@ -1,0 +1,13 @@
+# Reliability and security over DDS against real reloc_server processes (issue 10).
+if(TARGET reloc_server AND TARGET reloc_client_lib)
+  reloc_add_gtest(reliability_bad_input_test SOURCES bad_input_test.cpp
+    LIBS reloc_client_lib LABELS slow TIMEOUT 600)
+  reloc_add_gtest(reliability_fault_test SOURCES fault_test.cpp
+    LIBS reloc_client_lib LABELS slow TIMEOUT 300)
+  reloc_add_gtest(reliability_security_test SOURCES security_test.cpp
+    LIBS reloc_client_lib LABELS slow TIMEOUT 600)
+  foreach(t reliability_bad_input_test reliability_fault_test reliability_security_test)
+    # The tests run these executables from RELOC_BUILD_DIR.
+    add_dependencies(${t} reloc_server reloc_model)
+  endforeach()
+endif()

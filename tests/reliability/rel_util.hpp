@@ -1,0 +1,145 @@
+#pragma once
+// Shared pieces of the reliability/security tests: a tiny model bundle, a reloc_server child
+// process, a synthetic scan, the server's RSS, and a raw robot that sets its own request ids.
+#include <LocalizationPubSubTypes.h>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+
+#include <map>
+#include <mutex>
+
+#include "../dds/dds_test_util.hpp"
+#include "reloc/dds/convert.hpp"
+#include "reloc/dds/participant.hpp"
+
+namespace reloc::test {
+
+namespace fs = std::filesystem;
+
+inline std::string bin(const std::string& rel) {
+  return (fs::path(env_or("RELOC_BUILD_DIR", ".")) / rel).string();
+}
+
+// Bundles made once per test binary: backbone + scene "town" (tiny profile, random weights).
+struct Bundles {
+  fs::path dir, backbone, scene;
+};
+inline const Bundles& bundles() {
+  static Bundles made = [] {
+    Bundles b;
+    b.dir = make_temp_dir("rel_models");
+    Process p({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out",
+               (b.dir / "models").string(), "--scene", "town", "--seed", "1"},
+              (b.dir / "init.log").string());
+    if (p.wait(120) != 0) ADD_FAILURE() << "reloc_model init failed:\n" << p.log();
+    b.backbone = b.dir / "models" / "backbone.safetensors";
+    b.scene = b.dir / "models" / "town.safetensors";
+    return b;
+  }();
+  return made;
+}
+
+inline std::vector<std::string> server_args(int domain, std::vector<std::string> extra = {}) {
+  const Bundles& b = bundles();
+  std::vector<std::string> a = {bin("server/reloc_server"), "--backbone", b.backbone.string(),
+                                "--scene-bundle", b.scene.string(), "--domain", std::to_string(domain),
+                                "--server-id", "rel_server", "--heartbeat", "0.2", "--workers", "1"};
+  a.insert(a.end(), extra.begin(), extra.end());
+  return a;
+}
+
+// A street-like scan in the LiDAR frame: ground, two facades, poles; deterministic.
+inline PointCloud synthetic_scan(int n = 20000, unsigned seed = 7) {
+  PointCloud c;
+  c.xyz.reserve(static_cast<std::size_t>(n));
+  unsigned s = seed;
+  auto rnd = [&s] { s = s * 1664525u + 1013904223u; return (s >> 8) / float(1u << 24); };
+  for (int i = 0; i < n; ++i) {
+    const float u = rnd() * 60.f - 30.f, v = rnd();
+    switch (i % 4) {
+      case 0: c.xyz.emplace_back(u, rnd() * 20.f - 10.f, -1.8f); break;         // ground
+      case 1: c.xyz.emplace_back(u, 8.f + 0.1f * v, -1.8f + rnd() * 8.f); break;  // facade
+      case 2: c.xyz.emplace_back(u, -9.f - 0.1f * v, -1.8f + rnd() * 6.f); break; // facade
+      default: {                                                                     // poles
+        const float x = std::floor(u / 7.f) * 7.f, a = rnd() * 6.2832f;
+        c.xyz.emplace_back(x + 0.2f * std::cos(a), 5.f + 0.2f * std::sin(a), -1.8f + v * 4.f);
+      }
+    }
+  }
+  return c;
+}
+
+// VmRSS of a process in KiB (0 when unreadable).
+inline long rss_kib(pid_t pid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  return 0;
+}
+
+// A robot on raw DDS entities: requests go out exactly as built (ids included); replies for
+// this robot are collected per request id.
+class RawRobot : public eprosima::fastdds::dds::DataReaderListener {
+ public:
+  RawRobot(dds::DdsConfig cfg, const std::string& robot) : robot_(robot), part_(cfg, "raw/" + robot) {
+    auto* wt = part_.topic<msg::ScanRequestPubSubType>(dds::kScanRequestTopic);
+    auto* rt = part_.topic<msg::PoseReplyPubSubType>(dds::kPoseReplyTopic);
+    writer_ = part_.writer(wt, dds::kRequestWriterQos);
+    reader_ = part_.reader(rt, dds::kReplyReaderQos, this, eprosima::fastdds::dds::StatusMask::data_available());
+  }
+  ~RawRobot() override { part_.shutdown(); }
+
+  bool wait_matched(double timeout_s) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    eprosima::fastdds::dds::PublicationMatchedStatus pm;
+    eprosima::fastdds::dds::SubscriptionMatchedStatus sm;
+    while (std::chrono::steady_clock::now() < end) {
+      writer_->get_publication_matched_status(pm);
+      reader_->get_subscription_matched_status(sm);
+      if (pm.current_count > 0 && sm.current_count > 0) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return false;
+  }
+  bool write(msg::ScanRequest req) {
+    req.robot_id(robot_);
+    return writer_->write(&req);
+  }
+  // Waits until `count` replies for `id` arrived (then a short grace for extra ones).
+  std::vector<msg::PoseReply> replies(uint64_t id, std::size_t count, double timeout_s) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (std::chrono::steady_clock::now() < end) {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (got_[id].size() >= count) break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    std::lock_guard<std::mutex> lock(mutex_);
+    return got_[id];
+  }
+  std::size_t foreign() const { return foreign_; }
+
+  void on_data_available(eprosima::fastdds::dds::DataReader* r) override {
+    msg::PoseReply rep;
+    eprosima::fastdds::dds::SampleInfo info;
+    while (r->take_next_sample(&rep, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (rep.robot_id() != robot_) { ++foreign_; continue; }
+      got_[rep.request_id()].push_back(rep);
+    }
+  }
+
+ private:
+  std::string robot_;
+  dds::Participant part_;
+  eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
+  eprosima::fastdds::dds::DataReader* reader_ = nullptr;
+  std::mutex mutex_;
+  std::map<uint64_t, std::vector<msg::PoseReply>> got_;
+  std::size_t foreign_ = 0;
+};
+
+}  // namespace reloc::test
