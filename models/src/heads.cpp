@@ -126,6 +126,20 @@ LfeImpl::LfeImpl(int d, int heads, int mult, float dropout, float beta_) : beta(
   drop = register_module("drop", torch::nn::Dropout(dropout));
 }
 
+// Multi-head self-attention with the parameters of torch::nn::MultiheadAttention (in_proj_weight
+// [3d, d], out_proj.weight [d, d], no biases), written out with mm/bmm: the same math as
+// MultiheadAttention's forward, which ran at ~1 GFLOP/s here through its generic path.
+torch::Tensor LfeImpl::self_attention(const torch::Tensor& x) {
+  const int64_t L = x.size(0), d = x.size(1), H = attn->options.num_heads(), dh = d / H;
+  const torch::Tensor qkv = x.mm(attn->in_proj_weight.t());  // [L, 3d]
+  auto heads = [&](int i) { return qkv.narrow(1, i * d, d).view({L, H, dh}).transpose(0, 1); };  // [H, L, dh]
+  const torch::Tensor q = heads(0) * (1.0 / std::sqrt(static_cast<double>(dh)));
+  torch::Tensor a = torch::softmax(torch::bmm(q, heads(1).transpose(1, 2)), -1);  // [H, L, L]
+  a = F::dropout(a, F::DropoutFuncOptions().p(attn->options.dropout()).training(is_training()));
+  const torch::Tensor o = torch::bmm(a, heads(2)).transpose(0, 1).reshape({L, d});
+  return attn->out_proj->forward(o);
+}
+
 torch::Tensor LfeImpl::forward(const torch::Tensor& feats, const Offsets& off) {
   check(feats, off, ln1->options.normalized_shape()[0], "Lfe");
   std::vector<torch::Tensor> out;
@@ -134,8 +148,7 @@ torch::Tensor LfeImpl::forward(const torch::Tensor& feats, const Offsets& off) {
     if (n == 0) continue;
     const torch::Tensor f = feats.narrow(0, off[b], n);
     torch::Tensor x = f.unsqueeze(1);  // (L, N=1, E)
-    const torch::Tensor h = ln1(x);
-    x = x + drop(std::get<0>(attn->forward(h, h, h, torch::Tensor(), /*need_weights=*/false)));
+    x = x + drop(self_attention(ln1(x).squeeze(1)).unsqueeze(1));
     x = x + drop(ffn2(F::gelu(ffn1(ln2(x)))));
     out.push_back(f + beta * F::normalize(x.squeeze(1), F::NormalizeFuncOptions().dim(1)));
   }

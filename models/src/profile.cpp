@@ -93,7 +93,7 @@ Profile Profile::builtin(const std::string& name) {
     p.stem = {16, 32, 64, 128};
     p.d = 128;
     p.tokens = 64;
-    p.lfe_heads = 8;
+    p.lfe_heads = 2;  // head dim 64 as in `paper`: dim-16 heads ran ~10x below the GEMM rate
     p.regressor_width = 128;
     p.lightloc_hidden = {256, 128};
     return p;

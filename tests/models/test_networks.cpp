@@ -138,3 +138,14 @@ TEST(Networks, PoseAndLightLocLosses) {
   const torch::Tensor sure = torch::eye(4).narrow(0, 0, 3) * 20;
   EXPECT_GT(lightloc_loss(sure, torch::tensor({0, 1, 2}, torch::kInt64)).item<float>(), 0.5f);
 }
+
+TEST(Networks, LfeAttentionEqualsTorchMultiheadAttention) {
+  torch::manual_seed(4);
+  Lfe lfe(32, 4, 4, 0.1f, 0.1f);
+  lfe->eval();
+  torch::NoGradGuard ng;
+  const torch::Tensor x = torch::randn({20, 32});
+  const torch::Tensor xs = x.unsqueeze(1);
+  const torch::Tensor ref = std::get<0>(lfe->attn->forward(xs, xs, xs, torch::Tensor(), false)).squeeze(1);
+  EXPECT_TRUE(torch::allclose(lfe->self_attention(x), ref, 1e-5, 1e-5));
+}

@@ -84,6 +84,7 @@ class LfeImpl : public torch::nn::Module {
  public:
   LfeImpl(int d, int heads, int ffn_mult, float dropout, float beta);
   torch::Tensor forward(const torch::Tensor& feats, const Offsets& offsets);
+  torch::Tensor self_attention(const torch::Tensor& x);  // [L, d] -> [L, d], one scan
   torch::nn::LayerNorm ln1{nullptr}, ln2{nullptr};
   torch::nn::MultiheadAttention attn{nullptr};
   torch::nn::Linear ffn1{nullptr}, ffn2{nullptr};
