@@ -42,7 +42,7 @@ struct World {
 };
 
 const World& world() {
-  static World w = [] {
+  static World shared = [] {
     World w;
     w.dir = reloc::test::make_temp_dir("dds_server");
     run({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", (w.dir / "models").string(),
@@ -60,7 +60,7 @@ const World& world() {
     w.scans = ds.sequences.at(0).size();
     return w;
   }();
-  return w;
+  return shared;
 }
 
 std::unique_ptr<Process> start_server(int domain, const fs::path& log, std::vector<std::string> extra) {
