@@ -1,0 +1,60 @@
+// Job config: profile defaults, strict parsing, overrides; k-means and positive groups.
+#include <gtest/gtest.h>
+
+#include "reloc/trainer/job_config.hpp"
+
+namespace reloc::trainer {
+namespace {
+
+using nlohmann::json;
+
+TEST(JobConfig, PaperDefaultsAndRoundTrip) {
+  const JobConfig c = JobConfig::defaults("paper");
+  EXPECT_EQ(c.stage1.epochs, 50);
+  EXPECT_EQ(c.stage1.batch, 512);
+  EXPECT_EQ(c.stage2.epochs, 25);
+  EXPECT_DOUBLE_EQ(c.stage2.lr_min, 5e-4);
+  EXPECT_DOUBLE_EQ(c.stage2.lr_max, 5e-3);
+  EXPECT_DOUBLE_EQ(c.stage2.grad_clip, 1.0);
+  EXPECT_EQ(c.samples_per_scan, 256);
+  EXPECT_DOUBLE_EQ(c.pose_beta, 100.0);
+  EXPECT_DOUBLE_EQ(c.barlow_weight, 1e-4);
+  EXPECT_DOUBLE_EQ(c.barlow_lambda, 5e-3);
+  EXPECT_DOUBLE_EQ(c.augment.yaw_deg, 10.0);
+  const JobConfig back = JobConfig::from_json(c.to_json());
+  EXPECT_EQ(back.to_json(), c.to_json());
+}
+
+TEST(JobConfig, RejectsUnknownKeysAndBadValues) {
+  EXPECT_THROW(JobConfig::from_json(json{{"epochs", 3}}), std::invalid_argument);
+  EXPECT_THROW(JobConfig::from_json(json{{"stage2", {{"epoch", 3}}}}), std::invalid_argument);
+  EXPECT_THROW(JobConfig::from_json(json{{"augment", {{"p_roll", 0.5}}}}), std::invalid_argument);
+  EXPECT_THROW(JobConfig::from_json(json{{"stage1", {{"epochs", "many"}}}}), std::invalid_argument);
+  EXPECT_THROW(JobConfig::from_json(json{{"stage", "3"}}), std::invalid_argument);
+  EXPECT_THROW(JobConfig::from_json(json{{"augment", {{"p_yaw", 1.5}}}}), std::invalid_argument);
+  try {
+    JobConfig::from_json(json{{"stage2", {{"epoch", 3}}}}, "job.json");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown key 'epoch'"), std::string::npos) << e.what();
+  }
+}
+
+TEST(JobConfig, OverridesMergeOverProfileDefaults) {
+  json ov = json::object();
+  apply_override(ov, "stage2.epochs=3");
+  apply_override(ov, "global_head=lightloc");
+  apply_override(ov, "augment.shift_m=0.5");
+  apply_override(ov, "profile=tiny");
+  const JobConfig c = resolve_config("cpu", "", ov);
+  EXPECT_EQ(c.profile, "tiny");
+  EXPECT_EQ(c.stage2.epochs, 3);
+  EXPECT_EQ(c.stage2.batch, JobConfig::defaults("tiny").stage2.batch);  // the rest kept
+  EXPECT_EQ(c.global_head, "lightloc");
+  EXPECT_DOUBLE_EQ(c.augment.shift_m, 0.5);
+  EXPECT_THROW(apply_override(ov, "novalue"), std::invalid_argument);
+  EXPECT_THROW(apply_override(ov, "=3"), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace reloc::trainer

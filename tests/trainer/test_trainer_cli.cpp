@@ -1,0 +1,155 @@
+// The reloc_trainer executable: a job SIGKILLed mid-epoch resumes with --resume to the same result
+// as an uninterrupted run; bad jobs fail with a clear message and a non-zero exit.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "reloc/common/config.hpp"
+#include "reloc/trainer/job_config.hpp"
+#include "synthetic_scene.hpp"
+
+namespace reloc {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string trainer_bin() { return test::build_dir() + "/trainer/reloc_trainer"; }
+
+struct CmdResult {
+  int rc;
+  std::string output;
+};
+CmdResult run(const std::string& args) {
+  const std::string cmd = trainer_bin() + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (std::size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+  const int st = pclose(p);
+  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
+}
+
+class TrainerCli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    tmp_ = new test::TempDir("trainer-cli");
+    test::write_synthetic_dataset(tmp_->str("data"), 21, 3, 16);
+    // A quickly pre-trained backbone for the stage-1 jobs below.
+    const CmdResult r = run("run --stage 0 --profile tiny --epochs 1 --no-progress --dataset " + tmp_->str("data") +
+                      " --out " + tmp_->str("bb"));
+    ASSERT_EQ(r.rc, 0) << r.output;
+  }
+  static void TearDownTestSuite() { delete tmp_; }
+  static std::string stage1_args(const std::string& out) {
+    return "run --stage 1 --profile tiny --epochs 25 --threads 1 --seed 5 --no-progress --dataset " +
+           tmp_->str("data") + " --backbone " + tmp_->str("bb/backbone.safetensors") + " --out " + out;
+  }
+  static test::TempDir* tmp_;
+};
+test::TempDir* TrainerCli::tmp_ = nullptr;
+
+TEST_F(TrainerCli, KilledJobResumesToTheSameResult) {
+  const std::string ref = tmp_->str("ref"), killed = tmp_->str("killed");
+  const CmdResult a = run(stage1_args(ref));
+  ASSERT_EQ(a.rc, 0) << a.output;
+
+  const std::string cmd = trainer_bin() + " " + stage1_args(killed) + " > " + tmp_->str("killed.log") + " 2>&1";
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    setpgid(0, 0);
+    execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  const std::string ckpt = killed + "/checkpoints/stage1.pt";
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
+  while (!fs::exists(ckpt) && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_TRUE(fs::exists(ckpt)) << "no checkpoint after 90 s";
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));  // into the next epoch
+  kill(pid, SIGKILL);
+  int st = 0;
+  waitpid(pid, &st, 0);
+  ASSERT_TRUE(WIFSIGNALED(st)) << "the job finished before it could be killed";
+  EXPECT_FALSE(fs::exists(killed + "/job.json"));
+  EXPECT_FALSE(fs::exists(ckpt + ".tmp") && !fs::exists(ckpt));
+
+  const CmdResult b = run(stage1_args(killed) + " --resume");
+  ASSERT_EQ(b.rc, 0) << b.output;
+  EXPECT_NE(b.output.find("resuming after epoch"), std::string::npos) << b.output;
+  const auto ja = load_json_file(ref + "/job.json"), jb = load_json_file(killed + "/job.json");
+  const double la = ja["stages"]["stage1"]["losses"]["loss"], lb = jb["stages"]["stage1"]["losses"]["loss"];
+  EXPECT_NEAR(la, lb, 1e-4 * std::max(1.0, std::abs(la))) << "resumed run diverged from the uninterrupted one";
+  // One CSV row per step of every epoch, the interrupted epoch not duplicated.
+  auto rows = [](const std::string& f) {
+    std::ifstream in(f);
+    std::string line;
+    int n = -1;
+    while (std::getline(in, line)) ++n;
+    return n;
+  };
+  EXPECT_EQ(rows(ref + "/stage1_log.csv"), rows(killed + "/stage1_log.csv"));
+}
+
+TEST_F(TrainerCli, BadJobsFailWithClearMessages) {
+  const std::string out = tmp_->str("bad");
+  CmdResult r = run("run --stage 1 --profile tiny --no-progress --dataset /nonexistent/ds --out " + out);
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.output.find("'/nonexistent/ds' does not exist"), std::string::npos) << r.output;
+
+  fs::create_directories(out);
+  const std::string cfg = out + "/cfg.json";
+  write_file_atomic(cfg, R"({"stage1": {"epochs": 2, "epochz": 3}})");
+  r = run(stage1_args(out) + " --config " + cfg);
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.output.find("unknown key 'epochz'"), std::string::npos) << r.output;
+
+  write_file_atomic(cfg, R"({"learning_rate": 0.1})");
+  r = run(stage1_args(out) + " --config " + cfg);
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.output.find("unknown key 'learning_rate'"), std::string::npos) << r.output;
+
+  write_file_atomic(cfg, R"({"stage1": {"epochs": 2,}})");
+  r = run(stage1_args(out) + " --config " + cfg);
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.output.find("cfg.json"), std::string::npos) << r.output;
+
+  r = run(stage1_args(out) + " --set stage1.lr_min=0.1 --set stage1.lr_max=0.01");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.output.find("lr_min <= lr_max"), std::string::npos) << r.output;
+
+  r = run(stage1_args(out) + " --set global_head=netvlad");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.output.find("global_head must be reloc or lightloc"), std::string::npos) << r.output;
+
+  // Stage 2 without its stage-1 bundle.
+  r = run("run --stage 2 --profile tiny --no-progress --dataset " + tmp_->str("data") + " --backbone " +
+          tmp_->str("bb/backbone.safetensors") + " --out " + out);
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.output.find("run --stage 1 first"), std::string::npos) << r.output;
+
+  // A backbone of another profile.
+  r = run("run --stage 1 --profile cpu --no-progress --dataset " + tmp_->str("data") + " --backbone " +
+          tmp_->str("bb/backbone.safetensors") + " --out " + out);
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.output.find("trained for profile 'tiny'"), std::string::npos) << r.output;
+}
+
+TEST_F(TrainerCli, PrintConfigShowsOverrides) {
+  const CmdResult r = run("run --stage 2 --profile tiny --epochs 7 --set augment.p_yaw=0.25 --no-lfe --print-config --dataset x --out y");
+  ASSERT_EQ(r.rc, 0) << r.output;
+  const auto j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["stage2"]["epochs"], 7);
+  EXPECT_EQ(j["stage1"]["epochs"], trainer::JobConfig::defaults("tiny").stage1.epochs);
+  EXPECT_DOUBLE_EQ(j["augment"]["p_yaw"].get<double>(), 0.25);
+  EXPECT_FALSE(j["lfe"].get<bool>());
+}
+
+}  // namespace
+}  // namespace reloc

@@ -1,0 +1,80 @@
+// Trains the tiny profile's stages 0, 1, 2 on a tiny dataset and checks that it learned: stage-1
+// pose error and stage-2 coordinate error on the training data fall well below their value at
+// initialisation, and the exported bundle localizes training scans in the Localizer.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "reloc/common/dataset.hpp"
+#include "reloc/common/geometry.hpp"
+#include "reloc/models/bundle.hpp"
+#include "reloc/models/localizer.hpp"
+#include "reloc/trainer/job.hpp"
+#include "synthetic_scene.hpp"
+
+namespace reloc {
+namespace {
+
+TEST(TrainerTiny, StagesLearnAndBundleLocalizes) {
+  test::TempDir tmp("trainer-learn");
+  const std::string scene_dir = tmp.str("scene"), pre_dir = tmp.str("pretrain"), out = tmp.str("out");
+  const std::string used = test::make_tiny_dataset(scene_dir, 11);
+  test::make_tiny_dataset(pre_dir, 12, 2, 12);  // stage 0 never sees the scene being trained
+  std::cout << "data: " << used << std::endl;
+
+  trainer::JobConfig c = trainer::JobConfig::defaults("tiny");
+  c.stage = "all";
+  c.datasets = {scene_dir};
+  c.backbone_datasets = {pre_dir};
+  c.out = out;
+  c.scene = "town";
+  c.seed = 3;
+  c.threads = 2;
+  c.progress = false;
+  c.max_scans = 72;
+  c.stage0.epochs = 2;  // a short pre-training is enough for the scene stages to learn
+  const trainer::JobResult r = trainer::run_job(c);
+  ASSERT_TRUE(std::filesystem::exists(r.backbone_path));
+  ASSERT_TRUE(std::filesystem::exists(r.scene_path));
+  for (const char* f : {"stage0_log.csv", "stage1_log.csv", "stage2_log.csv", "stage1_loss.png",
+                        "stage2_loss.png", "checkpoints/stage2.pt", "job.json"})
+    EXPECT_TRUE(std::filesystem::exists(out + "/" + f)) << f;
+
+  // Learning, as recorded by the trainer on the training data.
+  const models::BundleManifest m = models::read_manifest(r.scene_path);
+  const auto& s1 = m.training.at("stage1").at("train_metrics");
+  const auto& s2 = m.training.at("train_metrics");
+  const double t0 = s1["init"]["mean_t_err_m"], t1 = s1["final"]["mean_t_err_m"];
+  const double c0 = s2["init"]["mean_coord_err_m"], c1 = s2["final"]["mean_coord_err_m"];
+  std::cout << "stage 1 pose error " << t0 << " -> " << t1 << " m; stage 2 coord error " << c0 << " -> " << c1
+            << " m\n";
+  EXPECT_LT(t1, 0.5 * t0);
+  EXPECT_LT(c1, 0.5 * c0);
+  EXPECT_TRUE(m.training.contains("final_losses"));
+  EXPECT_TRUE(m.training.contains("config"));
+  EXPECT_GT(m.coord_mean.norm(), 1.0);  // the scene is not centred on the origin
+
+  // Independent check: the Localizer (solver included) on training scans.
+  auto loc = Localizer::open(r.backbone_path, LocalizerOptions{"cpu", 2});
+  const SceneInfo info = loc->load_scene(r.scene_path);
+  EXPECT_EQ(info.scene, "town");
+  const Dataset ds = load_dataset(scene_dir);
+  int good = 0, total = 0;
+  std::vector<double> errs;
+  for (const Sequence* seq : ds.with_role("train"))
+    for (std::size_t i = 0; i < seq->size(); i += 4) {
+      const PointCloud cloud = seq->scan(i);
+      const auto res = loc->localize({LocalizeQuery{"town", &cloud}});
+      ++total;
+      if (!res[0].ok) continue;
+      const double e = translation_error(seq->poses[i], res[0].solve.pose);
+      errs.push_back(e);
+      good += e < 2.0;
+    }
+  std::cout << "localized " << good << "/" << total << " training scans within 2 m (median error "
+            << median(errs) << " m)\n";
+  EXPECT_GE(good, total * 6 / 10);
+}
+
+}  // namespace
+}  // namespace reloc

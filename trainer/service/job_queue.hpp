@@ -1,0 +1,78 @@
+#pragma once
+// The trainer service's core without DDS: turns a request into a JobConfig (paths confined to the
+// data/model roots), runs queued jobs one at a time on a worker thread, reports status changes.
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "reloc/trainer/job.hpp"
+
+namespace reloc::trainer {
+
+enum class JobStateKind { kQueued, kRunning, kDone, kFailed, kCancelled };
+
+struct JobRequestData {
+  std::string job_id, requester, stage, dataset, scene, output_dir, config_json;
+};
+
+struct JobStatusData {
+  std::string job_id;
+  JobStateKind state = JobStateKind::kQueued;
+  std::string stage, message, output;
+  int epoch = 0, epochs = 0;
+  long step = 0, steps = 0;
+  double loss = 0, eta_s = 0;
+  int queue_position = 0;
+};
+
+struct ModelReadyData {
+  std::string scene, version, path, backbone_path;
+};
+
+struct ServiceRoots {
+  std::string data_root, model_root;
+};
+
+// Resolves `rel` under `root`; throws JobError for empty, absolute or ".."-containing paths.
+std::string confined_path(const std::string& root, const std::string& rel, const std::string& what);
+// Request -> config (profile defaults <- config_json overrides). Throws JobError with the reason.
+JobConfig config_from_request(const JobRequestData& r, const ServiceRoots& roots);
+
+class JobQueue {
+ public:
+  using StatusFn = std::function<void(const JobStatusData&)>;
+  using ReadyFn = std::function<void(const ModelReadyData&)>;
+  JobQueue(ServiceRoots roots, StatusFn on_status, ReadyFn on_ready);
+  ~JobQueue();  // cancels the running job and joins the worker
+  // Validates and queues; a bad request is published as failed right away.
+  void submit(const JobRequestData& r);
+  // Queued: removed and reported cancelled; running: stops at its next step. False if unknown.
+  bool cancel(const std::string& job_id);
+  std::size_t pending() const;
+
+ private:
+  struct Item {
+    JobRequestData req;
+    JobConfig cfg;
+  };
+  void worker();
+  void publish_positions();  // caller holds mu_
+
+  ServiceRoots roots_;
+  StatusFn on_status_;
+  ReadyFn on_ready_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<Item> queue_;
+  std::string running_id_;
+  std::atomic<bool> cancel_running_{false};
+  bool stop_ = false;
+  std::thread thread_;
+};
+
+}  // namespace reloc::trainer

@@ -1,0 +1,71 @@
+#pragma once
+// Training data: the selected training scans of a dataset, per-scan inputs and stride-8 labels
+// (with augmentation applied to the input after the labels), positive groups and k-means.
+// Torch-free.
+#include <Eigen/Core>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "reloc/common/dataset.hpp"
+#include "reloc/common/voxelize.hpp"
+#include "reloc/trainer/job_config.hpp"
+
+namespace reloc::trainer {
+
+struct ScanRef {
+  int seq = 0;             // index into TrainSet::sequences
+  std::size_t index = 0;   // scan index within its sequence
+  Pose pose = Pose::Identity();
+};
+
+struct TrainSet {
+  std::string root, name;
+  std::shared_ptr<Dataset> dataset;
+  std::vector<const Sequence*> sequences;  // the "train" sequences
+  std::vector<ScanRef, Eigen::aligned_allocator<ScanRef>> scans;
+  Eigen::Vector3d coord_mean = Eigen::Vector3d::Zero();  // training-position mean
+  PointCloud cloud(std::size_t i) const {
+    const ScanRef& s = scans[i];
+    return sequences[s.seq]->scan(s.index);
+  }
+  nlohmann::json summary() const;  // for the bundle manifest
+};
+
+// Throws JobError naming the directory for a missing/unreadable dataset or one without training
+// scans. Every scan_step-th scan of each train sequence, at most max_scans in all (evenly spread).
+TrainSet load_train_set(const std::string& root, int scan_step, int max_scans);
+
+struct Augmentation {
+  double yaw = 0, dx = 0, dy = 0;  // radians, metres
+  bool identity() const { return yaw == 0 && dx == 0 && dy == 0; }
+};
+Augmentation sample_augmentation(const AugmentConfig& a, std::mt19937_64& rng);
+
+// One (possibly augmented) training input: the voxel grid of the LiDAR-frame points after the
+// augmentation, and per stride-8 cell the mean world coordinate minus coord_mean, computed from the
+// un-augmented points (labels first, then the input is augmented).
+struct PreparedScan {
+  VoxelGrid grid;
+  std::vector<Eigen::Vector3f> labels;
+};
+PreparedScan prepare_scan(const PointCloud& cloud, const Pose& pose, const Eigen::Vector3d& coord_mean,
+                          float voxel_size, const Augmentation& aug);
+
+// For every scan: itself followed by the nearest scan (3D position) in each other sequence, at most
+// `positives` of them (the ones nearest first).
+std::vector<std::vector<int>> positive_groups(const TrainSet& set, int positives);
+
+// Seeded k-means++ + Lloyd on points; returns centres and labels.
+struct KMeans {
+  std::vector<Eigen::Vector3d> centres;
+  std::vector<int> labels;
+};
+KMeans kmeans(const std::vector<Eigen::Vector3d>& pts, int k, uint64_t seed, int iterations = 100);
+
+// Reproducible per-(seed, stream, index) generators so an epoch's order does not depend on what
+// ran before it (needed for --resume to give the same result).
+std::mt19937_64 make_rng(uint64_t seed, uint64_t stream, uint64_t index = 0);
+
+}  // namespace reloc::trainer

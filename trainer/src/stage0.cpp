@@ -1,0 +1,148 @@
+// Stage 0: pre-train the scene-agnostic backbone by scene coordinate regression over several
+// datasets (scenes), each with its own throw-away regressor head on the local features.
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <numeric>
+
+#include <spdlog/spdlog.h>
+
+#include "reloc/models/model_io.hpp"
+#include "stage_util.hpp"
+#include "stages.hpp"
+#include "train_log.hpp"
+
+namespace reloc::trainer {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+// Backbone + one head per pre-training scene: the unit the optimizer and checkpoints see.
+struct Stage0NetImpl : torch::nn::Module {
+  Stage0NetImpl(const models::Profile& p, int scenes) {
+    backbone = register_module("backbone", models::Backbone(p));
+    heads = register_module("heads", torch::nn::ModuleList());
+    const int c = p.regressor_width > 0 ? p.regressor_width : p.d;
+    for (int i = 0; i < scenes; ++i) heads->push_back(models::Regressor(p.d, c, p.regressor_blocks));
+  }
+  models::Backbone backbone{nullptr};
+  torch::nn::ModuleList heads{nullptr};
+};
+TORCH_MODULE(Stage0Net);
+
+}  // namespace
+
+StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto& sc = c.stage0;
+  const std::vector<std::string>& roots = c.stage == "all" ? c.backbone_datasets : c.datasets;
+  if (roots.empty())
+    throw JobError(c.stage == "all" ? "stage all: stage 0 needs --backbone-dataset DIR (scenes other than "
+                                      "the one being trained)"
+                                    : "stage 0: no --dataset given");
+  std::vector<TrainSet> sets;
+  for (const auto& r : roots) sets.push_back(load_train_set(r, c.scan_step, c.max_scans));
+  if (c.stage == "all") {
+    // Never pre-train on the scene the model is evaluated on.
+    for (const auto& r : roots)
+      for (const auto& d : c.datasets)
+        if (fs::exists(r) && fs::exists(d) && fs::equivalent(r, d))
+          throw JobError("stage 0 must not pre-train on the scene being trained ('" + d + "')");
+  }
+  models::Profile p;
+  try {
+    p = models::Profile::builtin(c.profile);
+  } catch (const std::exception& e) {
+    throw JobError(e.what());
+  }
+  const torch::Device dev = job_device(c);
+  torch::manual_seed(c.seed);
+  Stage0Net net(p, static_cast<int>(sets.size()));
+  net->to(dev);
+
+  // (scene, scan) pairs, shuffled per epoch from a seed-derived generator.
+  std::vector<std::pair<int, int>> items;
+  for (std::size_t s = 0; s < sets.size(); ++s)
+    for (std::size_t i = 0; i < sets[s].scans.size(); ++i) items.emplace_back(int(s), int(i));
+  const long steps = std::max<long>(1, static_cast<long>(items.size()) / sc.batch);
+  torch::optim::AdamW opt(net->parameters(), torch::optim::AdamWOptions(sc.lr_max).weight_decay(sc.weight_decay));
+  OneCycleLR sched(opt, steps * sc.epochs, sc.lr_min, sc.lr_max, sc.warmup);
+  const std::string ckpt = checkpoint_path(c, 0);
+  const json fp = fingerprint(c, 0);
+  int done = c.resume ? load_checkpoint(ckpt, *net, opt, sched, fp) : 0;
+  if (done) spdlog::info("stage 0: resuming after epoch {} from {}", done, ckpt);
+  fs::create_directories(c.out);
+  TrainLog log((fs::path(c.out) / "stage0_log.csv").string(), {"loss"}, done);
+  StepReporter rep(hooks, c, "0", sc.epochs, steps, done + 1);
+
+  for (int epoch = done + 1; epoch <= sc.epochs; ++epoch) {
+    seed_epoch(c, 0, epoch);
+    net->train();
+    auto rng = make_rng(c.seed, 0, static_cast<uint64_t>(epoch));
+    std::vector<std::pair<int, int>> order = items;
+    std::shuffle(order.begin(), order.end(), rng);
+    rep.begin_epoch(epoch);
+    for (long s = 0; s < steps; ++s) {
+      InputBatch batch;
+      std::vector<int> scene_of;
+      for (int k = 0; k < sc.batch; ++k) {
+        const auto [si, i] = order[static_cast<std::size_t>(s * sc.batch + k)];
+        const TrainSet& set = sets[si];
+        // Stage 0 trains the backbone, so augmentation is sampled fresh for every scan.
+        batch.scans.push_back(prepare_scan(set.cloud(i), set.scans[i].pose, set.coord_mean, c.voxel_size,
+                                           sample_augmentation(c.augment, rng)));
+        scene_of.push_back(si);
+      }
+      const models::SparseTensor f = net->backbone->forward(batch.input(dev));
+      const auto off = f.offsets();
+      std::vector<torch::Tensor> preds;
+      for (std::size_t b = 0; b < batch.scans.size(); ++b) {
+        const auto head = net->heads[scene_of[b]]->as<models::RegressorImpl>();
+        preds.push_back(head->forward(f.feats.narrow(0, off[b], off[b + 1] - off[b])));
+      }
+      const torch::Tensor loss =
+          torch::nn::functional::l1_loss(torch::cat(preds, 0), batch.labels().to(dev));
+      opt.zero_grad();
+      loss.backward();
+      if (sc.grad_clip > 0) torch::nn::utils::clip_grad_norm_(net->parameters(), sc.grad_clip);
+      const double lr = sched.lr_at(sched.steps_done());
+      opt.step();
+      sched.step();
+      const double l = loss.item<double>();
+      rep.step(s, l);
+      log.add(epoch, s, {l}, lr,
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+    rep.end_epoch();
+    log.flush();
+    log.plot((fs::path(c.out) / "stage0_loss").string(), "stage 0 (backbone) L1 loss");
+    save_checkpoint(ckpt, *net, opt, sched, epoch, fp);
+  }
+
+  StageOutput out;
+  out.path = backbone_path(c);
+  out.version = make_version();
+  out.losses = {{"l1", log.last_epoch_means().at(0)}};
+  models::BundleManifest m;
+  m.kind = "backbone";
+  m.version = out.version;
+  m.profile = p;
+  m.voxel_size = c.voxel_size;
+  json data = json::array();
+  for (const auto& s : sets) data.push_back(s.summary());
+  m.training = {{"stage", 0},
+                {"method", "SCR pre-training with a throw-away regressor head per scene"},
+                {"datasets", data},
+                {"config", c.to_json()},
+                {"finished", now_iso()},
+                {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
+                {"final_losses", out.losses}};
+  net->backbone->to(torch::kCPU);
+  models::save_module(out.path, *net->backbone, m);
+  spdlog::info("stage 0: backbone written to {}", out.path);
+  return out;
+}
+
+}  // namespace reloc::trainer

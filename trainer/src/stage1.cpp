@@ -1,0 +1,227 @@
+// Stage 1 (backbone frozen): the global embedding + pose head + projection head trained with
+// L1(t) + beta L1(logq) + w Barlow over positive groups, or the LightLoc classification head
+// (k-means clusters on the training positions, CE with label smoothing).
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+
+#include <spdlog/spdlog.h>
+
+#include "reloc/common/geometry.hpp"
+#include "stage_util.hpp"
+#include "stages.hpp"
+#include "train_log.hpp"
+
+namespace reloc::trainer {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+struct Batch {
+  torch::Tensor feats;
+  models::Offsets off;
+};
+
+Batch gather(const FeatureStore& store, const std::vector<std::vector<std::size_t>>& ids,
+             const std::vector<int>& scans, torch::Device dev) {
+  std::vector<torch::Tensor> f;
+  Batch b;
+  b.off.push_back(0);
+  for (int s : scans) {
+    f.push_back(store.get(ids[static_cast<std::size_t>(s)][0]).first);
+    b.off.push_back(b.off.back() + f.back().size(0));
+  }
+  b.feats = torch::cat(f, 0).to(dev);
+  return b;
+}
+
+}  // namespace
+
+StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto& sc = c.stage1;
+  if (c.datasets.size() != 1) throw JobError("stage 1 trains one scene: give exactly one --dataset");
+  const TrainSet set = load_train_set(c.datasets[0], c.scan_step, c.max_scans);
+  const std::string scene_name = checked_scene_name(c, set);
+  const int n = static_cast<int>(set.scans.size());
+  if (n < 2) throw JobError("stage 1 needs at least 2 training scans, dataset has " + std::to_string(n));
+  const torch::Device dev = job_device(c);
+  models::BackboneBundle bb = open_backbone(c, dev);
+  const models::Profile& p = bb.manifest.profile;
+  const bool lightloc = c.global_head == "lightloc";
+
+  // Targets: mean-centred translation and log-quaternion per scan.
+  torch::Tensor t_all = torch::empty({n, 3}), q_all = torch::empty({n, 3});
+  auto ta = t_all.accessor<float, 2>(), qa = q_all.accessor<float, 2>();
+  std::vector<Eigen::Vector3d> positions;
+  for (int i = 0; i < n; ++i) {
+    const Pose& pose = set.scans[i].pose;
+    const Eigen::Vector3d t = pose.translation() - set.coord_mean;
+    const Eigen::Vector3d q = quat_to_log(Eigen::Quaterniond(pose.rotation()));
+    for (int k = 0; k < 3; ++k) ta[i][k] = static_cast<float>(t[k]), qa[i][k] = static_cast<float>(q[k]);
+    positions.push_back(pose.translation());
+  }
+  KMeans km;
+  torch::Tensor cluster_labels;
+  if (lightloc) {
+    km = kmeans(positions, c.clusters, c.seed);
+    cluster_labels = torch::tensor(std::vector<int64_t>(km.labels.begin(), km.labels.end()), torch::kInt64);
+  }
+
+  torch::manual_seed(c.seed + 1);
+  models::SceneModel scene(p, c.global_head, c.lfe, lightloc ? static_cast<int>(km.centres.size()) : 0);
+  scene->to(dev);
+  std::vector<torch::Tensor> params;
+  for (torch::nn::Module* m : {lightloc ? static_cast<torch::nn::Module*>(scene->lightloc.get())
+                                        : static_cast<torch::nn::Module*>(scene->global.get())})
+    for (auto& prm : m->parameters()) params.push_back(prm);
+  if (!lightloc)
+    for (torch::nn::Module* m : {static_cast<torch::nn::Module*>(scene->pose.get()),
+                                 static_cast<torch::nn::Module*>(scene->proj.get())})
+      for (auto& prm : m->parameters()) params.push_back(prm);
+
+  // Positive groups (anchor + nearest scan of each other sequence), truncated to a common size.
+  auto groups = positive_groups(set, lightloc ? 0 : c.positives);
+  std::size_t gs = groups[0].size();
+  for (const auto& g : groups) gs = std::min(gs, g.size());
+  for (auto& g : groups) g.resize(gs);
+  const int per_step = gs > 1 ? std::max(2, sc.batch / static_cast<int>(gs)) : std::max(2, sc.batch);
+  const int anchors = std::min(n, per_step);
+  const long steps = std::max(1, n / anchors);
+
+  torch::optim::AdamW opt(params, torch::optim::AdamWOptions(sc.lr_max).weight_decay(sc.weight_decay));
+  OneCycleLR sched(opt, steps * sc.epochs, sc.lr_min, sc.lr_max, sc.warmup);
+  StepReporter rep(hooks, c, "1", sc.epochs, steps, 1);
+  FeatureStore store((fs::path(c.out) / "cache" / "stage1_features.bin").string(),
+                     static_cast<std::size_t>(c.cache_mem_gb * (1ull << 30)));
+  std::vector<std::size_t> all(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) all[static_cast<std::size_t>(i)] = static_cast<std::size_t>(i);
+  const auto ids = cache_features(*bb.net, set, all, c, 1, true, 1, store, rep, dev);
+  spdlog::info("stage 1: features of {} scans cached ({} MiB in memory, {} MiB on disk)", n,
+               store.bytes_in_memory() >> 20, store.bytes_on_disk() >> 20);
+
+  // Training-data error: translation (m) of the pose head, or cluster accuracy for lightloc.
+  auto evaluate = [&]() {
+    torch::NoGradGuard ng;
+    scene->eval();
+    double terr = 0, correct = 0;
+    for (int i0 = 0; i0 < n; i0 += 32) {
+      std::vector<int> idx;
+      for (int i = i0; i < std::min(n, i0 + 32); ++i) idx.push_back(i);
+      const Batch b = gather(store, ids, idx, dev);
+      if (lightloc) {
+        const auto pred = scene->lightloc->forward(b.feats, b.off).argmax(1).to(torch::kCPU);
+        correct += pred.eq(cluster_labels.narrow(0, i0, pred.size(0))).sum().item<double>();
+      } else {
+        const auto pred = scene->pose->forward(scene->global->forward(b.feats, b.off));
+        terr += (pred.t.to(torch::kCPU) - t_all.narrow(0, i0, pred.t.size(0))).pow(2).sum(1).sqrt().sum().item<double>();
+      }
+    }
+    return lightloc ? json{{"cluster_accuracy", correct / n}} : json{{"mean_t_err_m", terr / n}};
+  };
+  StageOutput out;
+  out.metrics["init"] = evaluate();
+
+  const std::string ckpt = checkpoint_path(c, 1);
+  const json fp = fingerprint(c, 1);
+  const int done = c.resume ? load_checkpoint(ckpt, *scene, opt, sched, fp) : 0;
+  if (done) spdlog::info("stage 1: resuming after epoch {} from {}", done, ckpt);
+  TrainLog log((fs::path(c.out) / "stage1_log.csv").string(),
+               lightloc ? std::vector<std::string>{"loss"} : std::vector<std::string>{"loss", "pose", "barlow"},
+               done);
+  const auto dev_t = t_all.to(dev), dev_q = q_all.to(dev);
+  const auto dev_lbl = lightloc ? cluster_labels.to(dev) : torch::Tensor();
+
+  for (int epoch = done + 1; epoch <= sc.epochs; ++epoch) {
+    seed_epoch(c, 1, epoch);
+    scene->train();
+    auto rng = make_rng(c.seed, 10, static_cast<uint64_t>(epoch));
+    std::vector<int> order(all.begin(), all.end());
+    std::shuffle(order.begin(), order.end(), rng);
+    rep.begin_epoch(epoch);
+    for (long s = 0; s < steps; ++s) {
+      // Row layout: group-major (anchor, positives...) so z.view(G, gs, D) separates the views.
+      std::vector<int> idx;
+      for (int a = 0; a < anchors; ++a) {
+        const int anchor = order[static_cast<std::size_t>(s * anchors + a)];
+        if (lightloc)
+          idx.push_back(anchor);
+        else
+          idx.insert(idx.end(), groups[anchor].begin(), groups[anchor].end());
+      }
+      const Batch b = gather(store, ids, idx, dev);
+      const auto sel = torch::tensor(std::vector<int64_t>(idx.begin(), idx.end()), torch::kInt64).to(dev);
+      std::vector<double> parts;
+      torch::Tensor loss;
+      if (lightloc) {
+        loss = models::lightloc_loss(scene->lightloc->forward(b.feats, b.off), dev_lbl.index_select(0, sel),
+                                     c.label_smoothing);
+        parts = {loss.item<double>()};
+      } else {
+        const torch::Tensor g = scene->global->forward(b.feats, b.off);
+        const torch::Tensor pl =
+            models::pose_loss(scene->pose->forward(g), dev_t.index_select(0, sel), dev_q.index_select(0, sel),
+                              c.pose_beta);
+        torch::Tensor bl = torch::zeros({}, pl.options());
+        if (gs > 1 && c.barlow_weight > 0) {
+          const torch::Tensor z = scene->proj->forward(g).view({anchors, static_cast<int64_t>(gs), -1});
+          int pairs = 0;
+          for (int64_t u = 0; u < static_cast<int64_t>(gs); ++u)
+            for (int64_t v = u + 1; v < static_cast<int64_t>(gs); ++v, ++pairs)
+              bl = bl + models::barlow_twins_loss(z.select(1, u), z.select(1, v), c.barlow_lambda);
+          bl = bl / pairs;
+        }
+        loss = pl + c.barlow_weight * bl;
+        parts = {loss.item<double>(), pl.item<double>(), bl.item<double>()};
+      }
+      opt.zero_grad();
+      loss.backward();
+      if (sc.grad_clip > 0) torch::nn::utils::clip_grad_norm_(params, sc.grad_clip);
+      const double lr = sched.lr_at(sched.steps_done());
+      opt.step();
+      sched.step();
+      rep.step(s, parts[0]);
+      log.add(epoch, s, parts, lr, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+    rep.end_epoch();
+    log.flush();
+    log.plot((fs::path(c.out) / "stage1_loss").string(), "stage 1 (global head) loss");
+    save_checkpoint(ckpt, *scene, opt, sched, epoch, fp);
+  }
+  out.metrics["final"] = evaluate();
+  const auto means = log.last_epoch_means();
+  out.losses = lightloc ? json{{"ce", means[0]}} : json{{"loss", means[0]}, {"pose", means[1]}, {"barlow", means[2]}};
+  spdlog::info("stage 1: training-data {} -> {}", out.metrics["init"].dump(), out.metrics["final"].dump());
+
+  out.scene = scene_name;
+  out.version = make_version();
+  out.path = stage1_path(c, scene_name);
+  models::BundleManifest m = bb.manifest;
+  m.kind = "scene";
+  m.scene = scene_name;
+  m.version = out.version;
+  m.global_head = c.global_head;
+  m.lfe = c.lfe;
+  m.num_clusters = scene->num_clusters;
+  m.coord_mean = set.coord_mean;
+  json centres = json::array();
+  for (const auto& ctr : km.centres) centres.push_back({ctr.x(), ctr.y(), ctr.z()});
+  m.training = {{"stage", 1},
+                {"data", set.summary()},
+                {"backbone", {{"path", backbone_path(c)}, {"version", bb.manifest.version}}},
+                {"config", c.to_json()},
+                {"finished", now_iso()},
+                {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
+                {"final_losses", out.losses},
+                {"train_metrics", out.metrics},
+                {"positives_per_anchor", gs - 1}};
+  if (lightloc) m.training["cluster_centres"] = centres;
+  scene->to(torch::kCPU);
+  models::save_module(out.path, *scene, m);
+  spdlog::info("stage 1: {} written", out.path);
+  return out;
+}
+
+}  // namespace reloc::trainer

@@ -1,0 +1,224 @@
+// Stage 2 (backbone + stage 1 frozen): LFE + regressor on world-coordinate labels, 256 voxels
+// sampled per scan after the LFE, L1, one-cycle AdamW, grad clip, augmentation; exports the scene
+// bundle the Localizer loads.
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+
+#include <spdlog/spdlog.h>
+
+#include "stage_util.hpp"
+#include "stages.hpp"
+#include "train_log.hpp"
+
+namespace reloc::trainer {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+struct Batch {
+  torch::Tensor feats, labels;
+  models::Offsets off;
+};
+
+Batch cat_entries(const std::vector<std::pair<torch::Tensor, torch::Tensor>>& e, torch::Device dev) {
+  Batch b;
+  std::vector<torch::Tensor> f, l;
+  b.off.push_back(0);
+  for (const auto& [fe, la] : e) {
+    f.push_back(fe);
+    l.push_back(la);
+    b.off.push_back(b.off.back() + fe.size(0));
+  }
+  b.feats = torch::cat(f, 0).to(dev);
+  b.labels = torch::cat(l, 0).to(dev);
+  return b;
+}
+
+}  // namespace
+
+StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto& sc = c.stage2;
+  if (c.datasets.size() != 1) throw JobError("stage 2 trains one scene: give exactly one --dataset");
+  const TrainSet set = load_train_set(c.datasets[0], c.scan_step, c.max_scans);
+  const std::string scene_name = checked_scene_name(c, set);
+  const int n = static_cast<int>(set.scans.size());
+  const torch::Device dev = job_device(c);
+  models::BackboneBundle bb = open_backbone(c, dev);
+  const models::Profile& p = bb.manifest.profile;
+
+  const std::string s1 = stage1_path(c, scene_name);
+  if (!fs::exists(s1)) throw JobError("stage 2 needs the stage-1 bundle '" + s1 + "' (run --stage 1 first)");
+  models::SceneBundle prev;
+  try {
+    prev = models::load_scene(s1, bb.manifest, dev);
+  } catch (const std::exception& e) {
+    throw JobError(e.what());
+  }
+  if ((prev.manifest.coord_mean - set.coord_mean).norm() > 1e-3)
+    throw JobError("stage 2: the training scans differ from stage 1's (coordinate mean moved by " +
+                   std::to_string((prev.manifest.coord_mean - set.coord_mean).norm()) + " m)");
+
+  // Fresh LFE/regressor (--no-lfe drops the LFE); the stage-1 head is copied in and frozen.
+  torch::manual_seed(c.seed + 2);
+  const std::string head = prev.manifest.global_head;
+  models::SceneModel scene(p, head, c.lfe, prev.manifest.num_clusters);
+  scene->to(dev);
+  if (head == "lightloc") {
+    copy_state(*prev.net->lightloc, *scene->lightloc);
+  } else {
+    copy_state(*prev.net->global, *scene->global);
+    copy_state(*prev.net->pose, *scene->pose);
+    copy_state(*prev.net->proj, *scene->proj);
+  }
+  std::vector<torch::Tensor> params;
+  for (auto& prm : scene->parameters()) prm.set_requires_grad(false);
+  std::vector<torch::nn::Module*> trainable{scene->regressor.get()};
+  if (c.lfe) trainable.push_back(scene->lfe.get());
+  for (auto* m : trainable)
+    for (auto& prm : m->parameters()) {
+      prm.set_requires_grad(true);
+      params.push_back(prm);
+    }
+  auto set_train = [&](bool on) {
+    scene->eval();  // frozen stage-1 modules stay in eval mode (BatchNorm statistics, dropout)
+    if (on)
+      for (auto* m : trainable) m->train();
+  };
+
+  const int per_step = std::min(n, sc.batch);
+  const long steps = std::max(1, n / per_step);
+  torch::optim::AdamW opt(params, torch::optim::AdamWOptions(sc.lr_max).weight_decay(sc.weight_decay));
+  OneCycleLR sched(opt, steps * sc.epochs, sc.lr_min, sc.lr_max, sc.warmup);
+  StepReporter rep(hooks, c, "2", sc.epochs, steps, 1);
+
+  // Cache: K augmented variants per scan (each epoch draws one), plus un-augmented features of up
+  // to 64 evenly spread scans for the training-data error. K = 0: recompute every batch.
+  FeatureStore store((fs::path(c.out) / "cache" / "stage2_features.bin").string(),
+                     static_cast<std::size_t>(c.cache_mem_gb * (1ull << 30)));
+  std::vector<std::size_t> all(static_cast<std::size_t>(n)), eval_scans;
+  for (int i = 0; i < n; ++i) all[static_cast<std::size_t>(i)] = static_cast<std::size_t>(i);
+  for (int k = 0; k < std::min(n, 64); ++k)
+    eval_scans.push_back(static_cast<std::size_t>(k) * static_cast<std::size_t>(n) / std::min(n, 64));
+  const int variants = c.aug_variants;
+  const auto ids = variants > 0 ? cache_features(*bb.net, set, all, c, variants, false, 2, store, rep, dev)
+                                : std::vector<std::vector<std::size_t>>();
+  const auto eval_ids = cache_features(*bb.net, set, eval_scans, c, 1, true, 3, store, rep, dev);
+  spdlog::info("stage 2: features cached ({} variants x {} scans + {} eval scans; {} MiB in memory, {} MiB on disk)",
+               variants, n, eval_scans.size(), store.bytes_in_memory() >> 20, store.bytes_on_disk() >> 20);
+
+  auto evaluate = [&]() {
+    torch::NoGradGuard ng;
+    set_train(false);
+    std::vector<float> errs;
+    for (std::size_t i0 = 0; i0 < eval_ids.size(); i0 += 8) {
+      std::vector<std::pair<torch::Tensor, torch::Tensor>> e;
+      for (std::size_t i = i0; i < std::min(eval_ids.size(), i0 + 8); ++i) e.push_back(store.get(eval_ids[i][0]));
+      const Batch b = cat_entries(e, dev);
+      const torch::Tensor err = (scene->forward(b.feats, b.off, 0.0) - b.labels).pow(2).sum(1).sqrt().to(torch::kCPU).contiguous();
+      errs.insert(errs.end(), err.data_ptr<float>(), err.data_ptr<float>() + err.numel());
+    }
+    std::vector<double> d(errs.begin(), errs.end());
+    double mean = 0;
+    for (double v : d) mean += v;
+    return json{{"mean_coord_err_m", mean / std::max<std::size_t>(1, d.size())}, {"median_coord_err_m", median(d)}};
+  };
+  StageOutput out;
+  out.metrics["init"] = evaluate();
+
+  const std::string ckpt = checkpoint_path(c, 2);
+  const json fp = fingerprint(c, 2);
+  const int done = c.resume ? load_checkpoint(ckpt, *scene, opt, sched, fp) : 0;
+  if (done) spdlog::info("stage 2: resuming after epoch {} from {}", done, ckpt);
+  TrainLog log((fs::path(c.out) / "stage2_log.csv").string(), {"loss"}, done);
+
+  for (int epoch = done + 1; epoch <= sc.epochs; ++epoch) {
+    seed_epoch(c, 2, epoch);
+    set_train(true);
+    auto rng = make_rng(c.seed, 20, static_cast<uint64_t>(epoch));
+    std::vector<std::size_t> order = all;
+    std::shuffle(order.begin(), order.end(), rng);
+    rep.begin_epoch(epoch);
+    for (long s = 0; s < steps; ++s) {
+      std::vector<std::pair<torch::Tensor, torch::Tensor>> e;
+      if (variants > 0) {
+        for (int k = 0; k < per_step; ++k)
+          e.push_back(store.get(ids[order[static_cast<std::size_t>(s * per_step + k)]][rng() % variants]));
+      } else {
+        InputBatch in;
+        for (int k = 0; k < per_step; ++k) {
+          const std::size_t i = order[static_cast<std::size_t>(s * per_step + k)];
+          in.scans.push_back(prepare_scan(set.cloud(i), set.scans[i].pose, set.coord_mean, c.voxel_size,
+                                          sample_augmentation(c.augment, rng)));
+        }
+        e = backbone_features(*bb.net, in, dev);
+      }
+      const Batch b = cat_entries(e, dev);
+      torch::Tensor g;
+      {
+        torch::NoGradGuard ng;
+        g = scene->descriptor(b.feats, b.off);
+      }
+      const torch::Tensor local = scene->local(b.feats, b.off);
+      // Sample voxels per scan after the attention (the LFE saw the whole scan).
+      std::vector<torch::Tensor> pick;
+      models::Offsets soff{0};
+      for (std::size_t k = 0; k + 1 < b.off.size(); ++k) {
+        const int64_t rows = b.off[k + 1] - b.off[k];
+        const int64_t take = std::min<int64_t>(rows, c.samples_per_scan);
+        pick.push_back(torch::randperm(rows, torch::kInt64).narrow(0, 0, take) + b.off[k]);
+        soff.push_back(soff.back() + take);
+      }
+      const torch::Tensor sel = torch::cat(pick).to(dev);
+      const torch::Tensor x =
+          models::regressor_input(g, local.index_select(0, sel), soff, static_cast<double>(p.global_noise));
+      const torch::Tensor loss =
+          torch::nn::functional::l1_loss(scene->regressor->forward(x), b.labels.index_select(0, sel));
+      opt.zero_grad();
+      loss.backward();
+      if (sc.grad_clip > 0) torch::nn::utils::clip_grad_norm_(params, sc.grad_clip);
+      const double lr = sched.lr_at(sched.steps_done());
+      opt.step();
+      sched.step();
+      const double l = loss.item<double>();
+      rep.step(s, l);
+      log.add(epoch, s, {l}, lr, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+    rep.end_epoch();
+    log.flush();
+    log.plot((fs::path(c.out) / "stage2_loss").string(), "stage 2 (LFE + regressor) L1 loss");
+    save_checkpoint(ckpt, *scene, opt, sched, epoch, fp);
+  }
+  out.metrics["final"] = evaluate();
+  out.losses = {{"l1", log.last_epoch_means().at(0)}};
+  spdlog::info("stage 2: training-data {} -> {}", out.metrics["init"].dump(), out.metrics["final"].dump());
+
+  out.scene = scene_name;
+  out.version = make_version();
+  out.path = scene_path(c, scene_name);
+  models::BundleManifest m = prev.manifest;
+  m.version = out.version;
+  m.lfe = c.lfe;
+  m.training = {{"stage", 2},
+                {"data", set.summary()},
+                {"backbone", {{"path", backbone_path(c)}, {"version", bb.manifest.version}}},
+                {"stage1", prev.manifest.training},
+                {"config", c.to_json()},
+                {"finished", now_iso()},
+                {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
+                {"final_losses", out.losses},
+                {"train_metrics", out.metrics},
+                {"feature_cache",
+                 {{"aug_variants", variants},
+                  {"bytes_in_memory", store.bytes_in_memory()},
+                  {"bytes_on_disk", store.bytes_on_disk()}}}};
+  scene->to(torch::kCPU);
+  models::save_module(out.path, *scene, m);
+  spdlog::info("stage 2: scene bundle {} written", out.path);
+  return out;
+}
+
+}  // namespace reloc::trainer

@@ -1,0 +1,105 @@
+#include "train_log.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <iomanip>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+
+#include "reloc/plot/plot.hpp"
+
+namespace reloc::trainer {
+
+TrainLog::TrainLog(const std::string& csv_path, std::vector<std::string> columns, int resume_epoch)
+    : path_(csv_path), columns_(std::move(columns)) {
+  // Keep the earlier epochs' rows of a resumed job; drop the partial epoch that was interrupted.
+  if (resume_epoch > 0) {
+    std::ifstream in(path_);
+    std::string line;
+    std::getline(in, line);  // header
+    while (std::getline(in, line)) {
+      std::stringstream ss(line);
+      std::string cell;
+      std::vector<double> vals;
+      while (std::getline(ss, cell, ',')) vals.push_back(std::strtod(cell.c_str(), nullptr));
+      if (vals.size() != columns_.size() + 4 || static_cast<int>(vals[0]) > resume_epoch) continue;
+      rows_.push_back({static_cast<int>(vals[0]), static_cast<long>(vals[1]),
+                       std::vector<double>(vals.begin() + 2, vals.end() - 2)});
+      rows_.back().v.push_back(vals[vals.size() - 2]);
+      rows_.back().v.push_back(vals.back());
+    }
+  }
+  out_.open(path_, std::ios::trunc);
+  if (!out_) throw std::runtime_error(path_ + ": cannot write the training log");
+  out_ << "epoch,step";
+  for (const auto& c : columns_) out_ << ',' << c;
+  out_ << ",lr,time_s\n";
+  out_ << std::setprecision(7);
+  for (const Row& r : rows_) {
+    out_ << r.epoch << ',' << r.step;
+    for (double v : r.v) out_ << ',' << v;
+    out_ << '\n';
+  }
+  out_.flush();
+}
+
+void TrainLog::add(int epoch, long step, const std::vector<double>& values, double lr, double seconds) {
+  Row r{epoch, step, values};
+  r.v.push_back(lr);
+  r.v.push_back(seconds);
+  out_ << epoch << ',' << step;
+  for (double v : r.v) out_ << ',' << v;
+  out_ << '\n';
+  rows_.push_back(std::move(r));
+}
+
+void TrainLog::flush() { out_.flush(); }
+
+std::vector<double> TrainLog::last_epoch_means() const {
+  std::vector<double> m(columns_.size(), 0.0);
+  if (rows_.empty()) return m;
+  const int last = rows_.back().epoch;
+  int n = 0;
+  for (const Row& r : rows_) {
+    if (r.epoch != last) continue;
+    for (std::size_t c = 0; c < columns_.size(); ++c) m[c] += r.v[c];
+    ++n;
+  }
+  for (double& v : m) v /= n;
+  return m;
+}
+
+void TrainLog::plot(const std::string& base, const std::string& title) const {
+  if (rows_.empty()) return;
+  std::vector<double> x, y;
+  std::map<int, std::pair<double, int>> per_epoch;
+  long max_step = 1;
+  for (const Row& r : rows_) max_step = std::max(max_step, r.step + 1);
+  for (const Row& r : rows_) {
+    // x = fractional epoch, so the per-step and per-epoch curves share an axis.
+    x.push_back((r.epoch - 1) + static_cast<double>(r.step) / max_step);
+    y.push_back(std::isfinite(r.v[0]) ? r.v[0] : NAN);
+    auto& e = per_epoch[r.epoch];
+    e.first += r.v[0];
+    e.second += 1;
+  }
+  std::vector<double> ex, ey;
+  for (const auto& [e, s] : per_epoch) {
+    ex.push_back(e);
+    ey.push_back(s.first / s.second);
+  }
+  plot::Chart c;
+  c.title = title;
+  c.x_label = "epoch";
+  c.y_label = columns_[0];
+  c.series.push_back(plot::line_series(x, y, plot::palette(0), "per step", 1.0));
+  auto s = plot::line_series(ex, ey, plot::palette(1), "epoch mean", 2.0);
+  s.style = plot::SeriesStyle::kLineDots;
+  c.series.push_back(s);
+  plot::save_chart_png(base + ".png", c, 800, 500);
+  plot::save_chart_svg(base + ".svg", c, 800, 500);
+}
+
+}  // namespace reloc::trainer
