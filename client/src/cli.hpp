@@ -28,6 +28,7 @@ ResultRow to_row(const ClientResult& r, const std::string& sequence, int index, 
 // Per-status counts printed at the end and as a machine-readable `summary:` JSON line.
 struct Summary {
   std::map<std::string, int> statuses;
+  std::map<std::string, int> servers;  // replies per answering server_id
   int requests = 0;
   double latency_sum = 0;
   void add(const ClientResult& r);
@@ -37,6 +38,16 @@ struct Summary {
 int run_replay(const CommonOptions& o, const std::string& dataset, const std::string& sequence,
                const std::string& format, double rate, int max_in_flight, int limit, bool progress);
 int run_once(const CommonOptions& o, const std::string& file, const std::string& format);
+// reloc_client status: waits for live heartbeats (health checks, scripts); status.cpp.
+struct StatusOptions {
+  dds::DdsConfig dds;
+  std::string server_id, server_prefix, scene;
+  double timeout_s = 5;
+  bool json = false;
+};
+CLI::App* add_status_command(CLI::App& app, StatusOptions& o);
+int run_status(const StatusOptions& o);
+
 int run_live(const CommonOptions& o, int port, const std::string& pcap, const std::string& model,
              int max_in_flight);
 

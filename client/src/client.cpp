@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "reloc/client/server_directory.hpp"
 #include "reloc/dds/convert.hpp"
 
 namespace reloc::client {
@@ -44,6 +45,7 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
     std::promise<ClientResult> promise;
     Clock::time_point first_sent, last_sent;
     int attempts = 0;
+    std::string target;  // server the request is addressed to (empty: any)
   };
 
   ClientOptions opt;
@@ -57,6 +59,8 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
   std::condition_variable cv;
   std::map<uint64_t, Pending> pending;
   std::map<std::string, msg::ServerStatus> statuses;  // by server_id
+  ServerDirectory directory{opt.server_timeout_s, opt.robot_id};  // live servers, for routing
+  std::atomic<uint64_t> failovers{0};
   int matched_servers = 0;
   bool resend_all = false;
   bool stopping = false;
@@ -120,8 +124,10 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
       std::lock_guard<std::mutex> lock(mutex);
       req.robot_id(opt.robot_id);
       req.request_id(next_id++);
+      if (req.target_server().empty()) req.target_server(directory.choose(req.scene(), Clock::now()));
       const uint64_t id = req.request_id();
       Pending& p = pending[id];
+      p.target = req.target_server();
       p.request = shared = std::make_shared<const msg::ScanRequest>(std::move(req));
       p.first_sent = p.last_sent = Clock::now();
       p.attempts = 1;
@@ -155,6 +161,11 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
           it = pending.erase(it);
           continue;
         }
+        if (retarget(it->first, p, now)) {
+          resend.push_back(p.request);
+          ++it;
+          continue;
+        }
         const bool due = all || (opt.retry_interval_s > 0 &&
                                  ms_between(p.last_sent, now) > opt.retry_interval_s * 1e3);
         if (due && p.attempts <= opt.max_retries) {
@@ -173,6 +184,25 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
     }
   }
 
+  // Failover (under the mutex): the request's server is gone or no longer serves the scene, or it
+  // went out untargeted and a server now serves the scene: re-address it and send it now.
+  bool retarget(uint64_t id, Pending& p, Clock::time_point now) {
+    const std::string& scene = p.request->scene();
+    if (!p.target.empty() && directory.usable(p.target, scene, now)) return false;
+    std::string next = directory.choose(scene, now);
+    if (next == p.target) return false;
+    spdlog::info("request {}: addressed to server '{}' (was '{}': {})", id, next, p.target,
+                 p.target.empty() ? "untargeted" : "gone");
+    auto copy = std::make_shared<msg::ScanRequest>(*p.request);
+    copy->target_server(next);
+    p.request = std::move(copy);
+    if (!p.target.empty()) ++failovers;
+    p.target = std::move(next);
+    p.last_sent = now;
+    ++p.attempts;
+    return true;
+  }
+
   void on_publication_matched(fdds::DataWriter*, const fdds::PublicationMatchedStatus& s) override {
     std::lock_guard<std::mutex> lock(mutex);
     matched_servers = s.current_count;
@@ -186,9 +216,13 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
     if (reader == status_reader) {
       msg::ServerStatus st;
       while (reader->take_next_sample(&st, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
-        if (!info.valid_data) continue;
         std::lock_guard<std::mutex> lock(mutex);
+        if (!info.valid_data) {  // writer gone (clean stop, or lease expired): fail over now
+          directory.writer_lost(info.instance_handle);
+          continue;
+        }
         statuses[st.server_id()] = st;
+        directory.update(st, info.instance_handle, Clock::now());
         cv.notify_all();
       }
       return;
@@ -229,9 +263,23 @@ Client::Client(ClientOptions options) : impl_(std::make_unique<Impl>(std::move(o
 Client::~Client() = default;
 
 bool Client::wait_for_server(double timeout_s) {
-  std::unique_lock<std::mutex> lock(impl_->mutex);
-  return impl_->cv.wait_for(lock, std::chrono::duration<double>(timeout_s),
-                            [&] { return impl_->matched_servers > 0; });
+  const auto end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                      std::chrono::duration<double>(timeout_s));
+  {
+    std::unique_lock<std::mutex> lock(impl_->mutex);
+    if (!impl_->cv.wait_until(lock, end, [&] { return impl_->matched_servers > 0; })) return false;
+  }
+  // Replies are VOLATILE: a reply written before the server's writer matched our reader is
+  // lost, and a re-send would only get STATUS_DUPLICATE. So wait for the reply route as well.
+  fdds::SubscriptionMatchedStatus st;
+  while (Clock::now() < end) {
+    if (impl_->reply_reader->get_subscription_matched_status(st) ==
+            eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK &&
+        st.current_count > 0)
+      return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
 }
 
 std::optional<SceneDeclaration> Client::wait_for_scene(const std::string& scene, double timeout_s) {
@@ -290,5 +338,10 @@ const std::string& Client::robot_id() const { return impl_->opt.robot_id; }
 uint64_t Client::foreign_replies() const { return impl_->foreign.load(); }
 uint64_t Client::unmatched_replies() const { return impl_->unmatched.load(); }
 bool Client::content_filtered() const { return impl_->filtered; }
+uint64_t Client::failovers() const { return impl_->failovers.load(); }
+std::vector<ServerEntry> Client::servers() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->directory.servers(Clock::now());
+}
 
 }  // namespace reloc::client

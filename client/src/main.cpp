@@ -13,6 +13,8 @@ void add_common_options(CLI::App& cmd, CommonOptions& o) {
   cmd.add_option("--timeout", o.client.timeout_s, "seconds before a request counts as 'timeout'")->capture_default_str();
   cmd.add_option("--retry-interval", o.client.retry_interval_s, "re-send an unanswered request after (s)")->capture_default_str();
   cmd.add_option("--max-retries", o.client.max_retries, "re-sends per request")->capture_default_str();
+  cmd.add_option("--server-timeout", o.client.server_timeout_s,
+                 "no heartbeat for this long (s): the server is gone, fail over")->capture_default_str();
   cmd.add_flag("--raw", o.raw, "send raw points (default: voxelize at the scene's declared voxel size)");
   cmd.add_option("--voxel-size", o.voxel_size, "voxelize at this size instead of the declared one");
   cmd.add_option("--wait-server", o.wait_server_s, "seconds to wait for a server declaring the scene")->capture_default_str();
@@ -53,6 +55,7 @@ ResultRow to_row(const ClientResult& r, const std::string& sequence, int index, 
 
 void Summary::add(const ClientResult& r) {
   ++statuses[r.status];
+  if (r.replied) ++servers[r.server_id];
   ++requests;
   latency_sum += r.latency_ms;
 }
@@ -65,6 +68,8 @@ void Summary::print(const Client& client, double wall_s) const {
   j["foreign_replies"] = client.foreign_replies();
   j["unmatched_replies"] = client.unmatched_replies();
   j["content_filtered"] = client.content_filtered();
+  j["servers"] = servers;
+  j["failovers"] = client.failovers();
   j["mean_latency_ms"] = requests ? latency_sum / requests : 0.0;
   j["wall_s"] = wall_s;
   j["hz"] = wall_s > 0 ? requests / wall_s : 0.0;
@@ -116,12 +121,16 @@ int main(int argc, char** argv) {
       ->capture_default_str()->check(CLI::PositiveNumber);
   add_common_options(*live, live_o);
 
+  StatusOptions status_o;
+  auto* status = add_status_command(app, status_o);
+
   CLI11_PARSE(app, argc, argv);
   reloc::setup_logging(log_level, "reloc_client");
   try {
     if (*replay)
       return run_replay(replay_o, dataset, sequence, format, rate, in_flight, limit, !no_progress);
     if (*once) return run_once(once_o, once_file, once_format);
+    if (*status) return run_status(status_o);
     if (*live) {
       if ((port > 0) == !pcap.empty()) {
         spdlog::error("live: give exactly one of --velodyne-port and --pcap");

@@ -136,6 +136,8 @@ void Server::Impl::on_data_available(fdds::DataReader* reader) {
 // Runs on the DDS receive thread: only cheap checks here; compute happens in the workers.
 void Server::Impl::intake(msg::ScanRequest& req) {
   const auto received = Clock::now();
+  // Addressed to another server (client-side server choice): not ours to answer or count.
+  if (!req.target_server().empty() && req.target_server() != opt.server_id) return;
   if (!accepting) {
     reply_now(req, msg::STATUS_OVERLOADED, "server shutting down", received);
     return;

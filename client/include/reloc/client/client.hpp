@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "reloc/client/server_directory.hpp"
 #include "reloc/common/point_cloud.hpp"
 #include "reloc/dds/participant.hpp"
 #include "reloc/models/localizer.hpp"
@@ -25,6 +26,7 @@ struct ClientOptions {
   double timeout_s = 10.0;         // a request with no reply by then resolves as "timeout"
   double retry_interval_s = 2.0;   // re-send a still unanswered request this often
   int max_retries = 3;             // re-sends per request (matching a new server counts too)
+  double server_timeout_s = 3.0;   // no heartbeat for this long: server gone, requests fail over
 };
 
 struct ScanOptions {
@@ -80,6 +82,8 @@ class Client {
   uint64_t foreign_replies() const;
   uint64_t unmatched_replies() const;
   bool content_filtered() const;  // false: the fallback reader-side filter is in use
+  uint64_t failovers() const;     // requests re-addressed because their server went away
+  std::vector<ServerEntry> servers() const;  // the server directory (heartbeats seen)
 
  private:
   struct Impl;
