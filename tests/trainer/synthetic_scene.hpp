@@ -73,7 +73,8 @@ inline void write_synthetic_dataset(const std::string& root, uint32_t seed, int 
     const bool reverse = s == 1;  // one traversal in the other direction
     for (int i = 0; i < scans; ++i) {
       const double x = reverse ? 58.0 - 2.0 * i : 2.0 * i + 0.3 * s;
-      const double yaw = (reverse ? M_PI : 0.0) + 0.05 * std::sin(0.4 * i + s);
+      // The reversed traversal stays clear of yaw = pi, where the w >= 0 log-quaternion flips sign.
+      const double yaw = (reverse ? 0.8 * M_PI : 0.0) + 0.05 * std::sin(0.4 * i + s);
       const Pose pose = make_pose(Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())),
                                   Eigen::Vector3d(x, y, 1.8));
       const Eigen::Matrix3f rt = pose.rotation().cast<float>().transpose();
