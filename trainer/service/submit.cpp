@@ -147,7 +147,7 @@ int submit(SubmitArgs a) {
           return s == msg::JOB_DONE ? 0 : s == msg::JOB_FAILED ? 1 : 130;
         }
       }
-      if (!got) status_r->wait_for_unread_message(fdds::Duration_t(0, 100'000'000));
+      if (!got) status_r->wait_for_unread_message(eprosima::fastrtps::Duration_t(0, 100000000));
     }
   } catch (const std::exception& e) {
     std::cerr << "reloc_trainer submit: " << e.what() << "\n";
