@@ -226,8 +226,10 @@ void Server::Impl::process(std::vector<Job>& batch) {
     if (rep.scene().empty()) rep.scene(req.scene());
     rep.timings().queue_ms(
         static_cast<float>(std::chrono::duration<double, std::milli>(start - batch[i].received).count()));
-    if (!r.ok) {
-      rep.status(msg::STATUS_BAD_INPUT);  // the localizer's own input checks (e.g. too few voxels)
+    // The Localizer reports ok=false both for its own input checks (nothing reached the solver)
+    // and for a solver that found no pose; only the first is the robot's bad input.
+    if (!r.ok && r.num_correspondences == 0) {
+      rep.status(msg::STATUS_BAD_INPUT);  // e.g. too few voxels
       rep.message(r.error);
     } else if (!r.solve.valid) {
       rep.status(msg::STATUS_LOW_CONFIDENCE);

@@ -1,7 +1,7 @@
 # Reliability and security over DDS against real reloc_server processes (issue 10).
 if(TARGET reloc_server AND TARGET reloc_client_lib)
   reloc_add_gtest(reliability_bad_input_test SOURCES bad_input_test.cpp
-    LIBS reloc_client_lib LABELS "slow;unverified" TIMEOUT 600)
+    LIBS reloc_client_lib LABELS slow TIMEOUT 600)
   reloc_add_gtest(reliability_fault_test SOURCES fault_test.cpp
     LIBS reloc_client_lib LABELS "slow;unverified" TIMEOUT 300)
   # unverified: the secure handshake between valid fleet members has not been seen to complete
