@@ -209,7 +209,8 @@ TEST(ServerProcess, TwoRobotsReplayExactlyOnceAndBadInputs) {
   // The server's poses are what the Localizer gives in-process on the same (voxelized) input.
   auto loc = reloc::Localizer::open(w.backbone.string());
   loc->load_scene(w.scene.string());
-  const auto& seq = reloc::load_dataset(w.data.string()).sequences[0];
+  // By value: a reference into the temporary Dataset would dangle (garbage scan paths).
+  const reloc::Sequence seq = reloc::load_dataset(w.data.string()).sequences.at(0);
   int compared = 0;
   for (std::size_t i = 0; i < w.scans; ++i) {
     EXPECT_EQ(rows_a[i].index, static_cast<int>(i));
@@ -297,7 +298,8 @@ TEST(ServerProcess, ModelSwapUnderLoadFailsNoRequest) {
                              {"--scenes", w.backbone.parent_path().string(), "--workers", "2"});
   reloc::client::Client c(client_options(domain, "robot_s"));
   ASSERT_TRUE(c.wait_for_scene("town", 30));
-  const auto& seq = reloc::load_dataset(w.data.string()).sequences[0];
+  // By value: a reference into the temporary Dataset would dangle (garbage scan paths).
+  const reloc::Sequence seq = reloc::load_dataset(w.data.string()).sequences.at(0);
   std::atomic<bool> stop{false};
   std::vector<reloc::client::ClientResult> results;
   std::thread load([&] {
