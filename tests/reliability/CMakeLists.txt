@@ -4,10 +4,8 @@ if(TARGET reloc_server AND TARGET reloc_client_lib)
     LIBS reloc_client_lib LABELS slow TIMEOUT 600)
   reloc_add_gtest(reliability_fault_test SOURCES fault_test.cpp
     LIBS reloc_client_lib LABELS "slow;unverified" TIMEOUT 300)
-  # unverified: the secure handshake between valid fleet members has not been seen to complete
-  # here (issue 10 stays open); run with `scripts/test -L unverified`.
   reloc_add_gtest(reliability_security_test SOURCES security_test.cpp
-    LIBS reloc_client_lib LABELS "slow;unverified" TIMEOUT 600)
+    LIBS reloc_client_lib LABELS slow TIMEOUT 600)
   foreach(t reliability_bad_input_test reliability_fault_test reliability_security_test)
     # The tests run these executables from RELOC_BUILD_DIR.
     add_dependencies(${t} reloc_server reloc_model)
