@@ -13,9 +13,10 @@ add_library(reloc_models
   src/heads.cpp
   src/flops.cpp
   src/model_io.cpp
+  src/threads.cpp
   src/localizer.cpp)
 target_include_directories(reloc_models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(reloc_models PUBLIC reloc_bundle_format reloc_common ${TORCH_LIBRARIES})
+target_link_libraries(reloc_models PUBLIC reloc_bundle_format reloc_common ${TORCH_LIBRARIES} PRIVATE ${CMAKE_DL_LIBS})
 if(RELOC_WITH_OPENMP)
   target_link_libraries(reloc_models PRIVATE OpenMP::OpenMP_CXX)
 endif()

@@ -14,6 +14,7 @@
 #include "reloc/common/cloud_io.hpp"
 #include "reloc/models/localizer.hpp"
 #include "reloc/models/model_io.hpp"
+#include "reloc/models/threads.hpp"
 
 using namespace reloc;
 using namespace reloc::models;
@@ -65,7 +66,7 @@ Setup& setup(const std::string& profile) {
   auto& s = cache[profile];
   if (s) return *s;
   s = std::make_unique<Setup>();
-  torch::set_num_threads(g_threads);
+  set_compute_threads(g_threads);
   torch::manual_seed(0);
   s->p = Profile::builtin(profile);
   s->bb = Backbone(s->p);
@@ -94,8 +95,10 @@ void rate(benchmark::State& st, double flops) {
   st.counters["GFLOP/s"] = benchmark::Counter(flops / 1e9, benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// The machine's GEMM rate with the BLAS on 1 thread (as the network runs) and on --threads.
 void BM_Gemm(benchmark::State& st) {
-  torch::set_num_threads(g_threads);
+  set_compute_threads(g_threads);
+  set_blas_threads(static_cast<int>(st.range(1)));
   const int64_t n = st.range(0);
   const torch::Tensor a = torch::randn({n, n}), b = torch::randn({n, n});
   torch::Tensor c = torch::empty({n, n});
@@ -104,6 +107,7 @@ void BM_Gemm(benchmark::State& st) {
     benchmark::DoNotOptimize(c.data_ptr());
   }
   rate(st, 2.0 * n * n * n);
+  set_compute_threads(g_threads);
 }
 
 void BM_Conv(benchmark::State& st, std::string profile, std::string conv) {
@@ -173,8 +177,8 @@ void BM_Regressor(benchmark::State& st, std::string profile) {
   Setup& s = setup(profile);
   torch::NoGradGuard ng;
   const torch::Tensor g = s.sm->descriptor(s.f8, s.off);
-  const torch::Tensor in = regressor_input(g, s.f8, s.off);
-  for (auto _ : st) benchmark::DoNotOptimize(s.sm->regressor->forward(in).data_ptr());
+  const torch::Tensor cx = torch::randn({s.f8.size(0), 3});
+  for (auto _ : st) benchmark::DoNotOptimize(s.sm->regress(g, s.f8, s.off, cx).data_ptr());
   rate(st, double(s.flops.regressor));
 }
 
@@ -184,7 +188,7 @@ void BM_Network(benchmark::State& st, std::string profile) {
   for (auto _ : st) {
     const SparseTensor x = make_input({&s.grid}, torch::kCPU);  // includes kernel-map building
     const SparseTensor f = s.bb->forward(x);
-    benchmark::DoNotOptimize(s.sm->forward(f.feats, f.offsets()).data_ptr());
+    benchmark::DoNotOptimize(s.sm->forward(f.feats, f.offsets(), torch::randn({f.feats.size(0), 3})).data_ptr());
   }
   rate(st, double(s.flops.total()));
 }
@@ -222,7 +226,7 @@ int main(int argc, char** argv) {
     else rest.push_back(argv[i]);
   }
   int n = int(rest.size());
-  benchmark::RegisterBenchmark("gemm_f32", BM_Gemm)->Arg(1024)->UseRealTime()->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("gemm_f32", BM_Gemm)->ArgNames({"n", "blas_threads"})->Args({1024, 1})->Args({1024, g_threads})->UseRealTime()->Unit(benchmark::kMillisecond);
   for (const std::string p : {"cpu", "paper"}) {
     for (const char* c : {"conv1", "conv2", "conv3", "conv4", "res1a", "res1b", "res1c", "res2a", "res2b", "res2c", "res2skip"})
       benchmark::RegisterBenchmark(("conv/" + p + "/" + c).c_str(), BM_Conv, p, std::string(c))

@@ -30,7 +30,7 @@ FlopReport count_flops(Backbone& bb, SceneModelImpl& scene, const SparseTensor& 
     r.lfe = 2 * 4 * M * d * d              // Q, K, V, output projections
             + 2 * 2 * M * M * d            // QK^T and AV
             + 2 * 2 * M * d * p.lfe_ffn_mult * d;  // FFN
-  const int64_t in = g_dim + d, c = p.regressor_width > 0 ? p.regressor_width : in;
+  const int64_t in = g_dim + d + (p.cell_xyz ? 3 : 0), c = p.regressor_width > 0 ? p.regressor_width : in;
   int64_t per_row = (in != c ? in * c : 0) + p.regressor_blocks * (c * c + 4 * c * c) + c * c +
                     2 * c * c + 2 * c * 3;
   r.regressor = 2 * M * per_row;

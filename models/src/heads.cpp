@@ -83,11 +83,12 @@ PoseHeadImpl::PoseHeadImpl(int d, int layers, float dropout) {
   }
   fc_t = register_module("fc_t", torch::nn::Linear(d, 3));
   fc_q = register_module("fc_q", torch::nn::Linear(d, 3));
+  t_scale = register_buffer("t_scale", torch::ones({1}));
 }
 
 PoseOutput PoseHeadImpl::forward(const torch::Tensor& g) {
   const torch::Tensor h = trunk->size() ? trunk->forward(g) : g;
-  return {fc_t(h), fc_q(h)};
+  return {fc_t(h) * t_scale, fc_q(h)};
 }
 
 ProjectionHeadImpl::ProjectionHeadImpl(int d) {
@@ -163,21 +164,23 @@ RegressorImpl::RegressorImpl(int in, int c, int n_blocks) {
   head1 = register_module("head1", torch::nn::Linear(c, c));
   head2 = register_module("head2", torch::nn::Linear(c, 2 * c));
   head3 = register_module("head3", torch::nn::Linear(2 * c, 3));
+  out_scale = register_buffer("out_scale", torch::ones({1}));
 }
 
 torch::Tensor RegressorImpl::forward(const torch::Tensor& x_in) {
   torch::Tensor x = input ? torch::relu(input(x_in)) : x_in;
   for (const auto& m : *blocks) x = m->as<ResBlockImpl>()->forward(x);
-  return head3(torch::relu(head2(torch::relu(head1(x)))));
+  return head3(torch::relu(head2(torch::relu(head1(x))))) * out_scale;
 }
 
 torch::Tensor regressor_input(const torch::Tensor& global, const torch::Tensor& local,
-                              const Offsets& off, double noise_std) {
+                              const Offsets& off, double noise_std, const torch::Tensor& cell_xyz) {
   if (global.dim() != 2 || global.size(0) + 1 != static_cast<int64_t>(off.size()))
     throw std::invalid_argument("regressor_input: one global row per scan expected");
   torch::Tensor g = F::normalize(global, F::NormalizeFuncOptions().dim(1));
   if (noise_std > 0) g = g + torch::randn_like(g) * noise_std;
-  return torch::cat({torch::repeat_interleave(g, counts_of(off, g.device()), 0), local}, 1);
+  const torch::Tensor rep = torch::repeat_interleave(g, counts_of(off, g.device()), 0);
+  return cell_xyz.defined() ? torch::cat({rep, local, cell_xyz}, 1) : torch::cat({rep, local}, 1);
 }
 
 torch::Tensor barlow_twins_loss(const torch::Tensor& z1, const torch::Tensor& z2, double lambda) {
@@ -220,7 +223,7 @@ SceneModelImpl::SceneModelImpl(const Profile& p, const std::string& head, bool l
     throw std::invalid_argument("SceneModel: global head must be 'reloc' or 'lightloc', got '" + head + "'");
   }
   if (use_lfe) lfe = register_module("lfe", Lfe(p.d, p.lfe_heads, p.lfe_ffn_mult, p.lfe_dropout, p.lfe_beta));
-  const int in = g_dim + p.d;
+  const int in = g_dim + p.d + (p.cell_xyz ? 3 : 0);
   regressor = register_module("regressor",
                               Regressor(in, p.regressor_width > 0 ? p.regressor_width : in, p.regressor_blocks));
 }
@@ -233,8 +236,20 @@ torch::Tensor SceneModelImpl::local(const torch::Tensor& feats, const Offsets& o
   return lfe ? lfe->forward(feats, off) : feats;
 }
 
-torch::Tensor SceneModelImpl::forward(const torch::Tensor& feats, const Offsets& off, double noise_std) {
-  return regressor->forward(regressor_input(descriptor(feats, off), local(feats, off), off, noise_std));
+torch::Tensor SceneModelImpl::regress(const torch::Tensor& global, const torch::Tensor& local_feats,
+                                      const Offsets& off, const torch::Tensor& cell_xyz, double noise_std) {
+  torch::Tensor xyz;
+  if (profile.cell_xyz) {
+    if (!cell_xyz.defined() || cell_xyz.dim() != 2 || cell_xyz.size(1) != 3 || cell_xyz.size(0) != local_feats.size(0))
+      throw std::invalid_argument("SceneModel: profile has cell_xyz: one LiDAR point [N, 3] per cell is required");
+    xyz = cell_xyz / regressor->out_scale;  // same unit as the output
+  }
+  return regressor->forward(regressor_input(global, local_feats, off, noise_std, xyz));
+}
+
+torch::Tensor SceneModelImpl::forward(const torch::Tensor& feats, const Offsets& off, const torch::Tensor& cell_xyz,
+                                      double noise_std) {
+  return regress(descriptor(feats, off), local(feats, off), off, cell_xyz, noise_std);
 }
 
 }  // namespace reloc::models

@@ -1,6 +1,7 @@
 // The query pipeline behind localizer.hpp: one backbone pass for the whole batch (scans of several
 // scenes concatenated with a batch index), then per-scene heads, then one solver call per scan.
 #include "reloc/models/localizer.hpp"
+#include "reloc/models/threads.hpp"
 
 #include <chrono>
 #include <filesystem>
@@ -32,8 +33,7 @@ class LocalizerImpl final : public Localizer {
  public:
   LocalizerImpl(const std::string& backbone_path, const LocalizerOptions& opt)
       : opt_(opt), device_(parse_device(opt.device)) {
-    const int threads = opt.threads > 0 ? opt.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    torch::set_num_threads(threads);
+    const int threads = models::set_compute_threads(opt.threads);
     try {
       at::set_num_interop_threads(threads);
     } catch (const std::exception&) {
@@ -111,6 +111,8 @@ struct Work {
   std::shared_ptr<LoadedScene> scene;
   VoxelGrid grid;
   PooledCells cells;
+  std::vector<Eigen::Vector3f> lidar;  // per stride-8 cell: mean LiDAR-frame point
+  static_assert(sizeof(Eigen::Vector3f) == 3 * sizeof(float), "cells are read as a [n, 3] tensor");
   int batch_row = 0;  // index in the backbone batch
 };
 
@@ -139,6 +141,7 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
     w.grid = voxelize(*batch[q].cloud, voxel);
     r.num_voxels = static_cast<int>(w.grid.size());
     w.cells = pool_to_stride(w.grid.coords, kOutputStride);
+    w.lidar = pool_mean(w.cells, w.grid.mean);
     r.timings.voxelize_ms = ms_since(t0);
     if (static_cast<int>(w.cells.coords.size()) < kMinCells) {
       r.error = "too few voxels: " + std::to_string(r.num_voxels) + " voxels in " +
@@ -173,14 +176,19 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
   for (const Work& w : work) by_scene[w.scene.get()].push_back(&w);
   std::vector<torch::Tensor> pred(work.size());
   for (auto& [scene, items] : by_scene) {
-    std::vector<torch::Tensor> parts;
+    std::vector<torch::Tensor> parts, xyz_parts;
     models::Offsets so{0};
     for (const Work* w : items) {
       const int64_t n = off[w->batch_row + 1] - off[w->batch_row];
       parts.push_back(feats.narrow(0, off[w->batch_row], n));
       so.push_back(so.back() + n);
+      if (static_cast<int64_t>(w->lidar.size()) == n)
+        xyz_parts.push_back(torch::from_blob(const_cast<float*>(w->lidar.data()->data()), {n, 3}, torch::kFloat32));
     }
     const torch::Tensor fs = parts.size() == 1 ? parts[0] : torch::cat(parts, 0);
+    // Cell count mismatches are reported per scan below; the regressor then gets no cell points.
+    const torch::Tensor cell_xyz =
+        xyz_parts.size() == items.size() ? torch::cat(xyz_parts, 0).to(device_) : torch::Tensor();
     models::SceneModelImpl& net = *items.front()->scene->bundle.net;
     PhaseTimings pt;
     torch::Tensor xyz;
@@ -192,7 +200,7 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
       const torch::Tensor loc = net.local(fs, so);
       pt.lfe_ms = ms_since(t);
       t = Clock::now();
-      xyz = net.regressor->forward(models::regressor_input(g, loc, so)).to(torch::kCPU).contiguous();
+      xyz = net.regress(g, loc, so, cell_xyz).to(torch::kCPU).contiguous();
       pt.regressor_ms = ms_since(t);
     } catch (const std::exception& e) {
       for (const Work* w : items) results[w->query].error = std::string("scene model: ") + e.what();
@@ -219,7 +227,7 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
       continue;
     }
     const auto t = Clock::now();
-    const std::vector<Eigen::Vector3f> lidar = pool_mean(w.cells, w.grid.mean);
+    const std::vector<Eigen::Vector3f>& lidar = w.lidar;
     const Eigen::Vector3d mean = w.scene->bundle.manifest.coord_mean;
     const float* pp = p.data_ptr<float>();
     std::vector<Eigen::Vector3d> src(lidar.size()), dst(lidar.size());

@@ -20,7 +20,8 @@ json Profile::to_json_shape() const {
               {"regressor_blocks", regressor_blocks},
               {"lightloc_hidden", lightloc_hidden},
               {"lightloc_dropout", lightloc_dropout},
-              {"global_noise", global_noise}};
+              {"global_noise", global_noise},
+              {"cell_xyz", cell_xyz}};
 }
 
 json Profile::to_json() const {
@@ -59,6 +60,7 @@ Profile Profile::from_json(const json& j) {
   get(j, "lightloc_hidden", p.lightloc_hidden);
   get(j, "lightloc_dropout", p.lightloc_dropout);
   get(j, "global_noise", p.global_noise);
+  get(j, "cell_xyz", p.cell_xyz);
   const std::string err = p.validate();
   if (!err.empty()) throw std::invalid_argument("profile: " + err);
   return p;
@@ -96,6 +98,7 @@ Profile Profile::builtin(const std::string& name) {
     p.lfe_heads = 2;  // head dim 64 as in `paper`: dim-16 heads ran ~10x below the GEMM rate
     p.regressor_width = 128;
     p.lightloc_hidden = {256, 128};
+    p.cell_xyz = true;
     return p;
   }
   if (name == "tiny") {
@@ -107,6 +110,7 @@ Profile Profile::builtin(const std::string& name) {
     p.regressor_width = 32;
     p.regressor_blocks = 1;
     p.lightloc_hidden = {32, 16};
+    p.cell_xyz = true;
     return p;
   }
   throw std::invalid_argument("unknown profile '" + name + "' (known: paper, cpu, tiny)");

@@ -71,7 +71,8 @@ TEST(Bundle, SaveLoadGivesIdenticalOutputs) {
   const SparseTensor f1 = bb.net->forward(x), f2 = ref_bb->forward(x);
   EXPECT_TRUE(torch::equal(f1.feats, f2.feats));
   const auto off = f1.offsets();
-  EXPECT_TRUE(torch::equal(sb.net->forward(f1.feats, off), ref_sm->forward(f2.feats, off)));
+  const torch::Tensor cx = torch::randn({f1.feats.size(0), 3});
+  EXPECT_TRUE(torch::equal(sb.net->forward(f1.feats, off, cx), ref_sm->forward(f2.feats, off, cx)));
 
   // Save the loaded model again: byte-identical file.
   BundleManifest m = sb.manifest;

@@ -80,6 +80,7 @@ TEST(Networks, EveryModuleOutputShape) {
       for (int j = 0; j < 3; ++j) ASSERT_EQ(c[off[b] + int64_t(i)][j + 1], cells.coords[i][j]);
   }
   SceneModel reloc_head(p, "reloc", true, 0);
+  const torch::Tensor cx = torch::randn({f.feats.size(0), 3}) * 20;  // cells' LiDAR points
   const torch::Tensor g = reloc_head->global->forward(f.feats, off);
   EXPECT_EQ(g.sizes(), (std::vector<int64_t>{2, p.d}));
   const PoseOutput po = reloc_head->pose->forward(g);
@@ -87,17 +88,19 @@ TEST(Networks, EveryModuleOutputShape) {
   EXPECT_EQ(po.logq.sizes(), (std::vector<int64_t>{2, 3}));
   EXPECT_EQ(reloc_head->proj->forward(g).sizes(), (std::vector<int64_t>{2, p.d / 2}));
   EXPECT_EQ(reloc_head->lfe->forward(f.feats, off).sizes(), f.feats.sizes());
-  EXPECT_EQ(reloc_head->forward(f.feats, off, 0.1).sizes(), (std::vector<int64_t>{f.feats.size(0), 3}));
+  EXPECT_EQ(reloc_head->forward(f.feats, off, cx, 0.1).sizes(), (std::vector<int64_t>{f.feats.size(0), 3}));
   SceneModel ll(p, "lightloc", false, 25);
   EXPECT_EQ(ll->descriptor(f.feats, off).sizes(), (std::vector<int64_t>{2, 25}));
-  EXPECT_EQ(ll->forward(f.feats, off).sizes(), (std::vector<int64_t>{f.feats.size(0), 3}));
+  EXPECT_EQ(ll->forward(f.feats, off, cx).sizes(), (std::vector<int64_t>{f.feats.size(0), 3}));
   const torch::Tensor ri = regressor_input(g, f.feats, off);
   EXPECT_EQ(ri.sizes(), (std::vector<int64_t>{f.feats.size(0), 2 * p.d}));
   // The global part is unit length and identical on every row of a scan.
   EXPECT_NEAR(ri[0].narrow(0, 0, p.d).norm().item<float>(), 1.f, 1e-5);
   EXPECT_TRUE(torch::equal(ri[off[1]].narrow(0, 0, p.d), ri[off[2] - 1].narrow(0, 0, p.d)));
   // Gradients reach the backbone in training.
-  const torch::Tensor loss = reloc_head->forward(f.feats, off).abs().mean();
+  // A cell_xyz profile needs the cells' points; without them it says so instead of guessing.
+  if (p.cell_xyz) EXPECT_THROW(reloc_head->forward(f.feats, off, torch::Tensor()), std::invalid_argument);
+  const torch::Tensor loss = reloc_head->forward(f.feats, off, cx).abs().mean();
   loss.backward();
   EXPECT_TRUE(bb->conv1->weight.grad().defined());
   EXPECT_GT(bb->conv1->weight.grad().abs().sum().item<float>(), 0.f);

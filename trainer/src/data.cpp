@@ -73,7 +73,9 @@ PreparedScan prepare_scan(const PointCloud& cloud, const Pose& pose, const Eigen
     out.grid = voxelize(cloud.xyz, voxel_size);
     std::vector<Eigen::Vector3f> world(out.grid.size());
     for (std::size_t v = 0; v < world.size(); ++v) world[v] = r * out.grid.mean[v] + t;
-    out.labels = pool_mean(pool_to_stride(out.grid.coords, 8), world);
+    const PooledCells cells = pool_to_stride(out.grid.coords, 8);
+    out.labels = pool_mean(cells, world);
+    out.cell_xyz = pool_mean(cells, out.grid.mean);
     return out;
   }
   // Labels from the un-augmented points, then the points move: per voxel of the augmented grid
@@ -93,7 +95,9 @@ PreparedScan prepare_scan(const PointCloud& cloud, const Pose& pose, const Eigen
     ++n[v];
   }
   for (std::size_t v = 0; v < world.size(); ++v) world[v] /= static_cast<float>(std::max(1, n[v]));
-  out.labels = pool_mean(pool_to_stride(out.grid.coords, 8), world);
+  const PooledCells cells = pool_to_stride(out.grid.coords, 8);
+  out.labels = pool_mean(cells, world);
+  out.cell_xyz = pool_mean(cells, out.grid.mean);
   return out;
 }
 

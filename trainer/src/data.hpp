@@ -48,7 +48,8 @@ Augmentation sample_augmentation(const AugmentConfig& a, std::mt19937_64& rng);
 // un-augmented points (labels first, then the input is augmented).
 struct PreparedScan {
   VoxelGrid grid;
-  std::vector<Eigen::Vector3f> labels;
+  std::vector<Eigen::Vector3f> labels;    // world, minus coord_mean
+  std::vector<Eigen::Vector3f> cell_xyz;  // mean LiDAR-frame input point (after augmentation)
 };
 PreparedScan prepare_scan(const PointCloud& cloud, const Pose& pose, const Eigen::Vector3d& coord_mean,
                           float voxel_size, const Augmentation& aug);

@@ -162,6 +162,10 @@ JobConfig JobConfig::defaults(const std::string& profile) {
   // Stage 0 has no paper value (the reference backbone is pre-trained elsewhere): SCR with a
   // throw-away head, gentler lr because the backbone has no normalisation layers.
   c.stage0 = {20, 8, 1e-4, 1e-3, 1e-2, 0.3, 1.0};
+  // cpu/tiny train for hundreds of steps, not the paper's tens of thousands: with the paper's
+  // rotation weight (100) the shared layers serve rotation and translation barely moves (tiny:
+  // 7.3 -> 6.0 m after 40 epochs at 100, 7.3 -> 0.9 m at 1; bench/results/trainer.md).
+  if (profile == "cpu" || profile == "tiny") c.pose_beta = 1.0;
   if (profile == "cpu") {
     // Sized for the bench scene on 2 cores in <= 30 min (bench/results/trainer.md).
     c.stage0 = {8, 4, 1e-4, 1e-3, 1e-2, 0.3, 1.0};

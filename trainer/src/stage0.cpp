@@ -103,7 +103,7 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
         preds.push_back(head->forward(f.feats.narrow(0, off[b], off[b + 1] - off[b])));
       }
       const torch::Tensor loss =
-          torch::nn::functional::l1_loss(torch::cat(preds, 0), batch.labels().to(dev));
+          torch::nn::functional::l1_loss(torch::cat(preds, 0), batch.labels().narrow(1, 0, 3).to(dev));
       opt.zero_grad();
       loss.backward();
       if (sc.grad_clip > 0) torch::nn::utils::clip_grad_norm_(net->parameters(), sc.grad_clip);

@@ -72,6 +72,10 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
 
   torch::manual_seed(c.seed + 1);
   models::SceneModel scene(p, c.global_head, c.lfe, lightloc ? static_cast<int>(km.centres.size()) : 0);
+  if (!lightloc) {
+    torch::NoGradGuard ng;
+    scene->pose->t_scale.fill_(std::max(1.0, t_all.pow(2).mean().sqrt().item<double>()));
+  }
   scene->to(dev);
   std::vector<torch::Tensor> params;
   for (torch::nn::Module* m : {lightloc ? static_cast<torch::nn::Module*>(scene->lightloc.get())

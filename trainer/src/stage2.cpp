@@ -3,6 +3,7 @@
 // bundle the Localizer loads.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 
 #include <spdlog/spdlog.h>
@@ -19,7 +20,7 @@ using nlohmann::json;
 namespace {
 
 struct Batch {
-  torch::Tensor feats, labels;
+  torch::Tensor feats, labels, cell_xyz;  // labels: world - coord_mean; cell_xyz: LiDAR frame
   models::Offsets off;
 };
 
@@ -33,7 +34,9 @@ Batch cat_entries(const std::vector<std::pair<torch::Tensor, torch::Tensor>>& e,
     b.off.push_back(b.off.back() + fe.size(0));
   }
   b.feats = torch::cat(f, 0).to(dev);
-  b.labels = torch::cat(l, 0).to(dev);
+  const torch::Tensor t = torch::cat(l, 0).to(dev);  // [N, 6], see InputBatch::labels
+  b.labels = t.narrow(1, 0, 3);
+  b.cell_xyz = t.narrow(1, 3, 3);
   return b;
 }
 
@@ -118,7 +121,7 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
       std::vector<std::pair<torch::Tensor, torch::Tensor>> e;
       for (std::size_t i = i0; i < std::min(eval_ids.size(), i0 + 8); ++i) e.push_back(store.get(eval_ids[i][0]));
       const Batch b = cat_entries(e, dev);
-      const torch::Tensor err = (scene->forward(b.feats, b.off, 0.0) - b.labels).pow(2).sum(1).sqrt().to(torch::kCPU).contiguous();
+      const torch::Tensor err = (scene->forward(b.feats, b.off, b.cell_xyz, 0.0) - b.labels).pow(2).sum(1).sqrt().to(torch::kCPU).contiguous();
       errs.insert(errs.end(), err.data_ptr<float>(), err.data_ptr<float>() + err.numel());
     }
     std::vector<double> d(errs.begin(), errs.end());
@@ -126,6 +129,17 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
     for (double v : d) mean += v;
     return json{{"mean_coord_err_m", mean / std::max<std::size_t>(1, d.size())}, {"median_coord_err_m", median(d)}};
   };
+  {
+    // Output unit = the labels' RMS coordinate (see RegressorImpl::out_scale), from the eval scans.
+    torch::NoGradGuard ng;
+    double sq = 0, rows = 0;
+    for (const auto& id : eval_ids) {
+      const torch::Tensor l = store.get(id[0]).second.narrow(1, 0, 3);
+      sq += l.pow(2).sum().item<double>();
+      rows += static_cast<double>(l.numel());
+    }
+    scene->regressor->out_scale.fill_(std::max(1.0, std::sqrt(sq / std::max(1.0, rows))));
+  }
   StageOutput out;
   out.metrics["init"] = evaluate();
 
@@ -173,10 +187,9 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
         soff.push_back(soff.back() + take);
       }
       const torch::Tensor sel = torch::cat(pick).to(dev);
-      const torch::Tensor x =
-          models::regressor_input(g, local.index_select(0, sel), soff, static_cast<double>(p.global_noise));
-      const torch::Tensor loss =
-          torch::nn::functional::l1_loss(scene->regressor->forward(x), b.labels.index_select(0, sel));
+      const torch::Tensor pred = scene->regress(g, local.index_select(0, sel), soff, b.cell_xyz.index_select(0, sel),
+                                                static_cast<double>(p.global_noise));
+      const torch::Tensor loss = torch::nn::functional::l1_loss(pred, b.labels.index_select(0, sel));
       opt.zero_grad();
       loss.backward();
       if (sc.grad_clip > 0) torch::nn::utils::clip_grad_norm_(params, sc.grad_clip);

@@ -9,6 +9,7 @@
 #include <sstream>
 #include <thread>
 
+#include "reloc/models/threads.hpp"
 #include "stages.hpp"
 
 namespace reloc::trainer {
@@ -32,8 +33,7 @@ std::string checkpoint_path(const JobConfig& c, int stage) {
 }
 
 void setup_runtime(const JobConfig& c) {
-  const int n = c.threads > 0 ? c.threads : std::max(1u, std::thread::hardware_concurrency());
-  torch::set_num_threads(n);
+  models::set_compute_threads(c.threads);
   try {
     at::set_num_interop_threads(1);  // allowed once per process (the service runs many jobs)
   } catch (const std::exception&) {
@@ -163,7 +163,8 @@ std::size_t FeatureStore::add(const torch::Tensor& feats, const torch::Tensor& l
   Entry e;
   e.rows = feats.size(0);
   e.dim = feats.size(1);
-  const std::size_t bytes = static_cast<std::size_t>(e.rows) * (e.dim + 3) * sizeof(float);
+  e.label_dim = labels.size(1);
+  const std::size_t bytes = static_cast<std::size_t>(e.rows) * (e.dim + e.label_dim) * sizeof(float);
   if (mem_bytes_ + bytes <= budget_) {
     e.feats = feats.contiguous();
     e.labels = labels.contiguous();
@@ -191,7 +192,7 @@ std::pair<torch::Tensor, torch::Tensor> FeatureStore::get(std::size_t id) const 
   const Entry& e = entries_.at(id);
   if (e.feats.defined()) return {e.feats, e.labels};
   torch::Tensor f = torch::empty({e.rows, e.dim}, torch::kFloat32);
-  torch::Tensor l = torch::empty({e.rows, 3}, torch::kFloat32);
+  torch::Tensor l = torch::empty({e.rows, e.label_dim}, torch::kFloat32);
   spill_.seekg(static_cast<std::streamoff>(e.offset));
   spill_.read(static_cast<char*>(f.data_ptr()), static_cast<std::streamsize>(f.nbytes()));
   spill_.read(static_cast<char*>(l.data_ptr()), static_cast<std::streamsize>(l.nbytes()));
@@ -210,10 +211,13 @@ models::SparseTensor InputBatch::input(torch::Device dev) const {
 torch::Tensor InputBatch::labels() const {
   std::size_t n = 0;
   for (const auto& s : scans) n += s.labels.size();
-  torch::Tensor t = torch::empty({static_cast<int64_t>(n), 3}, torch::kFloat32);
+  torch::Tensor t = torch::empty({static_cast<int64_t>(n), 6}, torch::kFloat32);
   float* p = t.data_ptr<float>();
   for (const auto& s : scans)
-    for (const auto& v : s.labels) *p++ = v.x(), *p++ = v.y(), *p++ = v.z();
+    for (std::size_t i = 0; i < s.labels.size(); ++i) {
+      const Eigen::Vector3f &w = s.labels[i], &l = s.cell_xyz[i];
+      *p++ = w.x(), *p++ = w.y(), *p++ = w.z(), *p++ = l.x(), *p++ = l.y(), *p++ = l.z();
+    }
   return t;
 }
 

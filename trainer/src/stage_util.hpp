@@ -69,7 +69,7 @@ class FeatureStore {
  private:
   struct Entry {
     torch::Tensor feats, labels;  // undefined when on disk
-    int64_t rows = 0, dim = 0;
+    int64_t rows = 0, dim = 0, label_dim = 0;
     std::size_t offset = 0;       // into the spill file
   };
   std::string spill_path_;
@@ -83,7 +83,9 @@ class FeatureStore {
 struct InputBatch {
   std::vector<PreparedScan> scans;
   models::SparseTensor input(torch::Device dev) const;
-  torch::Tensor labels() const;  // [M, 3] float CPU (all scans, stride-8 row order)
+  // [M, 6] float CPU (all scans, stride-8 row order): world label xyz, then the cell's mean
+  // LiDAR-frame input point (the regressor's cell_xyz and the solver's source point).
+  torch::Tensor labels() const;
 };
 
 // Runs the frozen backbone (no grad, fused CPU kernel) and splits the output per scan; checks the

@@ -57,6 +57,9 @@ class PoseHeadImpl : public torch::nn::Module {
   PoseOutput forward(const torch::Tensor& g);
   torch::nn::Sequential trunk{nullptr};
   torch::nn::Linear fc_t{nullptr}, fc_q{nullptr};
+  // [1] buffer, metres per unit of fc_t (the scene's position spread, set by the trainer): AdamW
+  // moves weights by ~lr per step, so unit-scale outputs learn a 50 m scene in tens of steps.
+  torch::Tensor t_scale;
 };
 TORCH_MODULE(PoseHead);
 
@@ -103,12 +106,15 @@ class RegressorImpl : public torch::nn::Module {
   torch::nn::Linear input{nullptr};
   torch::nn::ModuleList blocks{nullptr};
   torch::nn::Linear head1{nullptr}, head2{nullptr}, head3{nullptr};
+  torch::Tensor out_scale;  // [1] buffer, metres per output unit (the labels' spread; see PoseHead)
 };
 TORCH_MODULE(Regressor);
 
-// [normalize(global) (+ N(0, noise_std) if noise_std > 0), local] per voxel: [N, G + d].
+// [normalize(global) (+ N(0, noise_std) if noise_std > 0), local (, cell_xyz if defined)] per
+// voxel: [N, G + d (+ 3)].
 torch::Tensor regressor_input(const torch::Tensor& global, const torch::Tensor& local,
-                              const Offsets& offsets, double noise_std = 0.0);
+                              const Offsets& offsets, double noise_std = 0.0,
+                              const torch::Tensor& cell_xyz = {});
 
 // Barlow Twins on two [B, D] views: z standardised over the batch (BatchNorm without affine, biased
 // variance), C = z1^T z2 / B, loss = sum_i (1 - C_ii)^2 + lambda * sum_{i != j} C_ij^2.
@@ -130,8 +136,13 @@ class SceneModelImpl : public torch::nn::Module {
   torch::Tensor descriptor(const torch::Tensor& feats, const Offsets& offsets);
   // Local features after LFE (identity when lfe is off).
   torch::Tensor local(const torch::Tensor& feats, const Offsets& offsets);
+  // Regressor on a descriptor per scan and local features per cell; `cell_xyz` [N, 3] (each
+  // cell's mean LiDAR-frame point) is required when profile.cell_xyz, ignored otherwise.
+  torch::Tensor regress(const torch::Tensor& global, const torch::Tensor& local, const Offsets& offsets,
+                        const torch::Tensor& cell_xyz, double noise_std = 0.0);
   // Full stage-2 path: scene coordinates (relative to the coordinate mean) per voxel [N, 3].
-  torch::Tensor forward(const torch::Tensor& feats, const Offsets& offsets, double noise_std = 0.0);
+  torch::Tensor forward(const torch::Tensor& feats, const Offsets& offsets, const torch::Tensor& cell_xyz,
+                        double noise_std = 0.0);
   Profile profile;
   std::string global_head;
   bool use_lfe;

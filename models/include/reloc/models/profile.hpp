@@ -25,6 +25,11 @@ struct Profile {
   std::array<int, 2> lightloc_hidden = {512, 256};
   float lightloc_dropout = 0.5f;
   float global_noise = 0.1f;  // N(0, sigma) added to the global descriptor while training
+  // The regressor also sees each cell's mean LiDAR-frame xyz (divided by its output scale). Off in
+  // `paper` (the reference relies on a backbone pre-trained on nuScenes to carry position); on in
+  // `cpu`/`tiny`, whose backbones are pre-trained here for minutes: their stride-8 features do not
+  // encode the cell's position well enough to learn scene coordinates in a CPU-sized budget.
+  bool cell_xyz = false;
 
   nlohmann::json to_json() const;
   // Throws std::invalid_argument naming the bad field (missing fields take the defaults above).
