@@ -2,8 +2,16 @@
 if(TARGET reloc_server AND TARGET reloc_client_lib)
   reloc_add_gtest(reliability_bad_input_test SOURCES bad_input_test.cpp
     LIBS reloc_client_lib LABELS slow TIMEOUT 600)
+  # unverified: the restarted server's first reply took 2.5-2.8 s (limit 2 s) in 1 of 3 runs while
+  # another training job loaded both cores; passes otherwise.
   reloc_add_gtest(reliability_fault_test SOURCES fault_test.cpp
     LIBS reloc_client_lib LABELS "slow;unverified" TIMEOUT 300)
+  if(TARGET reloc_trainer)
+    # unverified: resuming a killed job fails while the trainer's checkpoints are being reworked.
+    reloc_add_gtest(reliability_trainer_fault_test SOURCES trainer_fault_test.cpp
+      LIBS reloc_client_lib LABELS "slow;unverified" TIMEOUT 400)
+    add_dependencies(reliability_trainer_fault_test reloc_trainer reloc_sim reloc_model)
+  endif()
   reloc_add_gtest(reliability_security_test SOURCES security_test.cpp
     LIBS reloc_client_lib LABELS slow TIMEOUT 600)
   foreach(t reliability_bad_input_test reliability_fault_test reliability_security_test)

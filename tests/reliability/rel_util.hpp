@@ -2,6 +2,7 @@
 // Shared pieces of the reliability/security tests: a tiny model bundle, a reloc_server child
 // process, a synthetic scan, the server's RSS, and a raw robot that sets its own request ids.
 #include <LocalizationPubSubTypes.h>
+#include <TrainingPubSubTypes.h>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
 #include <map>
@@ -45,6 +46,27 @@ inline std::vector<std::string> server_args(int domain, std::vector<std::string>
                                 "--server-id", "rel_server", "--heartbeat", "0.2", "--workers", "1"};
   a.insert(a.end(), extra.begin(), extra.end());
   return a;
+}
+
+// Publishes one ModelReady event (as the trainer service does) and waits until it is acknowledged.
+inline void publish_model_ready(int domain, const std::string& scene, const std::string& version,
+                                const std::string& path, const std::string& backbone) {
+  dds::DdsConfig c;
+  c.domain = domain;
+  dds::Participant p(c, "test_trainer");
+  auto* w = p.writer(p.topic<msg::ModelReadyPubSubType>(dds::kModelReadyTopic), dds::kEventWriterQos);
+  eprosima::fastdds::dds::PublicationMatchedStatus st;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (w->get_publication_matched_status(st) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK &&
+         st.current_count == 0 && std::chrono::steady_clock::now() < end)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  msg::ModelReady ev;
+  ev.scene(scene);
+  ev.version(version);
+  ev.path(path);
+  ev.backbone_path(backbone);
+  w->write(&ev);
+  w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
 }
 
 // A street-like scan in the LiDAR frame: ground, two facades, poles; deterministic.
