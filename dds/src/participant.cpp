@@ -20,7 +20,12 @@ namespace fs = std::filesystem;
 using eprosima::fastrtps::types::ReturnCode_t;
 
 void add_dds_options(CLI::App& app, DdsConfig& config) {
-  app.add_option("--domain", config.domain, "DDS domain id (0..232)")->capture_default_str();
+  // RELOC_DOMAIN is the default (read by CLI11 when --domain is absent, with the same range
+  // check), so a deployment sets the domain once for every binary.
+  app.add_option("--domain", config.domain, "DDS domain id (0..232); default $RELOC_DOMAIN or 0")
+      ->envname("RELOC_DOMAIN")
+      ->check(CLI::Range(0, 232))
+      ->capture_default_str();
   app.add_option("--dds-profile", config.profile,
                  "DDS transport profile: shm (shared memory + UDPv4) or udp (UDPv4 only); "
                  "default $RELOC_DDS_PROFILE or shm");

@@ -1,5 +1,5 @@
 # DDS layer, client library, Velodyne decoder; multi-process server tests when the server exists.
-reloc_add_gtest(dds_unit_test SOURCES velodyne_test.cpp convert_test.cpp
+reloc_add_gtest(dds_unit_test SOURCES velodyne_test.cpp convert_test.cpp options_test.cpp
   LIBS reloc_client_lib LABELS fast TIMEOUT 60)
 reloc_add_gtest(dds_client_test SOURCES client_loopback_test.cpp
   LIBS reloc_client_lib LABELS fast TIMEOUT 120)

@@ -58,7 +58,8 @@ struct DdsConfig {
   SecurityConfig security;    // off unless a PKI dir is given (security.hpp)
 };
 
-// Adds --domain, --dds-profile, --dds-profiles-file and the security options to a CLI11 app.
+// Adds --domain (default $RELOC_DOMAIN, else 0), --dds-profile, --dds-profiles-file and the
+// security options to a CLI11 app. Every binary with DDS options parses them here.
 void add_dds_options(CLI::App& app, DdsConfig& config);
 // Fills the empty fields from the environment and defaults; throws DdsError on a bad profile
 // name, a domain outside 0..232 or a missing profiles file.
