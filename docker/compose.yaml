@@ -70,7 +70,7 @@ services:
   server:
     image: reloc-server:latest
     build: {context: .., dockerfile: docker/Dockerfile, target: server}
-    command: ["--backbone", "/models/backbone.safetensors", "--scenes", "/models/scenes",
+    command: ["--backbone", "/models/backbone.safetensors", "--scenes", "/models/scenes", "--model-root", "/models",
               "--server-id", "server-1", "--domain", "${RELOC_DOMAIN:-0}"]
     environment:
       <<: *dds-env

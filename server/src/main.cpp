@@ -21,6 +21,9 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingDirectory);
   app.add_option("--scene-bundle", opt.scene_bundles, "scene bundle file (repeatable)")
       ->check(CLI::ExistingFile);
+  app.add_option("--model-root", opt.model_root,
+                 "ModelReady bundles must lie under this directory (default: --scenes, else the "
+                 "backbone's directory)")->check(CLI::ExistingDirectory);
   app.add_option("--server-id", opt.server_id, "id in replies and heartbeats (default host-pid)");
   app.add_option("--workers", opt.workers, "worker threads (0 = one per core)")->capture_default_str();
   app.add_option("--queue", opt.queue_capacity, "queued requests before 'overloaded' replies")

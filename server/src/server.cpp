@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <filesystem>
 #include <stdexcept>
 
 #include "server_impl.hpp"
@@ -53,6 +54,10 @@ Server::Server(ServerOptions options, std::shared_ptr<Localizer> localizer) {
   if (options.queue_capacity == 0) throw std::invalid_argument("queue capacity must be > 0");
   if (options.max_batch == 0) throw std::invalid_argument("max batch must be > 0");
   if (!(options.heartbeat_s > 0)) throw std::invalid_argument("heartbeat period must be > 0");
+  if (options.model_root.empty())
+    options.model_root = !options.scenes_dir.empty()
+                             ? options.scenes_dir
+                             : std::filesystem::path(options.backbone_path).parent_path().string();
   impl_ = std::make_unique<Impl>(std::move(options), std::move(localizer));
 }
 

@@ -101,6 +101,9 @@ struct Server::Impl : fdds::DataReaderListener {
   void rescan();
   bool try_load(const std::string& path, const std::string& reason);
   void on_model_ready(const msg::ModelReady& ev);
+  // The bundle path resolved (symlinks, '..'; relative = under the root), or empty with `why`
+  // set when it lies outside opt.model_root.
+  std::string confine_to_model_root(const std::string& path, std::string& why) const;
   void note_failure(const std::string& what);
 };
 

@@ -295,7 +295,8 @@ TEST(ServerProcess, ModelSwapUnderLoadFailsNoRequest) {
   const int domain = reloc::test::test_domain();
   const fs::path dir = reloc::test::make_temp_dir("swap");
   auto server = start_server(domain, dir / "server.log",
-                             {"--scenes", w.backbone.parent_path().string(), "--workers", "2"});
+                             {"--scenes", w.backbone.parent_path().string(), "--workers", "2",
+                              "--model-root", w.dir.string()});
   reloc::client::Client c(client_options(domain, "robot_s"));
   ASSERT_TRUE(c.wait_for_scene("town", 30));
   // By value: a reference into the temporary Dataset would dangle (garbage scan paths).
@@ -342,7 +343,7 @@ TEST(ServerProcess, CorruptBundleKeepsTheOldModelServing) {
   fs::create_directories(scenes);
   fs::copy_file(w.scene, scenes / "town.safetensors");
   auto server = start_server(domain, dir / "server.log",
-                             {"--scenes", scenes.string(), "--workers", "1"});
+                             {"--scenes", scenes.string(), "--workers", "1", "--model-root", dir.string()});
   reloc::client::Client c(client_options(domain, "robot_c"));
   ASSERT_TRUE(c.wait_for_scene("town", 30));
   // A copy of the v2 bundle with flipped data bytes: its checksum no longer matches.
@@ -371,6 +372,47 @@ TEST(ServerProcess, CorruptBundleKeepsTheOldModelServing) {
   ASSERT_TRUE(r.replied);
   EXPECT_TRUE(r.code == reloc::msg::STATUS_OK || r.code == reloc::msg::STATUS_LOW_CONFIDENCE) << r.message;
   EXPECT_EQ(r.result.model_version, "random-seed-1");
+  server->signal(SIGTERM);
+  EXPECT_EQ(server->wait(30), 0) << server->log();
+}
+
+TEST(ServerProcess, ModelReadyOutsideTheModelRootIsRejected) {
+  const World& w = world();
+  const int domain = reloc::test::test_domain();
+  const fs::path dir = reloc::test::make_temp_dir("confine");
+  const fs::path root = dir / "root", outside = dir / "outside";
+  fs::create_directories(root / "scenes");
+  fs::create_directories(outside);
+  fs::copy_file(w.scene, root / "scenes" / "town.safetensors");
+  fs::copy_file(w.scene_v2, outside / "town.safetensors");  // a valid bundle, in the wrong place
+  fs::create_symlink(outside / "town.safetensors", root / "link.safetensors");
+  auto server = start_server(domain, dir / "server.log",
+                             {"--scenes", (root / "scenes").string(), "--workers", "1",
+                              "--model-root", root.string()});
+  reloc::client::Client c(client_options(domain, "robot_m"));
+  ASSERT_TRUE(c.wait_for_scene("town", 30));
+  auto failures = [&] { auto s = c.latest_status(); return s ? s->reload_failures() : 0ull; };
+  const std::vector<std::string> escapes = {(root / ".." / "outside" / "town.safetensors").string(),
+                                            (outside / "town.safetensors").string(),
+                                            (root / "link.safetensors").string(), "../outside/town.safetensors"};
+  for (std::size_t i = 0; i < escapes.size(); ++i) {
+    publish_model_ready(domain, "town", "random-seed-2", escapes[i], w.backbone.string());
+    const auto t0 = std::chrono::steady_clock::now();
+    while (failures() < i + 1 && std::chrono::steady_clock::now() - t0 < 20s) std::this_thread::sleep_for(50ms);
+    ASSERT_EQ(failures(), i + 1) << escapes[i] << "\n" << server->log();
+    EXPECT_NE(c.latest_status()->last_reload_error().find("outside the model root"), std::string::npos)
+        << c.latest_status()->last_reload_error();
+    EXPECT_EQ(scene_version(c), "random-seed-1") << escapes[i];
+  }
+  EXPECT_NE(server->log().find("outside the model root"), std::string::npos);  // logged with the reason
+  // The same bundle inside the root (also via a relative path) loads.
+  fs::copy_file(w.scene_v2, root / "town_v2.safetensors");
+  publish_model_ready(domain, "town", "random-seed-2", "town_v2.safetensors", w.backbone.string());
+  const auto t0 = std::chrono::steady_clock::now();
+  while (scene_version(c) != "random-seed-2" && std::chrono::steady_clock::now() - t0 < 30s)
+    std::this_thread::sleep_for(50ms);
+  EXPECT_EQ(scene_version(c), "random-seed-2") << server->log();
+  EXPECT_EQ(failures(), escapes.size());
   server->signal(SIGTERM);
   EXPECT_EQ(server->wait(30), 0) << server->log();
 }

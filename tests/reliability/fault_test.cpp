@@ -115,7 +115,7 @@ TEST(Faults, TruncatedBundleRejectedWhileThePreviousModelServes) {
   fs::copy_file(dir / "v2" / "town.safetensors", cut);
   fs::resize_file(cut, fs::file_size(cut) / 2);
 
-  Process server(server_args(domain), (dir / "server.log").string());
+  Process server(server_args(domain, {"--model-root", dir.string()}), (dir / "server.log").string());
   ASSERT_TRUE(server.wait_for_log("ready", 90)) << server.log();
   client::ClientOptions o;
   o.dds.domain = domain;

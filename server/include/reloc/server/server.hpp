@@ -19,6 +19,8 @@ struct ServerOptions {
   std::string backbone_path;              // for ModelReady backbone checks
   std::string scenes_dir;                 // every scene bundle (*.safetensors) in it
   std::vector<std::string> scene_bundles; // and/or explicit bundle files
+  std::string model_root;                 // ModelReady bundles must lie under it (symlinks and
+                                          // '..' resolved); empty: scenes_dir, else the backbone's dir
   int workers = 0;                        // 0: one per core
   std::size_t queue_capacity = 32;
   std::size_t max_batch = 4;              // requests localized together
