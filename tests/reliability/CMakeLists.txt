@@ -2,8 +2,8 @@
 if(TARGET reloc_server AND TARGET reloc_client_lib)
   reloc_add_gtest(reliability_bad_input_test SOURCES bad_input_test.cpp
     LIBS reloc_client_lib LABELS slow TIMEOUT 600)
-  # unverified: the restarted server's first reply took 2.5-2.8 s (limit 2 s) in 1 of 3 runs while
-  # another training job loaded both cores; passes otherwise.
+  # unverified: with another training job on both cores the restarted server's first reply took
+  # 2.1-2.8 s (limit 2 s) in 2 of 4 runs (0.2-0.8 s otherwise); the truncated-bundle case passes.
   reloc_add_gtest(reliability_fault_test SOURCES fault_test.cpp
     LIBS reloc_client_lib LABELS "slow;unverified" TIMEOUT 300)
   if(TARGET reloc_trainer)
