@@ -20,7 +20,8 @@ FROM ${DEBIAN} AS runtime-base
 ENV RELOC_DDS_PROFILES_FILE=/opt/reloc/share/reloc_profiles.xml \
     RELOC_DDS_PROFILE=udp \
     RELOC_DOMAIN=0 \
-    RELOC_LOG_LEVEL=info
+    RELOC_LOG_LEVEL=info \
+    OMP_WAIT_POLICY=PASSIVE
 RUN useradd --create-home --uid 10001 reloc && mkdir -p /models /data && chown reloc /models /data
 VOLUME ["/models", "/data"]
 

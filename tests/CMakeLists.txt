@@ -16,7 +16,9 @@ function(reloc_add_gtest name)
   reloc_set_warnings(${name})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS "${A_LABELS}" TIMEOUT ${A_TIMEOUT}
-    ENVIRONMENT "RELOC_SHARED_DATA=${RELOC_SHARED_DATA};RELOC_BUILD_DIR=${CMAKE_BINARY_DIR};RELOC_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+    # Passive OpenMP waits: ctest -j2 runs two multi-threaded tests on 2 cores, where spinning
+    # barriers starve the other process (measured: 62 % of stage-2 time in libgomp spin).
+    ENVIRONMENT "RELOC_SHARED_DATA=${RELOC_SHARED_DATA};RELOC_BUILD_DIR=${CMAKE_BINARY_DIR};RELOC_SOURCE_DIR=${CMAKE_SOURCE_DIR};OMP_WAIT_POLICY=PASSIVE")
 endfunction()
 
 file(GLOB _areas RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*/CMakeLists.txt)

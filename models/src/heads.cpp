@@ -174,11 +174,13 @@ torch::Tensor RegressorImpl::forward(const torch::Tensor& x_in) {
 }
 
 torch::Tensor regressor_input(const torch::Tensor& global, const torch::Tensor& local,
-                              const Offsets& off, double noise_std, const torch::Tensor& cell_xyz) {
+                              const Offsets& off, double noise_std, const torch::Tensor& cell_xyz,
+                              double gain) {
   if (global.dim() != 2 || global.size(0) + 1 != static_cast<int64_t>(off.size()))
     throw std::invalid_argument("regressor_input: one global row per scan expected");
   torch::Tensor g = F::normalize(global, F::NormalizeFuncOptions().dim(1));
   if (noise_std > 0) g = g + torch::randn_like(g) * noise_std;
+  if (gain != 1.0) g = g * gain;
   const torch::Tensor rep = torch::repeat_interleave(g, counts_of(off, g.device()), 0);
   return cell_xyz.defined() ? torch::cat({rep, local, cell_xyz}, 1) : torch::cat({rep, local}, 1);
 }
@@ -213,7 +215,8 @@ SceneModelImpl::SceneModelImpl(const Profile& p, const std::string& head, bool l
   if (!err.empty()) throw std::invalid_argument("SceneModel: profile: " + err);
   int g_dim = p.d;
   if (head == "reloc") {
-    global = register_module("global", GlobalEmbedding(p.d, p.tokens));
+    // Not "global": a Python keyword, which the TorchScript archive of a checkpoint cannot parse.
+    global = register_module("global_embedding", GlobalEmbedding(p.d, p.tokens));
     pose = register_module("pose", PoseHead(p.d, p.pose_layers, p.pose_dropout));
     proj = register_module("proj", ProjectionHead(p.d));
   } else if (head == "lightloc") {
@@ -244,7 +247,7 @@ torch::Tensor SceneModelImpl::regress(const torch::Tensor& global, const torch::
       throw std::invalid_argument("SceneModel: profile has cell_xyz: one LiDAR point [N, 3] per cell is required");
     xyz = cell_xyz / regressor->out_scale;  // same unit as the output
   }
-  return regressor->forward(regressor_input(global, local_feats, off, noise_std, xyz));
+  return regressor->forward(regressor_input(global, local_feats, off, noise_std, xyz, profile.global_gain));
 }
 
 torch::Tensor SceneModelImpl::forward(const torch::Tensor& feats, const Offsets& off, const torch::Tensor& cell_xyz,

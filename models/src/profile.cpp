@@ -1,5 +1,6 @@
 #include "reloc/models/profile.hpp"
 
+#include <cmath>
 #include <stdexcept>
 
 namespace reloc::models {
@@ -21,7 +22,8 @@ json Profile::to_json_shape() const {
               {"lightloc_hidden", lightloc_hidden},
               {"lightloc_dropout", lightloc_dropout},
               {"global_noise", global_noise},
-              {"cell_xyz", cell_xyz}};
+              {"cell_xyz", cell_xyz},
+              {"global_gain", global_gain}};
 }
 
 json Profile::to_json() const {
@@ -61,6 +63,7 @@ Profile Profile::from_json(const json& j) {
   get(j, "lightloc_dropout", p.lightloc_dropout);
   get(j, "global_noise", p.global_noise);
   get(j, "cell_xyz", p.cell_xyz);
+  get(j, "global_gain", p.global_gain);
   const std::string err = p.validate();
   if (!err.empty()) throw std::invalid_argument("profile: " + err);
   return p;
@@ -83,6 +86,7 @@ std::string Profile::validate() const {
   for (float p : {pose_dropout, lfe_dropout, lightloc_dropout})
     if (!(p >= 0.f && p < 1.f)) return "dropout must be in [0, 1)";
   if (!(lfe_beta >= 0.f) || !(global_noise >= 0.f)) return "lfe_beta/global_noise must be >= 0";
+  if (!(global_gain > 0.f && global_gain <= 1e4f)) return "global_gain must be in (0, 1e4]";
   return "";
 }
 
@@ -99,6 +103,8 @@ Profile Profile::builtin(const std::string& name) {
     p.regressor_width = 128;
     p.lightloc_hidden = {256, 128};
     p.cell_xyz = true;
+    p.global_gain = std::sqrt(static_cast<float>(p.d));
+    p.global_noise = 0.02f;  // 0.1 on a 32..128-d unit vector hid the position it carries
     return p;
   }
   if (name == "tiny") {
@@ -107,10 +113,12 @@ Profile Profile::builtin(const std::string& name) {
     p.tokens = 16;
     p.pose_layers = 2;
     p.lfe_heads = 4;
-    p.regressor_width = 32;
-    p.regressor_blocks = 1;
+    p.regressor_width = 64;
+    p.regressor_blocks = 2;
     p.lightloc_hidden = {32, 16};
     p.cell_xyz = true;
+    p.global_gain = std::sqrt(static_cast<float>(p.d));
+    p.global_noise = 0.02f;  // 0.1 on a 32..128-d unit vector hid the position it carries
     return p;
   }
   throw std::invalid_argument("unknown profile '" + name + "' (known: paper, cpu, tiny)");

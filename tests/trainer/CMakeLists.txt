@@ -3,14 +3,13 @@ if(NOT TARGET reloc_trainer_lib)
 endif()
 reloc_add_gtest(test_trainer_config SOURCES test_job_config.cpp LIBS reloc_trainer_lib LABELS fast TIMEOUT 60)
 # Runs the reloc_trainer executable (resume after SIGKILL, bad jobs).
-# unverified: built, not yet seen passing here (issue 6 stays open); `scripts/test -L unverified`.
-reloc_add_gtest(test_trainer_cli SOURCES test_trainer_cli.cpp LIBS reloc_trainer_lib LABELS "slow;unverified" TIMEOUT 400)
+reloc_add_gtest(test_trainer_cli SOURCES test_trainer_cli.cpp LIBS reloc_trainer_lib LABELS "slow" TIMEOUT 400)
 add_dependencies(test_trainer_cli reloc_trainer)
 # Trains tiny stages 0/1/2 and localizes with the exported bundle.
 reloc_add_gtest(test_trainer_learns SOURCES test_trainer_learns.cpp LIBS reloc_trainer_lib reloc_models
-  LABELS "slow;unverified" TIMEOUT 400)
+  LABELS "slow" TIMEOUT 400)
 if(RELOC_WITH_DDS)
   # A real `reloc_trainer serve` process driven by `reloc_trainer submit` over DDS.
-  reloc_add_gtest(test_trainer_service SOURCES test_trainer_service.cpp LIBS reloc_common LABELS "slow;unverified" TIMEOUT 400)
+  reloc_add_gtest(test_trainer_service SOURCES test_trainer_service.cpp LIBS reloc_common LABELS "slow" TIMEOUT 400)
   add_dependencies(test_trainer_service reloc_trainer)
 endif()

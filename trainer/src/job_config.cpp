@@ -175,7 +175,7 @@ JobConfig JobConfig::defaults(const std::string& profile) {
   } else if (profile == "tiny") {
     c.stage0 = {4, 4, 2e-4, 2e-3, 1e-2, 0.3, 1.0};
     c.stage1 = {40, 16, 5e-4, 5e-3, 1e-2, 0.3, 0.0};
-    c.stage2 = {30, 8, 5e-4, 5e-3, 1e-2, 0.3, 1.0};
+    c.stage2 = {40, 8, 5e-4, 1e-2, 1e-2, 0.3, 1.0};  // 280 steps: the peak lr the paper's 25 epochs don't need
     c.aug_variants = 2;
     c.clusters = 8;
   }

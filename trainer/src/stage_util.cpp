@@ -258,9 +258,16 @@ models::BackboneBundle open_backbone(const JobConfig& c, torch::Device dev) {
   } catch (const std::exception& e) {
     throw JobError(e.what());
   }
-  if (!want.same_shape(b.manifest.profile))
+  if (!want.same_shape(b.manifest.profile)) {
+    // Name the fields: a bundle from an older build of the same profile differs in sizes only.
+    std::string diff;
+    const json have = b.manifest.profile.to_json(), need = want.to_json();
+    for (const auto& [k, v] : need.items())
+      if (k != "name" && (!have.contains(k) || have.at(k) != v))
+        diff += " " + k + " (" + (have.contains(k) ? have.at(k).dump() : "missing") + " vs " + v.dump() + ")";
     throw JobError("backbone '" + path + "' was trained for profile '" + b.manifest.profile.name +
-                   "', the job asks for '" + c.profile + "'");
+                   "' with other sizes than the job's '" + c.profile + "':" + diff + "; retrain stage 0");
+  }
   if (b.manifest.voxel_size != c.voxel_size)
     throw JobError("backbone '" + path + "' uses voxel size " + std::to_string(b.manifest.voxel_size) +
                    ", the job asks for " + std::to_string(c.voxel_size));

@@ -110,11 +110,11 @@ class RegressorImpl : public torch::nn::Module {
 };
 TORCH_MODULE(Regressor);
 
-// [normalize(global) (+ N(0, noise_std) if noise_std > 0), local (, cell_xyz if defined)] per
-// voxel: [N, G + d (+ 3)].
+// [gain * (normalize(global) (+ N(0, noise_std) if noise_std > 0)), local (, cell_xyz if
+// defined)] per voxel: [N, G + d (+ 3)].
 torch::Tensor regressor_input(const torch::Tensor& global, const torch::Tensor& local,
                               const Offsets& offsets, double noise_std = 0.0,
-                              const torch::Tensor& cell_xyz = {});
+                              const torch::Tensor& cell_xyz = {}, double gain = 1.0);
 
 // Barlow Twins on two [B, D] views: z standardised over the batch (BatchNorm without affine, biased
 // variance), C = z1^T z2 / B, loss = sum_i (1 - C_ii)^2 + lambda * sum_{i != j} C_ij^2.

@@ -25,6 +25,10 @@ struct Profile {
   std::array<int, 2> lightloc_hidden = {512, 256};
   float lightloc_dropout = 0.5f;
   float global_noise = 0.1f;  // N(0, sigma) added to the global descriptor while training
+  // The (noisy) unit descriptor is multiplied by this in the regressor input. 1 in `paper`; sqrt(d)
+  // in cpu/tiny, whose short-trained backbones give local features of much larger magnitude, so a
+  // unit descriptor barely moved the first layer (tiny: 5.9 -> 3.3 m on training scans).
+  float global_gain = 1.0f;
   // The regressor also sees each cell's mean LiDAR-frame xyz (divided by its output scale). Off in
   // `paper` (the reference relies on a backbone pre-trained on nuScenes to carry position); on in
   // `cpu`/`tiny`, whose backbones are pre-trained here for minutes: their stride-8 features do not
