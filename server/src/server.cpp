@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <stdexcept>
 
@@ -68,6 +69,7 @@ void Server::start() {
   Impl& s = *impl_;
   const int loaded = s.load_initial();
   if (loaded == 0) throw std::runtime_error("no scene bundle could be loaded");
+  s.warm_up();
   s.participant = std::make_unique<dds::Participant>(s.opt.dds, "reloc_server/" + s.opt.server_id);
   auto* req_t = s.participant->topic<msg::ScanRequestPubSubType>(dds::kScanRequestTopic);
   auto* rep_t = s.participant->topic<msg::PoseReplyPubSubType>(dds::kPoseReplyTopic);
@@ -88,6 +90,23 @@ void Server::start() {
   spdlog::info("server {} ready: domain {}, profile {}, {} scene(s), {} worker(s), queue {}, batch {}",
                s.opt.server_id, s.participant->config().domain, s.participant->config().profile,
                loaded, s.opt.workers, s.opt.queue_capacity, s.opt.max_batch);
+}
+
+// One query on a synthetic street before the readers open: the first pass through libtorch
+// allocates its pools and thread teams (about 1 s on 2 cores), which a robot's first request after
+// a restart would otherwise wait for.
+void Server::Impl::warm_up() {
+  const auto t0 = std::chrono::steady_clock::now();
+  PointCloud cloud;
+  for (int i = 0; i < 4000; ++i) {
+    const float a = static_cast<float>(i) * 0.0157f, r = 6.f + static_cast<float>(i % 7);
+    cloud.push_back(Eigen::Vector3f(r * std::cos(a), r * std::sin(a), static_cast<float>(i % 11) * 0.3f - 1.5f));
+  }
+  const auto scenes = localizer->scenes();
+  if (scenes.empty()) return;
+  localizer->localize({LocalizeQuery{scenes.front().scene, &cloud}});  // the result does not matter
+  spdlog::info("warm-up query took {:.0f} ms",
+               std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
 }
 
 void Server::stop() {

@@ -95,6 +95,7 @@ struct Server::Impl : fdds::DataReaderListener {
 
   // reload.cpp
   int load_initial();
+  void warm_up();
   void reloader_loop();
   void enqueue_reload(ReloadJob job);
   void run_reload(const ReloadJob& job);

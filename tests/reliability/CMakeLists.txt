@@ -2,14 +2,14 @@
 if(TARGET reloc_server AND TARGET reloc_client_lib)
   reloc_add_gtest(reliability_bad_input_test SOURCES bad_input_test.cpp
     LIBS reloc_client_lib LABELS slow TIMEOUT 600)
-  # unverified: with another training job on both cores the restarted server's first reply took
-  # 2.1-2.8 s (limit 2 s) in 2 of 4 runs (0.2-0.8 s otherwise); the truncated-bundle case passes.
+  # Server SIGKILL + restart (resume < 2 s: the server warms libtorch up before it reads requests),
+  # truncated ModelReady bundle.
   reloc_add_gtest(reliability_fault_test SOURCES fault_test.cpp
-    LIBS reloc_client_lib LABELS "slow;unverified" TIMEOUT 300)
+    LIBS reloc_client_lib LABELS slow TIMEOUT 300)
   if(TARGET reloc_trainer)
-    # unverified: resuming a killed job fails while the trainer's checkpoints are being reworked.
+    # Trainer killed mid-job resumes from its checkpoint; unwritable output dir fails the job.
     reloc_add_gtest(reliability_trainer_fault_test SOURCES trainer_fault_test.cpp
-      LIBS reloc_client_lib LABELS "slow;unverified" TIMEOUT 400)
+      LIBS reloc_client_lib LABELS slow TIMEOUT 400)
     add_dependencies(reliability_trainer_fault_test reloc_trainer reloc_sim reloc_model)
   endif()
   reloc_add_gtest(reliability_security_test SOURCES security_test.cpp

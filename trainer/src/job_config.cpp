@@ -168,10 +168,12 @@ JobConfig JobConfig::defaults(const std::string& profile) {
   if (profile == "cpu" || profile == "tiny") c.pose_beta = 1.0;
   if (profile == "cpu") {
     // Sized for the bench scene on 2 cores in <= 30 min (bench/results/trainer.md).
-    c.stage0 = {8, 4, 1e-4, 1e-3, 1e-2, 0.3, 1.0};
+    // Stage 2 is bound by the LFE's attention (0.7 s per 4 demo scans on 2 cores): small batches
+    // buy optimiser steps, which is what a short run lacks (tiny: 5.4 m after 280 steps).
+    c.stage0 = {2, 4, 1e-4, 1e-3, 1e-2, 0.3, 1.0};
     c.stage1 = {30, 64, 5e-4, 5e-3, 1e-2, 0.3, 0.0};
-    c.stage2 = {15, 16, 5e-4, 5e-3, 1e-2, 0.3, 1.0};
-    c.aug_variants = 3;
+    c.stage2 = {10, 4, 5e-4, 1e-2, 1e-2, 0.3, 1.0};
+    c.aug_variants = 2;
   } else if (profile == "tiny") {
     c.stage0 = {4, 4, 2e-4, 2e-3, 1e-2, 0.3, 1.0};
     c.stage1 = {40, 16, 5e-4, 5e-3, 1e-2, 0.3, 0.0};
