@@ -132,6 +132,8 @@ int submit(SubmitArgs a) {
                                                 std::to_string(st.epochs())
                                           : "stage " + st.stage() + " " + st.message();
             bar = std::make_unique<ProgressBar>(label, static_cast<long>(st.steps()), !a.no_progress);
+            // Without a bar (logs, CI) a line per stage/epoch still shows the job is running.
+            if (a.no_progress) std::cerr << "job " << a.job_id << ": running " << label << "\n";
           }
           std::ostringstream sfx;
           sfx.precision(4);
