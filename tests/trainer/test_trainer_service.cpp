@@ -14,26 +14,16 @@
 #include <thread>
 
 #include "synthetic_scene.hpp"
+#include "trainer_cmd.hpp"
 
 namespace reloc {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string trainer_bin() { return test::build_dir() + "/trainer/reloc_trainer"; }
-
-struct CmdResult {
-  int rc;
-  std::string output;
-};
-CmdResult run(const std::string& args) {
-  FILE* p = popen((trainer_bin() + " " + args + " 2>&1").c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (std::size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-  const int st = pclose(p);
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
-}
+using test::CmdResult;
+using test::trainer_bin;
+CmdResult run(const std::string& args) { return test::run_trainer(args); }
 
 std::string slurp(const std::string& f) {
   std::ifstream in(f);
