@@ -2,6 +2,8 @@
 // the service keeps running; a job SIGKILLed mid-training continues from its last epoch
 // checkpoint with --resume and finishes.
 #include <gtest/gtest.h>
+
+#include <cstdlib>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -40,7 +42,13 @@ TEST(TrainerFaults, UnwritableOutputDirFailsTheJobClearly) {
   fs::copy_file(bundles().backbone, models / "backbone.safetensors");
   ::chmod((models / "locked").c_str(), 0555);
   const int domain = test_domain();
-  const std::vector<std::string> dds = {"--domain", std::to_string(domain), "--dds-profile", "udp"};
+  // A copy of the DDS profiles nobody can read: the checkout may sit in a 0700 directory.
+  const char* src = std::getenv("RELOC_SOURCE_DIR");
+  ASSERT_NE(src, nullptr);
+  fs::copy_file(fs::path(src) / "dds/profiles/reloc_profiles.xml", dir / "reloc_profiles.xml");
+  ::chmod(dir.c_str(), 0755);
+  const std::vector<std::string> dds = {"--domain", std::to_string(domain), "--dds-profile", "udp",
+                                        "--dds-profiles-file", (dir / "reloc_profiles.xml").string()};
   // Root writes anywhere: run the service as nobody so the mode bits apply.
   std::vector<std::string> serve;
   if (::geteuid() == 0) {
