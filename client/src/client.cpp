@@ -166,9 +166,12 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
           ++it;
           continue;
         }
-        const bool due = all || (opt.retry_interval_s > 0 &&
-                                 ms_between(p.last_sent, now) > opt.retry_interval_s * 1e3);
-        if (due && p.attempts <= opt.max_retries) {
+        // A newly matched server (a restart) never saw what was written before it matched: that
+        // delivery is not a retry, so max_retries does not limit it.
+        const bool retry_due = opt.retry_interval_s > 0 &&
+                               ms_between(p.last_sent, now) > opt.retry_interval_s * 1e3 &&
+                               p.attempts <= opt.max_retries;
+        if (all || retry_due) {
           spdlog::debug("re-sending request {} (attempt {})", it->first, p.attempts + 1);
           p.last_sent = now;
           ++p.attempts;

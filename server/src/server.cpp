@@ -81,12 +81,13 @@ void Server::start() {
   s.accepting = true;
   for (int i = 0; i < s.opt.workers; ++i) s.workers.emplace_back([&s] { s.worker_loop(); });
   s.reloader = std::thread([&s] { s.reloader_loop(); });
-  s.publish_status();
-  s.heartbeat = std::thread([&s] { s.heartbeat_loop(); });
-  // Readers last: a request can only arrive once everything that answers it runs.
+  // Readers once everything that answers a request runs; the first heartbeat after them, so a
+  // client that re-addresses its requests on seeing it finds a reader to take them.
   fdds::StatusMask data = fdds::StatusMask::data_available();
   s.request_reader = s.participant->reader(req_t, dds::kRequestReaderQos, &s, data);
   s.model_ready_reader = s.participant->reader(mr_t, dds::kEventReaderQos, &s, data);
+  s.publish_status();
+  s.heartbeat = std::thread([&s] { s.heartbeat_loop(); });
   spdlog::info("server {} ready: domain {}, profile {}, {} scene(s), {} worker(s), queue {}, batch {}",
                s.opt.server_id, s.participant->config().domain, s.participant->config().profile,
                loaded, s.opt.workers, s.opt.queue_capacity, s.opt.max_batch);

@@ -25,7 +25,7 @@ struct ClientOptions {
   std::string robot_id = "robot";
   double timeout_s = 10.0;         // a request with no reply by then resolves as "timeout"
   double retry_interval_s = 2.0;   // re-send a still unanswered request this often
-  int max_retries = 3;             // re-sends per request (matching a new server counts too)
+  int max_retries = 3;             // timed re-sends per request (a newly matched server always gets the pending ones)
   double server_timeout_s = 3.0;   // no heartbeat for this long: server gone, requests fail over
 };
 
