@@ -138,6 +138,11 @@ void Participant::shutdown() {
 }
 
 fdds::Topic* Participant::make_topic(const std::string& name, fdds::TypeSupport& type) {
+  // Type objects stay in this process (the content filter on robot_id reads them here) and off
+  // the wire: Fast DDS 2.9.1's discovery server segfaults building a dynamic type from the
+  // TypeObject of our sequence members (TypeObjectFactory::get_sequence_identifier).
+  type->auto_fill_type_object(false);
+  type->auto_fill_type_information(false);
   if (type.register_type(participant_) != ReturnCode_t::RETCODE_OK &&
       !participant_->find_type(type.get_type_name()).get())
     throw DdsError("cannot register DDS type " + type.get_type_name());

@@ -11,7 +11,7 @@ if(TARGET reloc_server AND TARGET reloc_client)
   add_dependencies(deploy_failover_test reloc_server reloc_client reloc_model reloc_sim)
   if(TARGET reloc_trainer)
     reloc_add_gtest(deploy_fleet_test SOURCES fleet_test.cpp
-      LIBS reloc_client_lib LABELS "slow;unverified" TIMEOUT 300)  # never ran to the end (issue 9)
+      LIBS reloc_client_lib LABELS slow TIMEOUT 300)
     add_dependencies(deploy_fleet_test reloc_server reloc_client reloc_trainer reloc_model reloc_sim)
   endif()
 endif()

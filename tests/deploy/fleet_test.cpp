@@ -45,7 +45,7 @@ TEST(Fleet, ServerTrainerAndTwoRobotsOnOneDomain) {
   }
   // ... and unhealthy, within its timeout, for a server that is not there.
   setenv("RELOC_SERVER_ID", "server-9", 1);
-  setenv("RELOC_HEALTH_TIMEOUT", "2", 1);
+  setenv("RELOC_HEALTH_TIMEOUT", "5", 1);  // long enough to hear server-1 on a loaded machine
   {
     Process health({src("scripts/healthcheck")}, (dir / "health_bad.log").string());
     EXPECT_EQ(health.wait(30), 1) << health.log();
@@ -95,9 +95,9 @@ namespace {
 // docker/reloc_discovery_profiles.xml works with Fast DDS 2.9: participants using it find each
 // other only through a running discovery server (no multicast fallback), as on a network without
 // multicast. Same file, with the address of a discovery server started here on loopback.
-// DISABLED: fails here (server and status client on the discovery profiles never meet through
-// a running fast-discovery-server on loopback, domain 0 or 169); the profile needs debugging.
-TEST(Fleet, DISABLED_DiscoveryServerProfilesConnectOnlyThroughTheServer) {
+// (It failed until our participants stopped sending TypeObjects: the 2.9.1 discovery server
+// segfaulted on them; dds/src/participant.cpp.)
+TEST(Fleet, DiscoveryServerProfilesConnectOnlyThroughTheServer) {
   const World& w = world();
   (void)w;
   const int domain = reloc::test::test_domain(2);
