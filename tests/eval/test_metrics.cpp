@@ -67,6 +67,21 @@ TEST(Metrics, KnownErrorsGiveExactMeansMediansRecalls) {
   EXPECT_NEAR(me.queries[0][1].t_err, 0.3, 1e-9);
 }
 
+TEST(Metrics, LowConfidencePosesAreScoredOnlyWhenAsked) {
+  const Dataset ds = two_sequences();
+  const std::vector<ResultRow> rows = {result("s1", 0, 0.2, 0.4, "ok"),
+                                       result("s1", 1, 4.0, 6.0, "low_confidence"),
+                                       result("s1", 2, 1.0, 1.0, "timeout")};
+  const SequenceMetrics strict = evaluate_method("m", rows, ds).sequences[0];
+  EXPECT_EQ(strict.failures, 2);
+  EXPECT_NEAR(strict.mean_t, 0.2, 1e-9);
+  const MethodEval lenient = evaluate_method("m", rows, ds, "r.csv", true);
+  EXPECT_EQ(lenient.sequences[0].failures, 1);  // the timeout has no pose worth scoring
+  EXPECT_NEAR(lenient.sequences[0].mean_t, 2.1, 1e-9);
+  EXPECT_NEAR(lenient.queries[0][1].t_err, 4.0, 1e-9);
+  EXPECT_DOUBLE_EQ(lenient.sequences[0].recall[2], 1.0 / 3.0);
+}
+
 TEST(Metrics, AverageIsMeanOfSequencesAndCountsAreSums) {
   const Dataset ds = two_sequences();
   const std::vector<ResultRow> rows = {result("s2", 0, 0.9, 1.9), result("s1", 0, 0.2, 0.4),

@@ -27,6 +27,8 @@ int main(int argc, char** argv) {
   app.add_flag("--svg", opt.plot.svg, "also write SVG pictures (with titles and legends)");
   bool no_plots = false;
   app.add_flag("--no-plots", no_plots, "tables and CSV only");
+  app.add_flag("--with-low-confidence", opt.with_low_confidence,
+               "one more row per method scoring its low_confidence poses too");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error");
   CLI11_PARSE(app, argc, argv);
   reloc::setup_logging(log_level, "reloc_eval");

@@ -39,7 +39,8 @@ double percentile(std::vector<double> v, double p) {
 }
 
 std::vector<QueryEval> match_to_ground_truth(const std::vector<ResultRow>& rows,
-                                             const Dataset& dataset, const std::string& source) {
+                                             const Dataset& dataset, const std::string& source,
+                                             bool score_low_confidence) {
   std::vector<QueryEval> out;
   out.reserve(rows.size());
   std::set<std::pair<std::string, int>> seen;
@@ -64,7 +65,8 @@ std::vector<QueryEval> match_to_ground_truth(const std::vector<ResultRow>& rows,
     q.gt_position = gt.translation();
     // A zero/degenerate quaternion is no pose either.
     const bool usable = row.has_pose() && row.q.norm() > 1e-6;
-    q.failed = !usable || row.status != "ok";
+    const bool scored = row.status == "ok" || (score_low_confidence && row.status == "low_confidence");
+    q.failed = !usable || !scored;
     if (usable) q.est_position = row.t;
     else q.est_position.setConstant(kNaN);
     if (q.failed) {
@@ -134,10 +136,11 @@ SequenceMetrics average_metrics(const std::vector<SequenceMetrics>& per_sequence
 }
 
 MethodEval evaluate_method(const std::string& method, const std::vector<ResultRow>& rows,
-                           const Dataset& dataset, const std::string& source) {
+                           const Dataset& dataset, const std::string& source,
+                           bool score_low_confidence) {
   MethodEval me;
   me.method = method;
-  auto all = match_to_ground_truth(rows, dataset, source);
+  auto all = match_to_ground_truth(rows, dataset, source, score_low_confidence);
   std::map<std::string, std::vector<QueryEval>> by_seq;
   for (auto& q : all) by_seq[q.sequence].push_back(std::move(q));
   for (const auto& seq : dataset.sequences) {  // dataset order = the table's column order

@@ -77,6 +77,8 @@ EvalOutput run_eval(const EvalOptions& opt) {
     const auto rows = read_results_csv(in.results_csv);
     if (rows.empty()) spdlog::warn("{}: no result rows", in.results_csv);
     out.methods.push_back(evaluate_method(in.name, rows, ds, in.results_csv));
+    if (opt.with_low_confidence)
+      out.methods.push_back(evaluate_method(in.name + " (incl. low_confidence)", rows, ds, in.results_csv, true));
     std::string corr = in.correspondences_csv;
     if (corr.empty() && fs::exists(corr_sibling(in.results_csv))) corr = corr_sibling(in.results_csv);
     if (!corr.empty()) {

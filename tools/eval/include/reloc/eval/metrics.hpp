@@ -22,7 +22,7 @@ struct QueryEval {
   std::string sequence;
   int index = 0;
   std::string status;
-  bool failed = false;  // no pose, or status != "ok"
+  bool failed = false;  // no pose, or a status not scored (only "ok" unless low_confidence is too)
   double t_err = 0, r_err = 0;  // NaN when failed
   Eigen::Vector3d gt_position = Eigen::Vector3d::Zero();
   Eigen::Vector3d est_position = Eigen::Vector3d::Zero();  // NaN when there is no pose
@@ -50,9 +50,12 @@ double percentile(std::vector<double> v, double p);
 
 // Matches each row to the GT pose of (sequence, index). Throws std::runtime_error naming the
 // source for an unknown sequence, an index out of range, or a (sequence, index) given twice.
+// score_low_confidence: a pose the server returned as low_confidence is scored like an ok one
+// (to see what the confidence thresholds reject); otherwise it counts as a failure.
 std::vector<QueryEval> match_to_ground_truth(const std::vector<ResultRow>& rows,
                                              const Dataset& dataset,
-                                             const std::string& source = "results");
+                                             const std::string& source = "results",
+                                             bool score_low_confidence = false);
 
 SequenceMetrics compute_metrics(const std::string& sequence, const std::vector<QueryEval>& qs);
 // Average row: means/medians/recalls are the mean of the per-sequence values (the paper's "Avg."
@@ -62,6 +65,7 @@ SequenceMetrics average_metrics(const std::vector<SequenceMetrics>& per_sequence
                                 const std::vector<std::vector<QueryEval>>& queries);
 
 MethodEval evaluate_method(const std::string& method, const std::vector<ResultRow>& rows,
-                           const Dataset& dataset, const std::string& source = "results");
+                           const Dataset& dataset, const std::string& source = "results",
+                           bool score_low_confidence = false);
 
 }  // namespace reloc::eval

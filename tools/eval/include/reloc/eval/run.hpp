@@ -27,6 +27,9 @@ struct EvalOptions {
   int stride = 8;
   bool plots = true;
   PlotOptions plot;
+  // One more row per method, "NAME (incl. low_confidence)", scoring the poses the server flagged
+  // as low confidence too: what the thresholds cost and what they protect against.
+  bool with_low_confidence = false;
 };
 
 struct EvalOutput {
