@@ -1,4 +1,7 @@
 # DDS layer, client library, Velodyne decoder; multi-process server tests when the server exists.
+if(NOT TARGET reloc_client_lib)  # RELOC_WITH_DDS=OFF
+  return()
+endif()
 reloc_add_gtest(dds_unit_test SOURCES velodyne_test.cpp convert_test.cpp options_test.cpp
   LIBS reloc_client_lib LABELS fast TIMEOUT 60)
 reloc_add_gtest(dds_client_test SOURCES client_loopback_test.cpp
