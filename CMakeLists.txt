@@ -54,6 +54,10 @@ endif()
 if(RELOC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+  # Under ASan Eigen switches to its hand-made aligned malloc, while the prebuilt PCL frees with
+  # plain free(): ASan reports "free on address which was not malloc()-ed" inside PCL. Keep the
+  # allocator PCL was built with.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 # One target per folder.

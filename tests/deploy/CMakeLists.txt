@@ -18,7 +18,8 @@ endif()
 
 # Debian's python3 with python3-yaml (scripts/install-deps); no pip packages.
 find_program(RELOC_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
-if(RELOC_SYSTEM_PYTHON)
+# It checks that the build holds every binary the images copy, so only where they are built.
+if(RELOC_SYSTEM_PYTHON AND TARGET reloc_server AND TARGET reloc_trainer AND TARGET reloc_model)
   add_test(NAME deploy_structure_test
     COMMAND ${RELOC_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_deploy.py
             --source ${CMAKE_SOURCE_DIR} --build ${CMAKE_BINARY_DIR})
