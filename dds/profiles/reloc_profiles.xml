@@ -5,7 +5,11 @@
           buffer-invalidated repairs a 0.5 MiB default segment gives) + UDPv4 for remote peers,
           built-in transports off.
      udp: UDPv4 only (containers without ipc: host, remote links) with 4 MiB socket buffers:
-          default buffers drop fragments of 400 KB samples and NACK repair costs ~20 ms. -->
+          default buffers drop fragments of 400 KB samples and NACK repair costs ~20 ms.
+     Both: participants announce themselves every 0.5 s (default 3 s). A server restarted after
+     SIGKILL reuses the dead one's SHM port, so a peer's direct reply to its first announcement
+     is lost and it meets its clients only at their next periodic announcement (0.2 s -> 2.9 s
+     resume in reliability_fault_test with 3 s); the 10 s lease also drops a dead peer sooner. -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <transport_descriptors>
@@ -26,6 +30,12 @@
     <participant profile_name="shm">
       <rtps>
         <name>reloc_shm</name>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>10</sec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
           <transport_id>reloc_shm</transport_id>
@@ -37,6 +47,12 @@
     <participant profile_name="udp">
       <rtps>
         <name>reloc_udp</name>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>10</sec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
           <transport_id>reloc_udp</transport_id>
