@@ -2,6 +2,7 @@
 #include <stdexcept>
 
 #include "reloc/models/networks.hpp"
+#include "reloc/models/threads.hpp"
 
 namespace reloc::models {
 
@@ -129,16 +130,21 @@ LfeImpl::LfeImpl(int d, int heads, int mult, float dropout, float beta_) : beta(
 
 // Multi-head self-attention with the parameters of torch::nn::MultiheadAttention (in_proj_weight
 // [3d, d], out_proj.weight [d, d], no biases), written out with mm/bmm: the same math as
-// MultiheadAttention's forward, which ran at ~1 GFLOP/s here through its generic path.
+// MultiheadAttention's forward, which ran at ~1 GFLOP/s here through its generic path. K and V
+// come from all rows; queries go through in row blocks (map_rows: both cores in inference).
 torch::Tensor LfeImpl::self_attention(const torch::Tensor& x) {
-  const int64_t L = x.size(0), d = x.size(1), H = attn->options.num_heads(), dh = d / H;
-  const torch::Tensor qkv = x.mm(attn->in_proj_weight.t());  // [L, 3d]
-  auto heads = [&](int i) { return qkv.narrow(1, i * d, d).view({L, H, dh}).transpose(0, 1); };  // [H, L, dh]
-  const torch::Tensor q = heads(0) * (1.0 / std::sqrt(static_cast<double>(dh)));
-  torch::Tensor a = torch::softmax(torch::bmm(q, heads(1).transpose(1, 2)), -1);  // [H, L, L]
-  a = F::dropout(a, F::DropoutFuncOptions().p(attn->options.dropout()).training(is_training()));
-  const torch::Tensor o = torch::bmm(a, heads(2)).transpose(0, 1).reshape({L, d});
-  return attn->out_proj->forward(o);
+  const int64_t d = x.size(1), H = attn->options.num_heads(), dh = d / H;
+  const torch::Tensor& w = attn->in_proj_weight;
+  auto heads = [&](const torch::Tensor& t) { return t.view({t.size(0), H, dh}).transpose(0, 1); };  // [H, L, dh]
+  const torch::Tensor kv = map_rows(x, [&](const torch::Tensor& r) { return r.mm(w.narrow(0, d, 2 * d).t()); });
+  const torch::Tensor k = heads(kv.narrow(1, 0, d)), v = heads(kv.narrow(1, d, d));
+  const double scale = 1.0 / std::sqrt(static_cast<double>(dh));
+  return map_rows(x, [&](const torch::Tensor& r) {
+    const torch::Tensor q = heads(r.mm(w.narrow(0, 0, d).t())) * scale;
+    torch::Tensor a = torch::softmax(torch::bmm(q, k.transpose(1, 2)), -1);  // [H, Lr, L]
+    a = F::dropout(a, F::DropoutFuncOptions().p(attn->options.dropout()).training(is_training()));
+    return attn->out_proj->forward(torch::bmm(a, v).transpose(0, 1).reshape({r.size(0), d}));
+  });
 }
 
 torch::Tensor LfeImpl::forward(const torch::Tensor& feats, const Offsets& off) {
@@ -148,10 +154,9 @@ torch::Tensor LfeImpl::forward(const torch::Tensor& feats, const Offsets& off) {
     const int64_t n = off[b + 1] - off[b];
     if (n == 0) continue;
     const torch::Tensor f = feats.narrow(0, off[b], n);
-    torch::Tensor x = f.unsqueeze(1);  // (L, N=1, E)
-    x = x + drop(self_attention(ln1(x).squeeze(1)).unsqueeze(1));
-    x = x + drop(ffn2(F::gelu(ffn1(ln2(x)))));
-    out.push_back(f + beta * F::normalize(x.squeeze(1), F::NormalizeFuncOptions().dim(1)));
+    torch::Tensor x = f + drop(self_attention(ln1(f)));
+    x = map_rows(x, [this](const torch::Tensor& r) { return r + drop(ffn2(F::gelu(ffn1(ln2(r))))); });
+    out.push_back(f + beta * F::normalize(x, F::NormalizeFuncOptions().dim(1)));
   }
   if (out.empty()) return feats.clone();
   return torch::cat(out, 0);
@@ -168,9 +173,11 @@ RegressorImpl::RegressorImpl(int in, int c, int n_blocks) {
 }
 
 torch::Tensor RegressorImpl::forward(const torch::Tensor& x_in) {
-  torch::Tensor x = input ? torch::relu(input(x_in)) : x_in;
-  for (const auto& m : *blocks) x = m->as<ResBlockImpl>()->forward(x);
-  return head3(torch::relu(head2(torch::relu(head1(x))))) * out_scale;
+  return map_rows(x_in, [this](const torch::Tensor& r) {  // a per-cell MLP: row blocks in parallel
+    torch::Tensor x = input ? torch::relu(input(r)) : r;
+    for (const auto& m : *blocks) x = m->as<ResBlockImpl>()->forward(x);
+    return head3(torch::relu(head2(torch::relu(head1(x))))) * out_scale;
+  });
 }
 
 torch::Tensor regressor_input(const torch::Tensor& global, const torch::Tensor& local,

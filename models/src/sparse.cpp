@@ -3,6 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#ifdef _OPENMP
+#include <omp.h>
+#else
+inline int omp_get_num_threads() { return 1; }
+inline int omp_get_thread_num() { return 0; }
+#endif
 
 namespace reloc::models {
 
@@ -22,6 +28,7 @@ inline uint64_t pack(int64_t b, int64_t x, int64_t y, int64_t z) {
 inline int32_t floordiv2(int32_t v) { return v >= 0 ? v / 2 : -((-v + 1) / 2); }
 
 // Open-addressing (linear probing) map key -> row; built once, then queried from many threads.
+// Key and row sit side by side, so a probe touches one cache line.
 class CoordHash {
  public:
   explicit CoordHash(const torch::Tensor& coords) {
@@ -29,15 +36,13 @@ class CoordHash {
     std::size_t cap = 16;
     while (cap < static_cast<std::size_t>(2 * n + 1)) cap <<= 1;
     mask_ = cap - 1;
-    keys_.assign(cap, kEmpty);
-    vals_.assign(cap, -1);
+    slots_.assign(cap, Slot{kEmpty, -1});
     const int32_t* c = coords.data_ptr<int32_t>();
     for (int64_t i = 0; i < n; ++i) {
       const uint64_t k = pack(c[4 * i], c[4 * i + 1], c[4 * i + 2], c[4 * i + 3]);
-      std::size_t s = mix(k) & mask_;
-      while (keys_[s] != kEmpty) s = (s + 1) & mask_;
-      keys_[s] = k;
-      vals_[s] = i;
+      std::size_t s = slot(k);
+      while (slots_[s].key != kEmpty) s = (s + 1) & mask_;
+      slots_[s] = Slot{k, i};
     }
   }
   int64_t find(int64_t b, int64_t x, int64_t y, int64_t z) const {
@@ -45,13 +50,18 @@ class CoordHash {
         z >= kAxisBias)
       return -1;
     const uint64_t k = pack(b, x, y, z);
-    for (std::size_t s = mix(k) & mask_;; s = (s + 1) & mask_) {
-      if (keys_[s] == k) return vals_[s];
-      if (keys_[s] == kEmpty) return -1;
+    for (std::size_t s = slot(k);; s = (s + 1) & mask_) {
+      if (slots_[s].key == k) return slots_[s].row;
+      if (slots_[s].key == kEmpty) return -1;
     }
   }
 
  private:
+  struct Slot {
+    uint64_t key;
+    int64_t row;
+  };
+  std::size_t slot(uint64_t k) const { return mix(k) & mask_; }
   static uint64_t mix(uint64_t k) {  // splitmix64 finaliser
     k ^= k >> 30;
     k *= 0xbf58476d1ce4e5b9ULL;
@@ -60,8 +70,7 @@ class CoordHash {
     return k ^ (k >> 31);
   }
   std::size_t mask_;
-  std::vector<uint64_t> keys_;
-  std::vector<int64_t> vals_;
+  std::vector<Slot> slots_;
 };
 
 int num_offsets(int ksize) { return ksize * ksize * ksize; }
@@ -195,29 +204,50 @@ const KernelMap& CoordContext::kernel_map(int in_stride, int out_stride, int ksi
     const CoordHash hash(in_c);
     const int64_t n_out = km->num_out;
     const int32_t* oc = out_c.data_ptr<int32_t>();
-    std::vector<int64_t> found(static_cast<std::size_t>(n_out) * K, -1);
     const int scale = strided ? 2 : 1;
-#pragma omp parallel for schedule(static)
-    for (int64_t o = 0; o < n_out; ++o) {
-      const int32_t* r = oc + 4 * o;
-      for (int k = 0; k < K; ++k) {
-        if (!strided && k == K / 2) continue;
-        int dx, dy, dz;
-        offset_of(k, ksize, dx, dy, dz);
-        found[static_cast<std::size_t>(o * K + k)] =
-            hash.find(r[0], int64_t(r[1]) * scale + dx, int64_t(r[2]) * scale + dy, int64_t(r[3]) * scale + dz);
+    // Each thread takes one contiguous range of outputs and collects its pairs per offset; the
+    // ranges are concatenated in order, so every offset's pairs stay sorted by output row.
+    std::vector<std::vector<std::vector<int64_t>>> tin, tout;  // [thread][offset]
+#pragma omp parallel
+    {
+#pragma omp single
+      {
+        tin.resize(static_cast<std::size_t>(omp_get_num_threads()));
+        tout.resize(tin.size());
+      }
+      const std::size_t t = static_cast<std::size_t>(omp_get_thread_num());
+      auto& my_in = tin[t];
+      auto& my_out = tout[t];
+      my_in.assign(K, {});
+      my_out.assign(K, {});
+#pragma omp for schedule(static)
+      for (int64_t o = 0; o < n_out; ++o) {
+        const int32_t* r = oc + 4 * o;
+        for (int k = 0; k < K; ++k) {
+          if (!strided && k == K / 2) continue;
+          int dx, dy, dz;
+          offset_of(k, ksize, dx, dy, dz);
+          const int64_t i = hash.find(r[0], int64_t(r[1]) * scale + dx, int64_t(r[2]) * scale + dy,
+                                      int64_t(r[3]) * scale + dz);
+          if (i >= 0) {
+            my_in[k].push_back(i);
+            my_out[k].push_back(o);
+          }
+        }
       }
     }
+#pragma omp parallel for schedule(dynamic, 1)
     for (int k = 0; k < K; ++k) {
       if (!strided && k == K / 2) continue;
       auto& iv = km->in_cpu[k];
       auto& ov = km->out_cpu[k];
-      for (int64_t o = 0; o < n_out; ++o) {
-        const int64_t i = found[static_cast<std::size_t>(o * K + k)];
-        if (i >= 0) {
-          iv.push_back(i);
-          ov.push_back(o);
-        }
+      std::size_t n = 0;
+      for (const auto& v : tin) n += v[k].size();
+      iv.reserve(n);
+      ov.reserve(n);
+      for (std::size_t t = 0; t < tin.size(); ++t) {
+        iv.insert(iv.end(), tin[t][k].begin(), tin[t][k].end());
+        ov.insert(ov.end(), tout[t][k].begin(), tout[t][k].end());
       }
     }
   }
