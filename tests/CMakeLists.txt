@@ -1,5 +1,5 @@
 # One gtest executable per area; each area folder (tests/<area>/CMakeLists.txt) calls reloc_add_gtest.
-# Labels: "fast" (default), "slow" (minutes; still in CI), "sanitize" (the ASan/UBSan job).
+# Labels: "fast" (default), "slow" (minutes; still in CI), "nosanitize" (left out of the ASan/UBSan job).
 set(RELOC_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "the shared real scans")
 
 function(reloc_add_gtest name)

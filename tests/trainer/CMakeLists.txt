@@ -5,9 +5,11 @@ reloc_add_gtest(test_trainer_config SOURCES test_job_config.cpp LIBS reloc_train
 # Runs the reloc_trainer executable (resume after SIGKILL, bad jobs).
 reloc_add_gtest(test_trainer_cli SOURCES test_trainer_cli.cpp LIBS reloc_trainer_lib LABELS "slow" TIMEOUT 400)
 add_dependencies(test_trainer_cli reloc_trainer)
-# Trains tiny stages 0/1/2 and localizes with the exported bundle.
+# Trains tiny stages 0/1/2 and localizes with the exported bundle. Not in the sanitizer job
+# (nosanitize): under ASan libtorch's autograd allocations make its 40-epoch stage 2 run past 24 min
+# (stages 0-1 ran clean there); test_trainer_service runs stages 0-2 (3 epochs each) under it.
 reloc_add_gtest(test_trainer_learns SOURCES test_trainer_learns.cpp LIBS reloc_trainer_lib reloc_models
-  LABELS "slow" TIMEOUT 400)
+  LABELS "slow;nosanitize" TIMEOUT 400)
 if(RELOC_WITH_DDS)
   # A real `reloc_trainer serve` process driven by `reloc_trainer submit` over DDS.
   reloc_add_gtest(test_trainer_service SOURCES test_trainer_service.cpp LIBS reloc_common LABELS "slow" TIMEOUT 400)
