@@ -2,10 +2,12 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <atomic>
 #include <cmath>
 #include <random>
 
 #include "reloc/models/networks.hpp"
+#include "reloc/models/threads.hpp"
 
 using namespace reloc::models;
 
@@ -99,7 +101,9 @@ TEST(Networks, EveryModuleOutputShape) {
   EXPECT_TRUE(torch::equal(ri[off[1]].narrow(0, 0, p.d), ri[off[2] - 1].narrow(0, 0, p.d)));
   // Gradients reach the backbone in training.
   // A cell_xyz profile needs the cells' points; without them it says so instead of guessing.
-  if (p.cell_xyz) EXPECT_THROW(reloc_head->forward(f.feats, off, torch::Tensor()), std::invalid_argument);
+  if (p.cell_xyz) {
+    EXPECT_THROW(reloc_head->forward(f.feats, off, torch::Tensor()), std::invalid_argument);
+  }
   const torch::Tensor loss = reloc_head->forward(f.feats, off, cx).abs().mean();
   loss.backward();
   EXPECT_TRUE(bb->conv1->weight.grad().defined());
@@ -151,4 +155,36 @@ TEST(Networks, LfeAttentionEqualsTorchMultiheadAttention) {
   const torch::Tensor xs = x.unsqueeze(1);
   const torch::Tensor ref = std::get<0>(lfe->attn->forward(xs, xs, xs, torch::Tensor(), false)).squeeze(1);
   EXPECT_TRUE(torch::allclose(lfe->self_attention(x), ref, 1e-5, 1e-5));
+}
+
+// Inference splits rows over the compute threads (map_rows); training runs one block. Both must
+// give the same numbers, and an error inside a worker must reach the caller.
+TEST(Networks, RowParallelInferenceEqualsOneBlock) {
+  set_compute_threads(2);
+  torch::manual_seed(5);
+  Lfe lfe(32, 2, 4, 0.1f, 0.1f);
+  Regressor reg(48, 32, 2);
+  lfe->eval();
+  reg->eval();
+  const torch::Tensor f = torch::randn({300, 32});
+  const torch::Tensor r = torch::randn({300, 48});
+  const Offsets off = {0, 170, 300};
+  const torch::Tensor lfe_one = lfe->forward(f, off).detach(), reg_one = reg->forward(r).detach();
+  torch::NoGradGuard ng;
+  EXPECT_TRUE(torch::allclose(lfe->forward(f, off), lfe_one, 1e-5, 1e-5));
+  EXPECT_TRUE(torch::allclose(reg->forward(r), reg_one, 1e-5, 1e-5));
+
+  std::atomic<int> calls{0};
+  const torch::Tensor x = torch::arange(300, torch::kFloat32).unsqueeze(1);
+  const torch::Tensor y = map_rows(x, [&](const torch::Tensor& b) {
+    ++calls;
+    return b * 2;
+  });
+  EXPECT_EQ(calls, 2);  // two threads, 150 rows each
+  EXPECT_TRUE(torch::equal(y, x * 2));
+  EXPECT_THROW(map_rows(x, [](const torch::Tensor& b) -> torch::Tensor {
+                 if (b[0].item<float>() > 0) throw std::runtime_error("second block");
+                 return b;
+               }),
+               std::runtime_error);
 }
