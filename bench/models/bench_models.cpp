@@ -173,6 +173,22 @@ void BM_Lfe(benchmark::State& st, std::string profile) {
   rate(st, double(s.flops.lfe));
 }
 
+// One stage-2 training step's LFE work on the scan: forward + backward in training mode, for every
+// cell or for the 256 cells stage 2 samples per scan (keys/values from all cells either way).
+void BM_LfeTrain(benchmark::State& st, std::string profile, bool sampled) {
+  Setup& s = setup(profile);
+  s.sm->lfe->train();
+  const int64_t n = s.f8.size(0);
+  for (auto _ : st) {
+    std::vector<torch::Tensor> rows;
+    if (sampled) rows.push_back(torch::randperm(n, torch::kInt64).narrow(0, 0, std::min<int64_t>(n, 256)));
+    s.sm->lfe->zero_grad();
+    s.sm->local(s.f8, s.off, rows).sum().backward();
+  }
+  s.sm->lfe->eval();
+  st.counters["cells"] = double(n);
+}
+
 void BM_Regressor(benchmark::State& st, std::string profile) {
   Setup& s = setup(profile);
   torch::NoGradGuard ng;
@@ -236,6 +252,8 @@ int main(int argc, char** argv) {
     benchmark::RegisterBenchmark(("backbone_autograd_path/" + p).c_str(), BM_Backbone, p, false)->UseRealTime()->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("global/" + p).c_str(), BM_Global, p)->UseRealTime()->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("lfe/" + p).c_str(), BM_Lfe, p)->UseRealTime()->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("lfe_train_all_cells/" + p).c_str(), BM_LfeTrain, p, false)->UseRealTime()->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("lfe_train_256_cells/" + p).c_str(), BM_LfeTrain, p, true)->UseRealTime()->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("regressor/" + p).c_str(), BM_Regressor, p)->UseRealTime()->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("network/" + p).c_str(), BM_Network, p)->UseRealTime()->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("localize/" + p).c_str(), BM_Localize, p)->UseRealTime()->Unit(benchmark::kMillisecond);

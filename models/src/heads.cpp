@@ -132,14 +132,14 @@ LfeImpl::LfeImpl(int d, int heads, int mult, float dropout, float beta_) : beta(
 // [3d, d], out_proj.weight [d, d], no biases), written out with mm/bmm: the same math as
 // MultiheadAttention's forward, which ran at ~1 GFLOP/s here through its generic path. K and V
 // come from all rows; queries go through in row blocks (map_rows: both cores in inference).
-torch::Tensor LfeImpl::self_attention(const torch::Tensor& x) {
+torch::Tensor LfeImpl::self_attention(const torch::Tensor& x, const torch::Tensor& rows) {
   const int64_t d = x.size(1), H = attn->options.num_heads(), dh = d / H;
   const torch::Tensor& w = attn->in_proj_weight;
   auto heads = [&](const torch::Tensor& t) { return t.view({t.size(0), H, dh}).transpose(0, 1); };  // [H, L, dh]
   const torch::Tensor kv = map_rows(x, [&](const torch::Tensor& r) { return r.mm(w.narrow(0, d, 2 * d).t()); });
   const torch::Tensor k = heads(kv.narrow(1, 0, d)), v = heads(kv.narrow(1, d, d));
   const double scale = 1.0 / std::sqrt(static_cast<double>(dh));
-  return map_rows(x, [&](const torch::Tensor& r) {
+  return map_rows(rows.defined() ? x.index_select(0, rows) : x, [&](const torch::Tensor& r) {
     const torch::Tensor q = heads(r.mm(w.narrow(0, 0, d).t())) * scale;
     torch::Tensor a = torch::softmax(torch::bmm(q, k.transpose(1, 2)), -1);  // [H, Lr, L]
     a = F::dropout(a, F::DropoutFuncOptions().p(attn->options.dropout()).training(is_training()));
@@ -147,18 +147,24 @@ torch::Tensor LfeImpl::self_attention(const torch::Tensor& x) {
   });
 }
 
-torch::Tensor LfeImpl::forward(const torch::Tensor& feats, const Offsets& off) {
+torch::Tensor LfeImpl::forward(const torch::Tensor& feats, const Offsets& off, const std::vector<torch::Tensor>& rows) {
   check(feats, off, ln1->options.normalized_shape()[0], "Lfe");
+  if (!rows.empty() && rows.size() + 1 != off.size())
+    throw std::invalid_argument("Lfe: one row-index tensor per scan expected");
   std::vector<torch::Tensor> out;
   for (std::size_t b = 0; b + 1 < off.size(); ++b) {
     const int64_t n = off[b + 1] - off[b];
-    if (n == 0) continue;
+    const torch::Tensor sel = rows.empty() ? torch::Tensor() : rows[b].to(feats.device(), torch::kInt64);
+    if (n == 0 || (sel.defined() && sel.numel() == 0)) continue;
+    if (sel.defined() && (sel.min().item<int64_t>() < 0 || sel.max().item<int64_t>() >= n))
+      throw std::invalid_argument("Lfe: a row index lies outside its scan");
     const torch::Tensor f = feats.narrow(0, off[b], n);
-    torch::Tensor x = f + drop(self_attention(ln1(f)));
+    const torch::Tensor fq = sel.defined() ? f.index_select(0, sel) : f;
+    torch::Tensor x = fq + drop(self_attention(ln1(f), sel));
     x = map_rows(x, [this](const torch::Tensor& r) { return r + drop(ffn2(F::gelu(ffn1(ln2(r))))); });
-    out.push_back(f + beta * F::normalize(x, F::NormalizeFuncOptions().dim(1)));
+    out.push_back(fq + beta * F::normalize(x, F::NormalizeFuncOptions().dim(1)));
   }
-  if (out.empty()) return feats.clone();
+  if (out.empty()) return rows.empty() ? feats.clone() : feats.narrow(0, 0, 0).clone();
   return torch::cat(out, 0);
 }
 
@@ -242,8 +248,14 @@ torch::Tensor SceneModelImpl::descriptor(const torch::Tensor& feats, const Offse
   return global ? global->forward(feats, off) : lightloc->forward(feats, off);
 }
 
-torch::Tensor SceneModelImpl::local(const torch::Tensor& feats, const Offsets& off) {
-  return lfe ? lfe->forward(feats, off) : feats;
+torch::Tensor SceneModelImpl::local(const torch::Tensor& feats, const Offsets& off,
+                                   const std::vector<torch::Tensor>& rows) {
+  if (lfe) return lfe->forward(feats, off, rows);
+  if (rows.empty()) return feats;
+  if (rows.size() + 1 != off.size()) throw std::invalid_argument("local: one row-index tensor per scan expected");
+  std::vector<torch::Tensor> global_rows;
+  for (std::size_t b = 0; b < rows.size(); ++b) global_rows.push_back(rows[b].to(feats.device(), torch::kInt64) + off[b]);
+  return feats.index_select(0, torch::cat(global_rows));
 }
 
 torch::Tensor SceneModelImpl::regress(const torch::Tensor& global, const torch::Tensor& local_feats,

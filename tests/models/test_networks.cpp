@@ -119,6 +119,30 @@ TEST(Networks, LfeAddsBetaTimesUnitVector) {
   EXPECT_TRUE(torch::allclose((y - f).norm(2, 1), torch::full({10}, 0.1f), 1e-5, 1e-6));
 }
 
+// Stage 2 asks the LFE for the sampled rows only: they must be exactly the full pass's rows, and
+// their gradients must reach the parameters (keys and values come from every cell).
+TEST(Networks, LfeSelectedRowsEqualFullOutputRows) {
+  torch::manual_seed(6);
+  Lfe lfe(32, 2, 4, 0.1f, 0.1f);
+  lfe->eval();
+  const torch::Tensor f = torch::randn({50, 32});
+  const Offsets off = {0, 20, 50};
+  const std::vector<torch::Tensor> rows = {torch::tensor({3, 0, 19}, torch::kInt64),
+                                           torch::tensor({29, 5}, torch::kInt64)};
+  const torch::Tensor full = lfe->forward(f, off).detach();
+  const torch::Tensor part = lfe->forward(f, off, rows);
+  ASSERT_EQ(part.size(0), 5);
+  EXPECT_TRUE(torch::allclose(part, full.index_select(0, torch::tensor({3, 0, 19, 49, 25})), 1e-5, 1e-6));
+  part.sum().backward();
+  EXPECT_GT(lfe->attn->in_proj_weight.grad().abs().sum().item<float>(), 0.f);
+
+  EXPECT_THROW(lfe->forward(f, off, {rows[0]}), std::invalid_argument);
+  EXPECT_THROW(lfe->forward(f, off, {rows[0], torch::tensor({30}, torch::kInt64)}), std::invalid_argument);
+  SceneModel no_lfe(Profile::builtin("tiny"), "reloc", false, 0);
+  const torch::Tensor g = torch::randn({50, no_lfe->profile.d});
+  EXPECT_TRUE(torch::equal(no_lfe->local(g, off, rows), g.index_select(0, torch::tensor({3, 0, 19, 49, 25}))));
+}
+
 TEST(Networks, BarlowTwinsHandComputed) {
   const torch::Tensor z1 = torch::tensor({{1.0, 2.0}, {-1.0, -2.0}}, torch::kFloat64);
   const torch::Tensor z2 = torch::tensor({{1.0, -1.0}, {-1.0, 1.0}}, torch::kFloat64);

@@ -176,18 +176,20 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
         torch::NoGradGuard ng;
         g = scene->descriptor(b.feats, b.off);
       }
-      const torch::Tensor local = scene->local(b.feats, b.off);
-      // Sample voxels per scan after the attention (the LFE saw the whole scan).
-      std::vector<torch::Tensor> pick;
+      // Sample voxels per scan; the LFE computes only those rows, with keys and values from the
+      // whole scan, so each sampled row is what the full pass would give it.
+      std::vector<torch::Tensor> pick, pick_global;
       models::Offsets soff{0};
       for (std::size_t k = 0; k + 1 < b.off.size(); ++k) {
         const int64_t rows = b.off[k + 1] - b.off[k];
         const int64_t take = std::min<int64_t>(rows, c.samples_per_scan);
-        pick.push_back(torch::randperm(rows, torch::kInt64).narrow(0, 0, take) + b.off[k]);
+        pick.push_back(torch::randperm(rows, torch::kInt64).narrow(0, 0, take));
+        pick_global.push_back(pick.back() + b.off[k]);
         soff.push_back(soff.back() + take);
       }
-      const torch::Tensor sel = torch::cat(pick).to(dev);
-      const torch::Tensor pred = scene->regress(g, local.index_select(0, sel), soff, b.cell_xyz.index_select(0, sel),
+      const torch::Tensor sel = torch::cat(pick_global).to(dev);
+      const torch::Tensor local = scene->local(b.feats, b.off, pick);
+      const torch::Tensor pred = scene->regress(g, local, soff, b.cell_xyz.index_select(0, sel),
                                                 static_cast<double>(p.global_noise));
       const torch::Tensor loss = torch::nn::functional::l1_loss(pred, b.labels.index_select(0, sel));
       opt.zero_grad();

@@ -83,11 +83,17 @@ TORCH_MODULE(LightLocHead);
 
 // Local feature enhancement: f_E = pre-norm [LN -> MHSA (heads, no QKV bias, dropout) -> +res;
 // LN -> FFN d->mult*d GELU ->d -> +res]; returns F + beta * normalize(f_E(F)), per scan. [N, d].
+// `rows` (optional, one int64 tensor per scan, indices local to that scan) asks for those output
+// rows only, concatenated scan by scan: keys and values still come from every cell, so the rows are
+// exactly those of the full output, at the cost of the rows asked for (stage 2 trains on 256
+// sampled cells per scan, about a sixth of them).
 class LfeImpl : public torch::nn::Module {
  public:
   LfeImpl(int d, int heads, int ffn_mult, float dropout, float beta);
-  torch::Tensor forward(const torch::Tensor& feats, const Offsets& offsets);
-  torch::Tensor self_attention(const torch::Tensor& x);  // [L, d] -> [L, d], one scan
+  torch::Tensor forward(const torch::Tensor& feats, const Offsets& offsets,
+                        const std::vector<torch::Tensor>& rows = {});
+  // [L, d] -> [L, d] (or [R, d] for the query rows `rows` of x), one scan.
+  torch::Tensor self_attention(const torch::Tensor& x, const torch::Tensor& rows = {});
   torch::nn::LayerNorm ln1{nullptr}, ln2{nullptr};
   torch::nn::MultiheadAttention attn{nullptr};
   torch::nn::Linear ffn1{nullptr}, ffn2{nullptr};
@@ -134,8 +140,9 @@ class SceneModelImpl : public torch::nn::Module {
   SceneModelImpl(const Profile& p, const std::string& global_head, bool use_lfe, int num_clusters);
   // Descriptor per scan [B, G] (G = d or C), before normalisation.
   torch::Tensor descriptor(const torch::Tensor& feats, const Offsets& offsets);
-  // Local features after LFE (identity when lfe is off).
-  torch::Tensor local(const torch::Tensor& feats, const Offsets& offsets);
+  // Local features after LFE (identity when lfe is off); `rows` as in LfeImpl::forward.
+  torch::Tensor local(const torch::Tensor& feats, const Offsets& offsets,
+                      const std::vector<torch::Tensor>& rows = {});
   // Regressor on a descriptor per scan and local features per cell; `cell_xyz` [N, 3] (each
   // cell's mean LiDAR-frame point) is required when profile.cell_xyz, ignored otherwise.
   torch::Tensor regress(const torch::Tensor& global, const torch::Tensor& local, const Offsets& offsets,
