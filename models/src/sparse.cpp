@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <stdexcept>
 #ifdef _OPENMP
 #include <omp.h>
@@ -71,6 +72,40 @@ class CoordHash {
   }
   std::size_t mask_;
   std::vector<Slot> slots_;
+};
+
+// The columns of a sorted coordinate list: rows sharing (batch, x, y) are contiguous (coordinates
+// are sorted by batch, x, y, z), so a 3x3x3 neighbourhood is 9 column look-ups plus a walk along z,
+// not 27 hash probes per voxel; consecutive outputs in one column share the look-ups.
+class ColumnIndex {
+ public:
+  explicit ColumnIndex(const torch::Tensor& coords) : z_(coords.data_ptr<int32_t>() + 3) {
+    const int64_t n = coords.size(0);
+    const int32_t* c = coords.data_ptr<int32_t>();
+    std::vector<int32_t> heads;  // (batch, x, y, 0) of each column
+    for (int64_t i = 0; i < n; ++i) {
+      const int32_t* r = c + 4 * i;
+      if (i == 0 || r[0] != r[-4] || r[1] != r[-3] || r[2] != r[-2]) {
+        starts_.push_back(i);
+        heads.insert(heads.end(), {r[0], r[1], r[2], 0});
+      }
+    }
+    starts_.push_back(n);
+    const auto cols = static_cast<int64_t>(starts_.size() - 1);
+    hash_ = std::make_unique<CoordHash>(torch::from_blob(heads.data(), {cols, 4}, torch::kInt32));
+  }
+  // Rows [begin, end) of column (b, x, y); empty when there is none.
+  std::pair<int64_t, int64_t> find(int64_t b, int64_t x, int64_t y) const {
+    const int64_t col = hash_->find(b, x, y, 0);
+    if (col < 0) return {0, 0};
+    return {starts_[static_cast<std::size_t>(col)], starts_[static_cast<std::size_t>(col) + 1]};
+  }
+  int32_t z(int64_t row) const { return z_[4 * row]; }
+
+ private:
+  const int32_t* z_;
+  std::vector<int64_t> starts_;
+  std::unique_ptr<CoordHash> hash_;
 };
 
 int num_offsets(int ksize) { return ksize * ksize * ksize; }
@@ -201,12 +236,13 @@ const KernelMap& CoordContext::kernel_map(int in_stride, int out_stride, int ksi
     km->out_cpu[K / 2] = ic;
   }
   if (ksize == 3 || strided) {
-    const CoordHash hash(in_c);
+    const ColumnIndex cols(in_c);
     const int64_t n_out = km->num_out;
     const int32_t* oc = out_c.data_ptr<int32_t>();
-    const int scale = strided ? 2 : 1;
+    const int scale = strided ? 2 : 1, h = ksize / 2, side = ksize;
     // Each thread takes one contiguous range of outputs and collects its pairs per offset; the
-    // ranges are concatenated in order, so every offset's pairs stay sorted by output row.
+    // ranges are concatenated in order, so every offset's pairs stay sorted by output row (and,
+    // within one output, the order of offsets does not matter: each offset has its own list).
     std::vector<std::vector<std::vector<int64_t>>> tin, tout;  // [thread][offset]
 #pragma omp parallel
     {
@@ -220,16 +256,28 @@ const KernelMap& CoordContext::kernel_map(int in_stride, int out_stride, int ksi
       auto& my_out = tout[t];
       my_in.assign(K, {});
       my_out.assign(K, {});
+      // The 3x3 (or 1x1) input columns around the current output column, and in each the first
+      // row not below the current window (outputs of a column come in increasing z).
+      int64_t beg[9], end[9];
+      const int32_t* col_of = nullptr;  // output row whose column `beg/end` describe
 #pragma omp for schedule(static)
       for (int64_t o = 0; o < n_out; ++o) {
         const int32_t* r = oc + 4 * o;
-        for (int k = 0; k < K; ++k) {
-          if (!strided && k == K / 2) continue;
-          int dx, dy, dz;
-          offset_of(k, ksize, dx, dy, dz);
-          const int64_t i = hash.find(r[0], int64_t(r[1]) * scale + dx, int64_t(r[2]) * scale + dy,
-                                      int64_t(r[3]) * scale + dz);
-          if (i >= 0) {
+        if (!col_of || r[0] != col_of[0] || r[1] != col_of[1] || r[2] != col_of[2]) {
+          for (int j = 0; j < side * side; ++j) {
+            const auto [b0, e0] = cols.find(r[0], int64_t(r[1]) * scale + j / side - h,
+                                            int64_t(r[2]) * scale + j % side - h);
+            beg[j] = b0;
+            end[j] = e0;
+          }
+          col_of = r;
+        }
+        const int64_t zc = int64_t(r[3]) * scale;
+        for (int j = 0; j < side * side; ++j) {
+          while (beg[j] < end[j] && cols.z(beg[j]) < zc - h) ++beg[j];
+          for (int64_t i = beg[j]; i < end[j] && cols.z(i) <= zc + h; ++i) {
+            const int k = j * side + static_cast<int>(cols.z(i) - zc) + h;  // (dx, dy, dz) order of offset_of
+            if (!strided && k == K / 2) continue;
             my_in[k].push_back(i);
             my_out[k].push_back(o);
           }

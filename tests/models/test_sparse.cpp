@@ -57,13 +57,17 @@ TEST(Sparse, KernelMapsMatchBruteForce) {
   const torch::Tensor c1 = random_coords(10, 0.25, 2, 2);
   CoordContext ctx(c1, 2, torch::kCPU);
   struct Case { int in_s, out_s, k; };
-  for (const Case& c : {Case{1, 1, 3}, Case{1, 2, 3}, Case{2, 4, 3}, Case{2, 2, 1}, Case{2, 2, 3}}) {
+  for (const Case& c : {Case{1, 1, 3}, Case{1, 2, 3}, Case{2, 4, 3}, Case{2, 2, 1}, Case{2, 2, 3}, Case{1, 2, 1}}) {
     const KernelMap& km = ctx.kernel_map(c.in_s, c.out_s, c.k);
     const KernelMap bf = brute_force_kernel_map(ctx.coords(c.in_s), ctx.coords(c.out_s), c.k, c.out_s != c.in_s);
     ASSERT_EQ(km.in_cpu.size(), bf.in_cpu.size());
     EXPECT_EQ(km.total_pairs, bf.total_pairs);
-    for (std::size_t k = 0; k < km.in_cpu.size(); ++k)
+    for (std::size_t k = 0; k < km.in_cpu.size(); ++k) {
       EXPECT_EQ(pairs(km, int(k)), pairs(bf, int(k))) << "stride " << c.in_s << "->" << c.out_s << " k" << k;
+      // Same order too: sorted by output row (the scatter's order, so results are reproducible).
+      EXPECT_EQ(km.out_cpu[k], bf.out_cpu[k]) << "stride " << c.in_s << "->" << c.out_s << " k" << k;
+      EXPECT_EQ(km.in_cpu[k], bf.in_cpu[k]) << "stride " << c.in_s << "->" << c.out_s << " k" << k;
+    }
   }
   // Cached: the same object comes back.
   EXPECT_EQ(&ctx.kernel_map(1, 2, 3), &ctx.kernel_map(1, 2, 3));
