@@ -46,7 +46,9 @@ class LocalizerImpl final : public Localizer {
       const std::string e = opt.ransac.validate();
       if (!e.empty()) throw std::invalid_argument("LocalizerOptions.ransac: " + e);
     }
+    if (opt.max_cells < -1) throw std::invalid_argument("LocalizerOptions.max_cells must be >= -1");
     backbone_ = models::load_backbone(backbone_path, device_);
+    max_cells_ = opt.max_cells >= 0 ? opt.max_cells : backbone_.manifest.profile.max_cells;
   }
 
   SceneInfo load_scene(const std::string& path) override {
@@ -101,6 +103,7 @@ class LocalizerImpl final : public Localizer {
 
   LocalizerOptions opt_;
   torch::Device device_;
+  int max_cells_ = 0;  // resolved LocalizerOptions::max_cells
   mutable models::BackboneBundle backbone_;  // forward() is non-const in libtorch; eval mode, no state change
   mutable std::mutex mu_;
   std::map<std::string, std::shared_ptr<LoadedScene>> scenes_;
@@ -114,7 +117,17 @@ struct Work {
   std::vector<Eigen::Vector3f> lidar;  // per stride-8 cell: mean LiDAR-frame point
   static_assert(sizeof(Eigen::Vector3f) == 3 * sizeof(float), "cells are read as a [n, 3] tensor");
   int batch_row = 0;  // index in the backbone batch
+  std::vector<int64_t> rows;  // cells that become correspondences (max_cells); empty = all
 };
+
+// `cap` cells evenly spread over the scan's sorted cell list (all of them when it has no more).
+std::vector<int64_t> spread_rows(int64_t n, int cap) {
+  std::vector<int64_t> rows;
+  if (cap <= 0 || n <= cap) return rows;
+  rows.reserve(static_cast<std::size_t>(cap));
+  for (int64_t i = 0; i < cap; ++i) rows.push_back(i * n / cap);
+  return rows;
+}
 
 std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQuery>& batch, bool keep) const {
   const auto t_call = Clock::now();
@@ -149,6 +162,7 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
       continue;
     }
     w.batch_row = static_cast<int>(work.size());
+    w.rows = spread_rows(static_cast<int64_t>(w.cells.coords.size()), max_cells_);
     work.push_back(std::move(w));
   }
   if (work.empty()) return results;
@@ -176,15 +190,27 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
   for (const Work& w : work) by_scene[w.scene.get()].push_back(&w);
   std::vector<torch::Tensor> pred(work.size());
   for (auto& [scene, items] : by_scene) {
-    std::vector<torch::Tensor> parts, xyz_parts;
-    models::Offsets so{0};
+    // The LFE attends over every cell of a scan; the regressor runs on the kept rows (w.rows).
+    std::vector<torch::Tensor> parts, xyz_parts, rows;
+    models::Offsets so{0}, ko{0};
+    bool capped = false;
     for (const Work* w : items) {
       const int64_t n = off[w->batch_row + 1] - off[w->batch_row];
       parts.push_back(feats.narrow(0, off[w->batch_row], n));
       so.push_back(so.back() + n);
-      if (static_cast<int64_t>(w->lidar.size()) == n)
-        xyz_parts.push_back(torch::from_blob(const_cast<float*>(w->lidar.data()->data()), {n, 3}, torch::kFloat32));
+      const bool cap = !w->rows.empty() && static_cast<int64_t>(w->cells.coords.size()) == n;
+      capped = capped || cap;
+      rows.push_back(cap ? torch::from_blob(const_cast<int64_t*>(w->rows.data()),
+                                            {static_cast<int64_t>(w->rows.size())}, torch::kInt64)
+                         : torch::arange(n, torch::kInt64));
+      ko.push_back(ko.back() + rows.back().size(0));
+      if (static_cast<int64_t>(w->lidar.size()) == n) {
+        const torch::Tensor xyz =
+            torch::from_blob(const_cast<float*>(w->lidar.data()->data()), {n, 3}, torch::kFloat32);
+        xyz_parts.push_back(cap ? xyz.index_select(0, rows.back()) : xyz);
+      }
     }
+    if (!capped) rows.clear();  // every cell: the plain path
     const torch::Tensor fs = parts.size() == 1 ? parts[0] : torch::cat(parts, 0);
     // Cell count mismatches are reported per scan below; the regressor then gets no cell points.
     const torch::Tensor cell_xyz =
@@ -197,22 +223,23 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
       const torch::Tensor g = net.descriptor(fs, so);
       pt.global_ms = ms_since(t);
       t = Clock::now();
-      const torch::Tensor loc = net.local(fs, so);
+      const torch::Tensor loc = net.local(fs, so, rows);
       pt.lfe_ms = ms_since(t);
       t = Clock::now();
-      xyz = net.regress(g, loc, so, cell_xyz).to(torch::kCPU).contiguous();
+      xyz = net.regress(g, loc, capped ? ko : so, cell_xyz).to(torch::kCPU).contiguous();
       pt.regressor_ms = ms_since(t);
     } catch (const std::exception& e) {
       for (const Work* w : items) results[w->query].error = std::string("scene model: ") + e.what();
       continue;
     }
+    const models::Offsets& po = capped ? ko : so;
     for (std::size_t i = 0; i < items.size(); ++i) {
       LocalizeResult& r = results[items[i]->query];
       r.timings.backbone_ms = backbone_ms;
       r.timings.global_ms = pt.global_ms;
       r.timings.lfe_ms = pt.lfe_ms;
       r.timings.regressor_ms = pt.regressor_ms;
-      pred[static_cast<std::size_t>(items[i]->batch_row)] = xyz.narrow(0, so[i], so[i + 1] - so[i]);
+      pred[static_cast<std::size_t>(items[i]->batch_row)] = xyz.narrow(0, po[i], po[i + 1] - po[i]);
     }
   }
 
@@ -221,13 +248,16 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
     LocalizeResult& r = results[w.query];
     if (!pred[static_cast<std::size_t>(w.batch_row)].defined()) continue;
     const torch::Tensor& p = pred[static_cast<std::size_t>(w.batch_row)];
-    if (p.size(0) != static_cast<int64_t>(w.cells.coords.size())) {
+    const std::size_t expect = w.rows.empty() ? w.cells.coords.size() : w.rows.size();
+    if (p.size(0) != static_cast<int64_t>(expect)) {
       r.error = "internal: backbone produced " + std::to_string(p.size(0)) + " cells, expected " +
-                std::to_string(w.cells.coords.size());
+                std::to_string(expect);
       continue;
     }
     const auto t = Clock::now();
-    const std::vector<Eigen::Vector3f>& lidar = w.lidar;
+    std::vector<Eigen::Vector3f> kept;
+    for (int64_t i : w.rows) kept.push_back(w.lidar[static_cast<std::size_t>(i)]);
+    const std::vector<Eigen::Vector3f>& lidar = w.rows.empty() ? w.lidar : kept;
     const Eigen::Vector3d mean = w.scene->bundle.manifest.coord_mean;
     const float* pp = p.data_ptr<float>();
     std::vector<Eigen::Vector3d> src(lidar.size()), dst(lidar.size());

@@ -29,6 +29,7 @@ json Profile::to_json_shape() const {
 json Profile::to_json() const {
   json j = to_json_shape();
   j["name"] = name;
+  j["max_cells"] = max_cells;
   return j;
 }
 
@@ -64,6 +65,7 @@ Profile Profile::from_json(const json& j) {
   get(j, "global_noise", p.global_noise);
   get(j, "cell_xyz", p.cell_xyz);
   get(j, "global_gain", p.global_gain);
+  get(j, "max_cells", p.max_cells);
   const std::string err = p.validate();
   if (!err.empty()) throw std::invalid_argument("profile: " + err);
   return p;
@@ -87,6 +89,7 @@ std::string Profile::validate() const {
     if (!(p >= 0.f && p < 1.f)) return "dropout must be in [0, 1)";
   if (!(lfe_beta >= 0.f) || !(global_noise >= 0.f)) return "lfe_beta/global_noise must be >= 0";
   if (!(global_gain > 0.f && global_gain <= 1e4f)) return "global_gain must be in (0, 1e4]";
+  if (max_cells < 0 || max_cells > 10000000) return "max_cells must be in 0..10000000 (0 = all)";
   return "";
 }
 
@@ -105,6 +108,9 @@ Profile Profile::builtin(const std::string& name) {
     p.cell_xyz = true;
     p.global_gain = std::sqrt(static_cast<float>(p.d));
     p.global_noise = 0.02f;  // 0.1 on a 32..128-d unit vector hid the position it carries
+    // Demo-town scans reach ~2,000 cells: 67 -> 48 ms per query, accuracy within noise of all
+    // cells on the quick benchmark (bench/results/models.md).
+    p.max_cells = 1024;
     return p;
   }
   if (name == "tiny") {

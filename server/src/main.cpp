@@ -14,7 +14,7 @@ int main(int argc, char** argv) {
   CLI::App app{"ReLoc localization server: answers ScanRequests over DDS with poses"};
   reloc::server::ServerOptions opt;
   std::string log_level, device = "cpu";
-  int torch_threads = 0;
+  int torch_threads = 0, max_cells = -1;
   app.add_option("--backbone", opt.backbone_path, "shared backbone bundle (loaded once)")
       ->required()->check(CLI::ExistingFile);
   app.add_option("--scenes", opt.scenes_dir, "directory of scene bundles (*.safetensors); SIGHUP rescans it")
@@ -40,6 +40,9 @@ int main(int argc, char** argv) {
   app.add_option("--device", device, "cpu or cuda")->capture_default_str();
   app.add_option("--torch-threads", torch_threads, "torch threads per worker (0 = cores / workers)")
       ->capture_default_str();
+  app.add_option("--max-cells", max_cells,
+                 "stride-8 cells per scan through the LFE/regressor (-1 = the profile's, 0 = all)")
+      ->capture_default_str()->check(CLI::Range(-1, 10000000));
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error (default $RELOC_LOG_LEVEL or info)");
   reloc::dds::add_dds_options(app, opt.dds);
   CLI11_PARSE(app, argc, argv);
@@ -64,6 +67,7 @@ int main(int argc, char** argv) {
     reloc::LocalizerOptions lo;
     lo.device = device;
     lo.threads = torch_threads > 0 ? torch_threads : std::max(1, cores / workers);
+    lo.max_cells = max_cells;
     std::shared_ptr<reloc::Localizer> localizer = reloc::Localizer::open(opt.backbone_path, lo);
     spdlog::info("backbone {} loaded ({} bytes)", opt.backbone_path, localizer->backbone_bytes());
     reloc::server::Server server(opt, localizer);

@@ -97,6 +97,37 @@ TEST_F(Fixture, BatchOfScenesEqualsOneByOne) {
   EXPECT_GT((batch[1].corr_world[0] - batch[2].corr_world[0]).norm(), 1e-4f);
 }
 
+// max_cells: the regressor sees that many evenly spread cells, each predicted exactly as in the
+// full pass (the LFE still attends over every cell); a batch mixing capped and small scans works.
+TEST_F(Fixture, MaxCellsKeepsEvenlySpreadCellsWithTheirFullPassPredictions) {
+  const PointCloud scan = street_scan(7);
+  const auto full = loc->localize({{"town", &scan}}, true);
+  const int n = full[0].num_correspondences;
+  ASSERT_GT(n, 40);
+  LocalizerOptions o;
+  o.threads = 1;
+  o.max_cells = n / 3;
+  auto capped = Localizer::open(paths.backbone, o);
+  capped->load_scene(paths.scene);
+  PointCloud small;  // a sparser scan in the same batch: capped only if it has more cells
+  for (std::size_t i = 0; i < scan.size(); i += 9) small.push_back(scan.xyz[i], 0.f);
+  const auto res = capped->localize({{"town", &scan}, {"town", &small}}, true);
+  const LocalizeResult& r = res[0];
+  ASSERT_EQ(r.num_correspondences, n / 3);
+  ASSERT_EQ(r.corr_world.size(), std::size_t(n / 3));
+  for (int i = 0; i < n / 3; ++i) {
+    const std::size_t j = std::size_t(int64_t(i) * n / (n / 3));
+    ASSERT_LT((r.corr_lidar[i] - full[0].corr_lidar[j]).norm(), 1e-5f) << i;
+    ASSERT_LT((r.corr_world[i] - full[0].corr_world[j]).norm(), 1e-3f) << i;
+  }
+  const auto small_full = loc->localize({{"town", &small}}, true);
+  EXPECT_EQ(res[1].num_correspondences, std::min(small_full[0].num_correspondences, n / 3));
+  o.max_cells = -2;
+  EXPECT_THROW(Localizer::open(paths.backbone, o), std::invalid_argument);
+  EXPECT_EQ(models::Profile::builtin("cpu").max_cells, 1024);
+  EXPECT_EQ(models::Profile::from_json(models::Profile::builtin("cpu").to_json()).max_cells, 1024);
+}
+
 TEST_F(Fixture, BadInputGivesAnErrorNotACrash) {
   const PointCloud empty;
   PointCloud one;

@@ -55,7 +55,9 @@ TEST(TrainerTiny, StagesLearnAndBundleLocalizes) {
   EXPECT_GT(m.coord_mean.norm(), 1.0);  // the scene is not centred on the origin
 
   // Independent check: the Localizer (solver included) on training scans.
-  auto loc = Localizer::open(r.backbone_path, LocalizerOptions{"cpu", 2});
+  LocalizerOptions lo;
+  lo.threads = 2;
+  auto loc = Localizer::open(r.backbone_path, lo);
   const SceneInfo info = loc->load_scene(r.scene_path);
   EXPECT_EQ(info.scene, "town");
   const Dataset ds = load_dataset(scene_dir);

@@ -33,6 +33,9 @@ int main(int argc, char** argv) {
   app.add_option("--every", every, "localize every N-th scan")->check(CLI::PositiveNumber);
   app.add_option("--batch", batch, "scans per Localizer call")->check(CLI::PositiveNumber);
   app.add_option("--threads", opt.threads, "torch threads (0 = all cores)");
+  app.add_option("--max-cells", opt.max_cells,
+                 "stride-8 cells per scan through the LFE/regressor (-1 = the profile's, 0 = all)")
+      ->check(CLI::Range(-1, 10000000));
   app.add_option("--device", opt.device, "cpu | cuda");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error");
   CLI11_PARSE(app, argc, argv);

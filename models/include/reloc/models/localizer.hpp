@@ -19,6 +19,9 @@ struct LocalizerOptions {
   SolverKind solver = SolverKind::kSc2Pcr;
   Sc2PcrParams sc2pcr;
   RansacParams ransac;
+  // Stride-8 cells per scan through the LFE and regressor (= correspondences), evenly spread;
+  // -1 = the backbone profile's max_cells, 0 = all.
+  int max_cells = -1;
 };
 
 struct SceneInfo {

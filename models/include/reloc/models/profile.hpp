@@ -34,6 +34,11 @@ struct Profile {
   // `cpu`/`tiny`, whose backbones are pre-trained here for minutes: their stride-8 features do not
   // encode the cell's position well enough to learn scene coordinates in a CPU-sized budget.
   bool cell_xyz = false;
+  // Inference only (not part of the network's shape): at most this many stride-8 cells per scan go
+  // through the LFE (as queries; keys and values are every cell) and the regressor, evenly spread
+  // over the scan; 0 = all. Attention is quadratic in cells, so this bounds a query's cost on large
+  // scans; LocalizerOptions::max_cells overrides it.
+  int max_cells = 0;
 
   nlohmann::json to_json() const;
   // Throws std::invalid_argument naming the bad field (missing fields take the defaults above).
