@@ -25,7 +25,7 @@ int main(int argc, char** argv) {
                  "ModelReady bundles must lie under this directory (default: --scenes, else the "
                  "backbone's directory)")->check(CLI::ExistingDirectory);
   app.add_option("--server-id", opt.server_id, "id in replies and heartbeats (default host-pid)");
-  app.add_option("--workers", opt.workers, "worker threads (0 = one per core)")->capture_default_str();
+  app.add_option("--workers", opt.workers, "worker threads (0 = one per core; torch threads default to cores / workers)")->capture_default_str();
   app.add_option("--queue", opt.queue_capacity, "queued requests before 'overloaded' replies")
       ->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--max-batch", opt.max_batch, "requests that arrived together localized in one pass")

@@ -21,7 +21,9 @@ struct ServerOptions {
   std::vector<std::string> scene_bundles; // and/or explicit bundle files
   std::string model_root;                 // ModelReady bundles must lie under it (symlinks and
                                           // '..' resolved); empty: scenes_dir, else the backbone's dir
-  int workers = 0;                        // 0: one per core
+  // One worker with every core in its torch pool answered faster than one single-threaded worker
+  // per core on 2 cores, even with 2 requests in flight (bench/results/speed.md); 0: one per core.
+  int workers = 1;
   std::size_t queue_capacity = 32;
   std::size_t max_batch = 4;              // requests localized together
   dds::ScanLimits limits;
