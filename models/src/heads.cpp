@@ -147,17 +147,33 @@ torch::Tensor LfeImpl::self_attention(const torch::Tensor& x, const torch::Tenso
   });
 }
 
-torch::Tensor LfeImpl::forward(const torch::Tensor& feats, const Offsets& off, const std::vector<torch::Tensor>& rows) {
+namespace {
+// `rows` of LfeImpl::forward / SceneModelImpl::local: one index tensor per scan, each inside its
+// scan; checked where they arrive (CPU in practice), then moved to the features' device.
+std::vector<torch::Tensor> checked_rows(const std::vector<torch::Tensor>& rows, const Offsets& off,
+                                        torch::Device device, const char* who) {
+  if (rows.empty()) return {};
+  if (rows.size() + 1 != off.size())
+    throw std::invalid_argument(std::string(who) + ": one row-index tensor per scan expected");
+  std::vector<torch::Tensor> out;
+  for (std::size_t b = 0; b < rows.size(); ++b) {
+    const torch::Tensor r = rows[b].to(torch::kInt64);
+    if (r.numel() > 0 && (r.min().item<int64_t>() < 0 || r.max().item<int64_t>() >= off[b + 1] - off[b]))
+      throw std::invalid_argument(std::string(who) + ": a row index lies outside its scan");
+    out.push_back(r.to(device));
+  }
+  return out;
+}
+}  // namespace
+
+torch::Tensor LfeImpl::forward(const torch::Tensor& feats, const Offsets& off, const std::vector<torch::Tensor>& rows_in) {
   check(feats, off, ln1->options.normalized_shape()[0], "Lfe");
-  if (!rows.empty() && rows.size() + 1 != off.size())
-    throw std::invalid_argument("Lfe: one row-index tensor per scan expected");
+  const std::vector<torch::Tensor> rows = checked_rows(rows_in, off, feats.device(), "Lfe");
   std::vector<torch::Tensor> out;
   for (std::size_t b = 0; b + 1 < off.size(); ++b) {
     const int64_t n = off[b + 1] - off[b];
-    const torch::Tensor sel = rows.empty() ? torch::Tensor() : rows[b].to(feats.device(), torch::kInt64);
+    const torch::Tensor sel = rows.empty() ? torch::Tensor() : rows[b];
     if (n == 0 || (sel.defined() && sel.numel() == 0)) continue;
-    if (sel.defined() && (sel.min().item<int64_t>() < 0 || sel.max().item<int64_t>() >= n))
-      throw std::invalid_argument("Lfe: a row index lies outside its scan");
     const torch::Tensor f = feats.narrow(0, off[b], n);
     const torch::Tensor fq = sel.defined() ? f.index_select(0, sel) : f;
     torch::Tensor x = fq + drop(self_attention(ln1(f), sel));
@@ -252,9 +268,8 @@ torch::Tensor SceneModelImpl::local(const torch::Tensor& feats, const Offsets& o
                                    const std::vector<torch::Tensor>& rows) {
   if (lfe) return lfe->forward(feats, off, rows);
   if (rows.empty()) return feats;
-  if (rows.size() + 1 != off.size()) throw std::invalid_argument("local: one row-index tensor per scan expected");
-  std::vector<torch::Tensor> global_rows;
-  for (std::size_t b = 0; b < rows.size(); ++b) global_rows.push_back(rows[b].to(feats.device(), torch::kInt64) + off[b]);
+  std::vector<torch::Tensor> global_rows = checked_rows(rows, off, feats.device(), "local");
+  for (std::size_t b = 0; b < global_rows.size(); ++b) global_rows[b] = global_rows[b] + off[b];
   return feats.index_select(0, torch::cat(global_rows));
 }
 

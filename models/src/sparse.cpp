@@ -239,7 +239,7 @@ const KernelMap& CoordContext::kernel_map(int in_stride, int out_stride, int ksi
     const ColumnIndex cols(in_c);
     const int64_t n_out = km->num_out;
     const int32_t* oc = out_c.data_ptr<int32_t>();
-    const int scale = strided ? 2 : 1, h = ksize / 2, side = ksize;
+    const int scale = strided ? 2 : 1, h = ksize / 2;
     // Each thread takes one contiguous range of outputs and collects its pairs per offset; the
     // ranges are concatenated in order, so every offset's pairs stay sorted by output row (and,
     // within one output, the order of offsets does not matter: each offset has its own list).
@@ -264,19 +264,19 @@ const KernelMap& CoordContext::kernel_map(int in_stride, int out_stride, int ksi
       for (int64_t o = 0; o < n_out; ++o) {
         const int32_t* r = oc + 4 * o;
         if (!col_of || r[0] != col_of[0] || r[1] != col_of[1] || r[2] != col_of[2]) {
-          for (int j = 0; j < side * side; ++j) {
-            const auto [b0, e0] = cols.find(r[0], int64_t(r[1]) * scale + j / side - h,
-                                            int64_t(r[2]) * scale + j % side - h);
+          for (int j = 0; j < ksize * ksize; ++j) {
+            const auto [b0, e0] = cols.find(r[0], int64_t(r[1]) * scale + j / ksize - h,
+                                            int64_t(r[2]) * scale + j % ksize - h);
             beg[j] = b0;
             end[j] = e0;
           }
           col_of = r;
         }
         const int64_t zc = int64_t(r[3]) * scale;
-        for (int j = 0; j < side * side; ++j) {
+        for (int j = 0; j < ksize * ksize; ++j) {
           while (beg[j] < end[j] && cols.z(beg[j]) < zc - h) ++beg[j];
           for (int64_t i = beg[j]; i < end[j] && cols.z(i) <= zc + h; ++i) {
-            const int k = j * side + static_cast<int>(cols.z(i) - zc) + h;  // (dx, dy, dz) order of offset_of
+            const int k = j * ksize + static_cast<int>(cols.z(i) - zc) + h;  // (dx, dy, dz) order of offset_of
             if (!strided && k == K / 2) continue;
             my_in[k].push_back(i);
             my_out[k].push_back(o);

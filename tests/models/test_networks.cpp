@@ -141,6 +141,7 @@ TEST(Networks, LfeSelectedRowsEqualFullOutputRows) {
   SceneModel no_lfe(Profile::builtin("tiny"), "reloc", false, 0);
   const torch::Tensor g = torch::randn({50, no_lfe->profile.d});
   EXPECT_TRUE(torch::equal(no_lfe->local(g, off, rows), g.index_select(0, torch::tensor({3, 0, 19, 49, 25}))));
+  EXPECT_THROW(no_lfe->local(g, off, {rows[0], torch::tensor({30}, torch::kInt64)}), std::invalid_argument);
 }
 
 TEST(Networks, BarlowTwinsHandComputed) {
