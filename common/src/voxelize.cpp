@@ -119,21 +119,29 @@ VoxelGrid voxelize(const std::vector<Eigen::Vector3f>& points, float voxel_size)
   VoxelGrid g;
   g.voxel_size = voxel_size;
   g.point_to_voxel.assign(n, -1);
-  std::vector<Eigen::Vector3d> sums;
-  for (std::size_t i = 0; i < kv.size(); ++i) {
-    if (i == 0 || kv[i].first != kv[i - 1].first) {
-      g.coords.push_back(unpack(kv[i].first));
-      g.representative.push_back(points[kv[i].second]);
-      g.counts.push_back(0);
-      sums.emplace_back(Eigen::Vector3d::Zero());
+  // Sized up front, and each voxel's run (contiguous after the sort) is reduced in one go: growing
+  // the outputs by doubling, plus a sums array, was a third of the time on 1 M voxels (page faults).
+  std::size_t voxels = 0;
+  for (std::size_t i = 0; i < kv.size(); ++i) voxels += (i == 0 || kv[i].first != kv[i - 1].first);
+  g.coords.reserve(voxels);
+  g.representative.reserve(voxels);
+  g.counts.reserve(voxels);
+  g.mean.reserve(voxels);
+  for (std::size_t i = 0; i < kv.size();) {
+    const int v = static_cast<int>(g.coords.size());
+    g.coords.push_back(unpack(kv[i].first));
+    g.representative.push_back(points[kv[i].second]);
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    std::size_t j = i;
+    for (; j < kv.size() && kv[j].first == kv[i].first; ++j) {
+      g.point_to_voxel[kv[j].second] = v;
+      sum += points[kv[j].second].cast<double>();
     }
-    const int v = static_cast<int>(g.coords.size()) - 1;
-    g.point_to_voxel[kv[i].second] = v;
-    g.counts[v] += 1;
-    sums[v] += points[kv[i].second].cast<double>();
+    const int count = static_cast<int>(j - i);
+    g.counts.push_back(count);
+    g.mean.push_back((sum / count).cast<float>());
+    i = j;
   }
-  g.mean.resize(sums.size());
-  for (std::size_t v = 0; v < sums.size(); ++v) g.mean[v] = (sums[v] / g.counts[v]).cast<float>();
   return g;
 }
 

@@ -108,9 +108,9 @@ Profile Profile::builtin(const std::string& name) {
     p.cell_xyz = true;
     p.global_gain = std::sqrt(static_cast<float>(p.d));
     p.global_noise = 0.02f;  // 0.1 on a 32..128-d unit vector hid the position it carries
-    // Demo-town scans reach ~2,000 cells: 67 -> 48 ms per query, accuracy within noise of all
-    // cells on the quick benchmark (bench/results/models.md).
-    p.max_cells = 1024;
+    // Demo-town scans reach ~2,000 cells. On the trained demo model 512 cells cost 0.02 m of mean
+    // error against all cells and save ~30 ms per query; 256 cost 0.03 m (bench/results/models.md).
+    p.max_cells = 512;
     return p;
   }
   if (name == "tiny") {

@@ -124,8 +124,8 @@ TEST_F(Fixture, MaxCellsKeepsEvenlySpreadCellsWithTheirFullPassPredictions) {
   EXPECT_EQ(res[1].num_correspondences, std::min(small_full[0].num_correspondences, n / 3));
   o.max_cells = -2;
   EXPECT_THROW(Localizer::open(paths.backbone, o), std::invalid_argument);
-  EXPECT_EQ(models::Profile::builtin("cpu").max_cells, 1024);
-  EXPECT_EQ(models::Profile::from_json(models::Profile::builtin("cpu").to_json()).max_cells, 1024);
+  EXPECT_EQ(models::Profile::builtin("cpu").max_cells, 512);
+  EXPECT_EQ(models::Profile::from_json(models::Profile::builtin("cpu").to_json()).max_cells, 512);
 }
 
 TEST_F(Fixture, BadInputGivesAnErrorNotACrash) {
