@@ -6,7 +6,9 @@ add_library(reloc_trainer_lib STATIC
   src/train_log.cpp
   src/job.cpp
   src/stage_util.cpp
+  src/scene_geometry.cpp
   src/stage0.cpp
+  src/probe.cpp
   src/stage1.cpp
   src/stage2.cpp)
 target_include_directories(reloc_trainer_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

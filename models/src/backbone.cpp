@@ -8,7 +8,7 @@ namespace {
 SparseTensor relu(const SparseTensor& x) { return x.with(torch::relu(x.feats)); }
 }  // namespace
 
-BackboneImpl::BackboneImpl(const Profile& p) {
+BackboneImpl::BackboneImpl(const Profile& p) : block_form(p.block_form) {
   const std::string err = p.validate();
   if (!err.empty()) throw std::invalid_argument("Backbone: profile: " + err);
   const auto& s = p.stem;
@@ -31,16 +31,21 @@ SparseTensor BackboneImpl::forward(const SparseTensor& x) {
   h = relu(conv2->forward(h));
   h = relu(conv3->forward(h));
   h = relu(conv4->forward(h));
-  // Residual blocks (LightLoc): ReLU after each conv, the sum, then ReLU.
+  // Residual blocks. reference: h + relu(branch) (identity never clipped, signed output);
+  // relu_after_sum: relu(h + branch), the form of bundles older than Profile::block_form.
+  const bool reference = block_form == "reference";
+  auto join = [&](const torch::Tensor& identity, const torch::Tensor& branch) {
+    return reference ? identity + torch::relu(branch) : torch::relu(identity + branch);
+  };
   SparseTensor r = relu(res1a->forward(h));
   r = relu(res1b->forward(r));
   r = res1c->forward(r);
-  h = h.with(torch::relu(r.feats + h.feats));
+  h = h.with(join(h.feats, r.feats));
   r = relu(res2a->forward(h));
   r = relu(res2b->forward(r));
   r = res2c->forward(r);
   const SparseTensor skip = res2skip->forward(h);
-  return h.with(torch::relu(r.feats + skip.feats));
+  return h.with(join(skip.feats, r.feats));
 }
 
 void BackboneImpl::set_fused(bool on) {

@@ -230,19 +230,70 @@ std::string checksum_string(const std::vector<uint8_t>& data) {
   return buf;
 }
 
+namespace {
+
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+// A manifest value for an error message, cut short (hostile manifests can hold anything).
+std::string shown(const json& v) {
+  const std::string s = v.dump();
+  return s.size() > 40 ? s.substr(0, 40) + "..." : s;
+}
+
+constexpr const char* kSolverKeys[] = {"sc2pcr_d_thre", "sc2pcr_inlier_threshold", "ransac_inlier_threshold"};
+
+double* solver_field(SolverThresholds& t, const std::string& key) {
+  if (key == kSolverKeys[0]) return &t.sc2pcr_d_thre;
+  if (key == kSolverKeys[1]) return &t.sc2pcr_inlier_threshold;
+  if (key == kSolverKeys[2]) return &t.ransac_inlier_threshold;
+  return nullptr;
+}
+
+// Unset (0) thresholds are omitted: a manifest without per-scene thresholds has no "solver" key.
+json solver_to_json(SolverThresholds t) {
+  json j = json::object();
+  for (const char* k : kSolverKeys)
+    if (const double v = *solver_field(t, k); v != 0) j[k] = v;
+  return j;
+}
+
+SolverThresholds solver_from_json(const json& j, const std::string& file) {
+  if (!j.is_object()) throw BundleError(file + ": manifest field 'solver' must be an object");
+  SolverThresholds t;
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    double* dst = solver_field(t, it.key());
+    const std::string name = "'solver." + it.key().substr(0, 40) + "'";
+    if (!dst) throw BundleError(file + ": unknown manifest field " + name);
+    const double v = it->is_number() ? it->get<double>() : std::numeric_limits<double>::quiet_NaN();
+    if (!(v >= kMinSolverThreshold && v <= kMaxSolverThreshold))
+      throw BundleError(file + ": manifest field " + name + " must be a number in [" + num(kMinSolverThreshold) +
+                        ", " + num(kMaxSolverThreshold) + "] m, got " + shown(*it));
+    *dst = v;
+  }
+  return t;
+}
+
+}  // namespace
+
 json BundleManifest::to_json() const {
-  return json{{"format_version", format_version},
-              {"kind", kind},
-              {"scene", scene},
-              {"version", version},
-              {"profile", profile.to_json()},
-              {"global_head", global_head},
-              {"lfe", lfe},
-              {"num_clusters", num_clusters},
-              {"voxel_size", voxel_size},
-              {"coord_mean", {coord_mean.x(), coord_mean.y(), coord_mean.z()}},
-              {"training", training},
-              {"checksum", checksum}};
+  json j{{"format_version", format_version},
+         {"kind", kind},
+         {"scene", scene},
+         {"version", version},
+         {"profile", profile.to_json()},
+         {"global_head", global_head},
+         {"lfe", lfe},
+         {"num_clusters", num_clusters},
+         {"coord_mean", {coord_mean.x(), coord_mean.y(), coord_mean.z()}},
+         {"training", training},
+         {"checksum", checksum}};
+  if (voxel_size != 0.f) j["voxel_size"] = voxel_size;  // 0 = a scene's "the backbone's"
+  if (!solver.empty()) j["solver"] = solver_to_json(solver);
+  return j;
 }
 
 BundleManifest BundleManifest::from_json(const json& j, const std::string& file) {
@@ -271,9 +322,21 @@ BundleManifest BundleManifest::from_json(const json& j, const std::string& file)
     m.num_clusters = field("num_clusters").get<int>();
     if (m.num_clusters < 0 || m.num_clusters > 100000)
       throw BundleError(file + ": num_clusters out of range");
-    m.voxel_size = field("voxel_size").get<float>();
-    if (!(m.voxel_size > 0.f && m.voxel_size < 100.f))
-      throw BundleError(file + ": voxel_size must be in (0, 100) m");
+    if (m.kind == "backbone") {
+      m.voxel_size = field("voxel_size").get<float>();
+      if (!(m.voxel_size > 0.f && m.voxel_size < 100.f))
+        throw BundleError(file + ": voxel_size must be in (0, 100) m");
+    } else if (const auto v = j.find("voxel_size"); v == j.end()) {
+      m.voxel_size = 0.f;  // the backbone's (load_scene resolves it)
+    } else {
+      // A scene's own voxel size: bounded so a hostile manifest cannot ask for absurd grids.
+      const double vs = v->is_number() ? v->get<double>() : std::numeric_limits<double>::quiet_NaN();
+      if (!(vs >= kMinSceneVoxelSize && vs <= kMaxSceneVoxelSize))
+        throw BundleError(file + ": manifest field 'voxel_size' must be a number in [" +
+                          num(kMinSceneVoxelSize) + ", " + num(kMaxSceneVoxelSize) + "] m, got " + shown(*v));
+      m.voxel_size = static_cast<float>(vs);
+    }
+    if (const auto sv = j.find("solver"); sv != j.end()) m.solver = solver_from_json(*sv, file);
     const json& cm = field("coord_mean");
     if (!cm.is_array() || cm.size() != 3) throw BundleError(file + ": coord_mean must be [x, y, z]");
     m.coord_mean = {cm[0].get<double>(), cm[1].get<double>(), cm[2].get<double>()};

@@ -23,23 +23,35 @@ void check(const torch::Tensor& feats, const Offsets& off, int64_t d, const char
     throw std::invalid_argument(std::string(who) + ": offsets must span the feature rows");
 }
 
-// Regressor residual block: c -> c -> 2c -> c (ReLU between) + identity, then ReLU.
+// Regressor residual block: c -> c -> 2c -> c (ReLU between), joined to the identity as
+// x + relu(branch) ("reference") or relu(x + branch) ("relu_after_sum").
 struct ResBlockImpl : torch::nn::Module {
-  explicit ResBlockImpl(int c)
+  ResBlockImpl(int c, bool reference_form)
       : fc1(register_module("fc1", torch::nn::Linear(c, c))),
         fc2(register_module("fc2", torch::nn::Linear(c, 2 * c))),
-        fc3(register_module("fc3", torch::nn::Linear(2 * c, c))) {}
+        fc3(register_module("fc3", torch::nn::Linear(2 * c, c))),
+        reference(reference_form) {}
   torch::Tensor forward(const torch::Tensor& x) {
-    return torch::relu(x + fc3(torch::relu(fc2(torch::relu(fc1(x))))));
+    const torch::Tensor branch = fc3(torch::relu(fc2(torch::relu(fc1(x)))));
+    return reference ? x + torch::relu(branch) : torch::relu(x + branch);
   }
   torch::nn::Linear fc1, fc2, fc3;
+  bool reference;
 };
 TORCH_MODULE(ResBlock);
+
+// timm's trunc_normal_(std) (a = -2, b = 2 absolute, as the reference calls it): inverse-CDF
+// sampling; libtorch 1.13's C++ init has no truncated normal.
+void trunc_normal(torch::Tensor w, double std_dev, double a = -2.0, double b = 2.0) {
+  const auto cdf = [](double x) { return 0.5 * (1.0 + std::erf(x / std::sqrt(2.0))); };
+  const double lo = cdf(a / std_dev), hi = cdf(b / std_dev);
+  w.uniform_(2 * lo - 1, 2 * hi - 1).erfinv_().mul_(std_dev * std::sqrt(2.0)).clamp_(a, b);
+}
 
 }  // namespace
 
 GlobalEmbeddingImpl::GlobalEmbeddingImpl(int d, int k) {
-  tokens = register_parameter("tokens", torch::randn({k, d}) * 0.02);
+  tokens = register_parameter("tokens", torch::randn({k, d}));  // reference: torch.randn (std 1)
   token_ln = register_module("token_ln", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
   token_fc1 = register_module("token_fc1", torch::nn::Linear(k, k));
   token_fc2 = register_module("token_fc2", torch::nn::Linear(k, k));
@@ -48,6 +60,12 @@ GlobalEmbeddingImpl::GlobalEmbeddingImpl(int d, int k) {
   channel_fc2 = register_module("channel_fc2", torch::nn::Linear(d, d));
   out_ln = register_module("out_ln", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})));
   out_fc = register_module("out_fc", torch::nn::Linear(d, d));
+  // Reference init of the Mixer linears: trunc_normal(std 0.02) weights, zero bias.
+  torch::NoGradGuard ng;
+  for (torch::nn::Linear* fc : {&token_fc1, &token_fc2, &channel_fc1, &channel_fc2}) {
+    trunc_normal((*fc)->weight, 0.02);
+    torch::nn::init::zeros_((*fc)->bias);
+  }
 }
 
 torch::Tensor GlobalEmbeddingImpl::forward(const torch::Tensor& feats, const Offsets& off) {
@@ -126,6 +144,7 @@ LfeImpl::LfeImpl(int d, int heads, int mult, float dropout, float beta_) : beta(
   ffn1 = register_module("ffn1", torch::nn::Linear(d, mult * d));
   ffn2 = register_module("ffn2", torch::nn::Linear(mult * d, d));
   drop = register_module("drop", torch::nn::Dropout(dropout));
+  feature_scale = register_buffer("feature_scale", torch::ones({1}));
 }
 
 // Multi-head self-attention with the parameters of torch::nn::MultiheadAttention (in_proj_weight
@@ -178,16 +197,16 @@ torch::Tensor LfeImpl::forward(const torch::Tensor& feats, const Offsets& off, c
     const torch::Tensor fq = sel.defined() ? f.index_select(0, sel) : f;
     torch::Tensor x = fq + drop(self_attention(ln1(f), sel));
     x = map_rows(x, [this](const torch::Tensor& r) { return r + drop(ffn2(F::gelu(ffn1(ln2(r))))); });
-    out.push_back(fq + beta * F::normalize(x, F::NormalizeFuncOptions().dim(1)));
+    out.push_back(fq + (beta * feature_scale) * F::normalize(x, F::NormalizeFuncOptions().dim(1)));
   }
   if (out.empty()) return rows.empty() ? feats.clone() : feats.narrow(0, 0, 0).clone();
   return torch::cat(out, 0);
 }
 
-RegressorImpl::RegressorImpl(int in, int c, int n_blocks) {
+RegressorImpl::RegressorImpl(int in, int c, int n_blocks, const std::string& block_form) {
   if (in != c) input = register_module("input", torch::nn::Linear(in, c));
   blocks = register_module("blocks", torch::nn::ModuleList());
-  for (int i = 0; i < n_blocks; ++i) blocks->push_back(ResBlock(c));
+  for (int i = 0; i < n_blocks; ++i) blocks->push_back(ResBlock(c, block_form == "reference"));
   head1 = register_module("head1", torch::nn::Linear(c, c));
   head2 = register_module("head2", torch::nn::Linear(c, 2 * c));
   head3 = register_module("head3", torch::nn::Linear(2 * c, 3));
@@ -257,7 +276,8 @@ SceneModelImpl::SceneModelImpl(const Profile& p, const std::string& head, bool l
   if (use_lfe) lfe = register_module("lfe", Lfe(p.d, p.lfe_heads, p.lfe_ffn_mult, p.lfe_dropout, p.lfe_beta));
   const int in = g_dim + p.d + (p.cell_xyz ? 3 : 0);
   regressor = register_module("regressor",
-                              Regressor(in, p.regressor_width > 0 ? p.regressor_width : in, p.regressor_blocks));
+                              Regressor(in, p.regressor_width > 0 ? p.regressor_width : in, p.regressor_blocks,
+                                        p.block_form));
 }
 
 torch::Tensor SceneModelImpl::descriptor(const torch::Tensor& feats, const Offsets& off) {

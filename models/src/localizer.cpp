@@ -27,7 +27,24 @@ constexpr int kMinCells = 3;  // fewer stride-8 cells cannot constrain a pose
 struct LoadedScene {
   models::SceneBundle bundle;
   SceneInfo info;
+  Sc2PcrParams sc2pcr;  // LocalizerOptions' with this scene's thresholds applied (see localizer.hpp)
+  RansacParams ransac;
 };
+
+// Applies a scene manifest's thresholds (where set) over the options', unless they override.
+void apply_scene_thresholds(const models::SolverThresholds& t, const LocalizerOptions& opt, LoadedScene& s) {
+  s.sc2pcr = opt.sc2pcr;
+  s.ransac = opt.ransac;
+  s.info.scene_thresholds = !opt.override_scene_geometry && !t.empty();
+  if (s.info.scene_thresholds) {
+    if (t.sc2pcr_d_thre > 0) s.sc2pcr.d_thre = t.sc2pcr_d_thre;
+    if (t.sc2pcr_inlier_threshold > 0) s.sc2pcr.inlier_threshold = t.sc2pcr_inlier_threshold;
+    if (t.ransac_inlier_threshold > 0) s.ransac.inlier_threshold = t.ransac_inlier_threshold;
+  }
+  s.info.sc2pcr_d_thre = s.sc2pcr.d_thre;
+  s.info.sc2pcr_inlier_threshold = s.sc2pcr.inlier_threshold;
+  s.info.ransac_inlier_threshold = s.ransac.inlier_threshold;
+}
 
 class LocalizerImpl final : public Localizer {
  public:
@@ -55,7 +72,17 @@ class LocalizerImpl final : public Localizer {
     auto s = std::make_shared<LoadedScene>();
     s->bundle = models::load_scene(path, backbone_.manifest, device_);  // throws: old one stays
     const auto& m = s->bundle.manifest;
-    s->info = {m.scene, m.version, m.profile.name, m.global_head, m.lfe, m.voxel_size, s->bundle.bytes, path};
+    s->info.scene = m.scene;
+    s->info.version = m.version;
+    s->info.profile = m.profile.name;
+    s->info.global_head = m.global_head;
+    s->info.lfe = m.lfe;
+    s->info.voxel_size = m.voxel_size;  // the scene's (load_scene fills in the backbone's if unset)
+    s->info.bytes = s->bundle.bytes;
+    s->info.path = path;
+    apply_scene_thresholds(m.solver, opt_, *s);
+    const std::string e = opt_.solver == SolverKind::kSc2Pcr ? s->sc2pcr.validate() : s->ransac.validate();
+    if (!e.empty()) throw BundleError(path + ": solver thresholds: " + e);
     std::lock_guard<std::mutex> lock(mu_);
     scenes_[m.scene] = s;  // in-flight queries keep their shared_ptr to the old model
     return s->info;
@@ -133,7 +160,6 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
   const auto t_call = Clock::now();
   std::vector<LocalizeResult> results(batch.size());
   std::vector<Work> work;
-  const float voxel = backbone_.manifest.voxel_size;
   for (std::size_t q = 0; q < batch.size(); ++q) {
     LocalizeResult& r = results[q];
     r.scene = batch[q].scene;
@@ -151,7 +177,8 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
       continue;
     }
     r.num_points = static_cast<int>(batch[q].cloud->size());
-    w.grid = voxelize(*batch[q].cloud, voxel);
+    r.voxel_size = w.scene->bundle.manifest.voxel_size;  // per scene: one batch may mix sizes
+    w.grid = voxelize(*batch[q].cloud, r.voxel_size);
     r.num_voxels = static_cast<int>(w.grid.size());
     w.cells = pool_to_stride(w.grid.coords, kOutputStride);
     w.lidar = pool_mean(w.cells, w.grid.mean);
@@ -266,8 +293,8 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
       dst[i] = Eigen::Vector3d(pp[3 * i], pp[3 * i + 1], pp[3 * i + 2]) + mean;
     }
     r.num_correspondences = static_cast<int>(src.size());
-    r.solve = opt_.solver == SolverKind::kSc2Pcr ? solve_sc2pcr(src, dst, opt_.sc2pcr)
-                                                  : solve_ransac(src, dst, opt_.ransac);
+    r.solve = opt_.solver == SolverKind::kSc2Pcr ? solve_sc2pcr(src, dst, w.scene->sc2pcr)
+                                                  : solve_ransac(src, dst, w.scene->ransac);
     r.timings.solver_ms = ms_since(t);
     r.ok = r.solve.valid;
     if (!r.ok) r.error = "solver: " + r.solve.reason;

@@ -108,6 +108,9 @@ SceneBundle load_scene(const std::string& path, const BundleManifest& backbone, 
   const SafetensorsFile f = read_safetensors(path);
   SceneBundle s;
   s.manifest = manifest_of(f, path);
+  // A scene has its own voxel size (the backbone works on integer voxel coordinates, so scenes of
+  // different sizes share it); without one it is the backbone's, as before scenes carried one.
+  if (s.manifest.voxel_size == 0.f) s.manifest.voxel_size = backbone.voxel_size;
   const BundleManifest& m = s.manifest;
   if (m.kind != "scene") throw BundleError(path + ": is a " + m.kind + " bundle, expected scene");
   if (m.scene.empty()) throw BundleError(path + ": scene bundle without a scene name");
@@ -115,9 +118,6 @@ SceneBundle load_scene(const std::string& path, const BundleManifest& backbone, 
     throw BundleError(path + ": profile mismatch: scene built for profile '" + m.profile.name + "' " +
                       m.profile.to_json().dump() + ", backbone is '" + backbone.profile.name + "' " +
                       backbone.profile.to_json().dump());
-  if (m.voxel_size != backbone.voxel_size)
-    throw BundleError(path + ": voxel size " + std::to_string(m.voxel_size) + " m, backbone uses " +
-                      std::to_string(backbone.voxel_size) + " m");
   if (m.global_head == "lightloc" && m.num_clusters < 1)
     throw BundleError(path + ": lightloc head needs num_clusters >= 1");
   try {

@@ -23,7 +23,8 @@ json Profile::to_json_shape() const {
               {"lightloc_dropout", lightloc_dropout},
               {"global_noise", global_noise},
               {"cell_xyz", cell_xyz},
-              {"global_gain", global_gain}};
+              {"global_gain", global_gain},
+              {"block_form", block_form}};
 }
 
 json Profile::to_json() const {
@@ -66,6 +67,8 @@ Profile Profile::from_json(const json& j) {
   get(j, "cell_xyz", p.cell_xyz);
   get(j, "global_gain", p.global_gain);
   get(j, "max_cells", p.max_cells);
+  p.block_form = "relu_after_sum";  // manifests older than the field
+  get(j, "block_form", p.block_form);
   const std::string err = p.validate();
   if (!err.empty()) throw std::invalid_argument("profile: " + err);
   return p;
@@ -89,6 +92,8 @@ std::string Profile::validate() const {
     if (!(p >= 0.f && p < 1.f)) return "dropout must be in [0, 1)";
   if (!(lfe_beta >= 0.f) || !(global_noise >= 0.f)) return "lfe_beta/global_noise must be >= 0";
   if (!(global_gain > 0.f && global_gain <= 1e4f)) return "global_gain must be in (0, 1e4]";
+  if (block_form != "reference" && block_form != "relu_after_sum")
+    return "block_form must be 'reference' or 'relu_after_sum'";
   if (max_cells < 0 || max_cells > 10000000) return "max_cells must be in 0..10000000 (0 = all)";
   return "";
 }

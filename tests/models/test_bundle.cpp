@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <random>
 
 #include "reloc/models/model_io.hpp"
@@ -166,5 +167,96 @@ TEST(Bundle, DecoderSurvivesArbitraryBytes) {
     }
   }
   EXPECT_LT(accepted, 3000);
+  std::filesystem::remove_all(dir);
+}
+
+// ---- scene geometry: a scene's own voxel size and solver thresholds -----------------------------
+
+namespace {
+
+// Copy of a bundle with its manifest JSON edited (the checksum covers the data, not the manifest).
+std::string with_manifest(const std::string& src, const std::string& dst,
+                          const std::function<void(nlohmann::json&)>& edit) {
+  SafetensorsFile f = read_safetensors(src);
+  nlohmann::json j = nlohmann::json::parse(f.metadata.at("manifest"));
+  edit(j);
+  f.metadata["manifest"] = j.dump();
+  write_safetensors(dst, f);
+  return dst;
+}
+
+}  // namespace
+
+TEST(Bundle, SceneGeometryRoundTripsAndOldManifestsKeepTheirMeaning) {
+  const std::string dir = tmpdir("geometry");
+  const InitPaths paths = init_random_bundles(Profile::builtin("tiny"), dir, "town", 4);
+  const BundleManifest bbm = read_manifest(paths.backbone);
+
+  // With the new fields: voxel size and thresholds survive to_json -> from_json.
+  BundleManifest m = read_manifest(paths.scene);
+  EXPECT_TRUE(m.solver.empty());
+  EXPECT_FALSE(m.to_json().contains("solver"));  // no thresholds: no key (as before the field)
+  m.voxel_size = 0.1f;
+  m.solver = {0.8, 0.7, 0.6};
+  const nlohmann::json j = m.to_json();
+  const BundleManifest back = BundleManifest::from_json(j, "m.json");
+  EXPECT_FLOAT_EQ(back.voxel_size, 0.1f);
+  EXPECT_DOUBLE_EQ(back.solver.sc2pcr_d_thre, 0.8);
+  EXPECT_DOUBLE_EQ(back.solver.sc2pcr_inlier_threshold, 0.7);
+  EXPECT_DOUBLE_EQ(back.solver.ransac_inlier_threshold, 0.6);
+  EXPECT_EQ(back.to_json(), j);
+  // Only some thresholds set: the others stay unset (0), and are not written.
+  m.solver = {};
+  m.solver.ransac_inlier_threshold = 0.5;
+  EXPECT_EQ(m.to_json()["solver"], (nlohmann::json{{"ransac_inlier_threshold", 0.5}}));
+  EXPECT_EQ(BundleManifest::from_json(m.to_json(), "m.json").solver.sc2pcr_d_thre, 0.0);
+
+  // A scene bundle at its own voxel size loads against a backbone of another one.
+  const std::string fine = with_manifest(paths.scene, dir + "/fine.safetensors", [](nlohmann::json& x) {
+    x["voxel_size"] = 0.1;
+    x["solver"] = {{"sc2pcr_d_thre", 0.8}};
+  });
+  const SceneBundle sf = load_scene(fine, bbm);
+  EXPECT_FLOAT_EQ(sf.manifest.voxel_size, 0.1f);
+  EXPECT_DOUBLE_EQ(sf.manifest.solver.sc2pcr_d_thre, 0.8);
+  // Without the fields (an old-style scene manifest): the backbone's voxel size, no thresholds.
+  const std::string old = with_manifest(paths.scene, dir + "/old.safetensors", [](nlohmann::json& x) {
+    x.erase("voxel_size");
+    x.erase("solver");
+  });
+  EXPECT_FLOAT_EQ(read_manifest(old).voxel_size, 0.f);  // "unset" until loaded against a backbone
+  const SceneBundle so = load_scene(old, bbm);
+  EXPECT_FLOAT_EQ(so.manifest.voxel_size, bbm.voxel_size);
+  EXPECT_TRUE(so.manifest.solver.empty());
+  // A backbone still needs its voxel size.
+  const std::string bb_novox = with_manifest(paths.backbone, dir + "/bb.safetensors",
+                                             [](nlohmann::json& x) { x.erase("voxel_size"); });
+  expect_error([&] { read_manifest(bb_novox); }, "'voxel_size' missing");
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Bundle, HostileSceneGeometryIsRejectedNamingTheField) {
+  const std::string dir = tmpdir("hostile_geometry");
+  const InitPaths paths = init_random_bundles(Profile::builtin("tiny"), dir, "town", 5);
+  const nlohmann::json good = read_manifest(paths.scene).to_json();
+  auto expect_field = [&](const std::function<void(nlohmann::json&)>& edit, const std::string& needle) {
+    nlohmann::json j = good;
+    edit(j);
+    expect_error([&] { BundleManifest::from_json(j, "m.json"); }, needle);
+  };
+  for (const nlohmann::json& v : {nlohmann::json(-0.25), nlohmann::json(0), nlohmann::json(1e-9),
+                                  nlohmann::json(1e30), nlohmann::json("0.25"), nlohmann::json(nullptr)})
+    expect_field([&](nlohmann::json& j) { j["voxel_size"] = v; }, "'voxel_size' must be a number in [0.01, 10] m");
+  for (const char* key : {"sc2pcr_d_thre", "sc2pcr_inlier_threshold", "ransac_inlier_threshold"})
+    for (const nlohmann::json& v : {nlohmann::json(-1), nlohmann::json(0), nlohmann::json(1e6),
+                                    nlohmann::json("2"), nlohmann::json::array()})
+      expect_field([&](nlohmann::json& j) { j["solver"] = {{key, v}}; },
+                   std::string("'solver.") + key + "' must be a number in [0.001, 100] m");
+  expect_field([](nlohmann::json& j) { j["solver"] = {{"d_thre", 1.0}}; }, "unknown manifest field 'solver.d_thre'");
+  expect_field([](nlohmann::json& j) { j["solver"] = 2.0; }, "'solver' must be an object");
+  // Through the file path too: the loader names the file and the field.
+  const std::string bad = with_manifest(paths.scene, dir + "/bad.safetensors",
+                                        [](nlohmann::json& j) { j["solver"] = {{"sc2pcr_d_thre", -3}}; });
+  expect_error([&] { load_scene(bad, read_manifest(paths.backbone)); }, "bad.safetensors: manifest field 'solver.sc2pcr_d_thre'");
   std::filesystem::remove_all(dir);
 }

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <random>
 
 #include "reloc/models/bundle.hpp"
@@ -166,4 +167,82 @@ TEST(Localizer, OpenRejectsBadBundleAndDevice) {
   LocalizerOptions o;
   o.device = "tpu";
   EXPECT_THROW(Localizer::open("/nonexistent", o), std::invalid_argument);
+}
+
+// Scene geometry: each scene's queries are voxelized at its own voxel size (one backbone pass for
+// a batch mixing sizes) and solved with its own thresholds, unless the options override them.
+TEST_F(Fixture, EachSceneUsesItsOwnVoxelSizeAndThresholds) {
+  // Same weights as "town", other manifests: "fine" at 0.125 m, "wide" with 50 m thresholds.
+  auto variant = [&](const std::string& name, const std::function<void(nlohmann::json&)>& edit) {
+    models::SafetensorsFile f = models::read_safetensors(paths.scene);
+    nlohmann::json j = nlohmann::json::parse(f.metadata.at("manifest"));
+    j["scene"] = name;
+    edit(j);
+    f.metadata["manifest"] = j.dump();
+    const std::string p = dir + "/" + name + ".safetensors";
+    models::write_safetensors(p, f);
+    return p;
+  };
+  const std::string fine = variant("fine", [](nlohmann::json& j) { j["voxel_size"] = 0.125; });
+  const std::string wide = variant("wide", [](nlohmann::json& j) {
+    j["solver"] = {{"sc2pcr_d_thre", 50.0}, {"sc2pcr_inlier_threshold", 50.0}, {"ransac_inlier_threshold", 40.0}};
+  });
+  const SceneInfo fi = loc->load_scene(fine), wi = loc->load_scene(wide), ti = loc->scene_info("town");
+  EXPECT_FLOAT_EQ(fi.voxel_size, 0.125f);
+  EXPECT_FLOAT_EQ(ti.voxel_size, 0.25f);
+  EXPECT_FLOAT_EQ(wi.voxel_size, 0.25f);
+  EXPECT_FALSE(ti.scene_thresholds);  // no thresholds in the bundle: the options' (2 m defaults)
+  EXPECT_DOUBLE_EQ(ti.sc2pcr_d_thre, 2.0);
+  EXPECT_DOUBLE_EQ(ti.sc2pcr_inlier_threshold, 2.0);
+  EXPECT_TRUE(wi.scene_thresholds);
+  EXPECT_DOUBLE_EQ(wi.sc2pcr_d_thre, 50.0);
+  EXPECT_DOUBLE_EQ(wi.sc2pcr_inlier_threshold, 50.0);
+  EXPECT_DOUBLE_EQ(wi.ransac_inlier_threshold, 40.0);
+
+  // One batch, two voxel sizes: per-scene grids, and the same predictions as one by one.
+  const PointCloud full = street_scan(11);
+  PointCloud scan;  // a third of the points: the LFE's cost grows with the cells squared
+  for (std::size_t i = 0; i < full.size(); i += 3) scan.push_back(full.xyz[i], 0.f);
+  const auto batch = loc->localize({{"town", &scan}, {"fine", &scan}, {"wide", &scan}}, true);
+  ASSERT_EQ(batch.size(), 3u);
+  EXPECT_FLOAT_EQ(batch[0].voxel_size, 0.25f);
+  EXPECT_FLOAT_EQ(batch[1].voxel_size, 0.125f);
+  EXPECT_GT(batch[1].num_voxels, batch[0].num_voxels);
+  EXPECT_EQ(batch[2].num_voxels, batch[0].num_voxels);
+  const auto alone = loc->localize({{"fine", &scan}}, true);
+  ASSERT_EQ(alone[0].corr_world.size(), batch[1].corr_world.size());
+  for (std::size_t i = 0; i < alone[0].corr_world.size(); ++i)
+    ASSERT_LT((alone[0].corr_world[i] - batch[1].corr_world[i]).norm(), 1e-3f) << i;
+
+  // The scene's thresholds are what its solver ran with: "wide" under default options solves as
+  // "town" under options with those thresholds (same weights, same grid, same solver input).
+  const LocalizeResult wide_r = loc->localize({{"wide", &scan}})[0];
+  const LocalizeResult town_r = loc->localize({{"town", &scan}})[0];
+  LocalizerOptions o;
+  o.threads = 1;
+  o.sc2pcr.d_thre = o.sc2pcr.inlier_threshold = 50.0;
+  auto loose = Localizer::open(paths.backbone, o);
+  loose->load_scene(paths.scene);
+  const LocalizeResult ref = loose->localize({{"town", &scan}})[0];
+  EXPECT_EQ(wide_r.solve.valid, ref.solve.valid);
+  EXPECT_EQ(wide_r.solve.num_inliers, ref.solve.num_inliers);
+  EXPECT_LT((wide_r.solve.pose.matrix() - ref.solve.pose.matrix()).norm(), 1e-4);
+
+  // override_scene_geometry: the options' thresholds for every scene; the voxel size stays the scene's.
+  o = LocalizerOptions();
+  o.threads = 1;
+  o.override_scene_geometry = true;
+  auto overridden = Localizer::open(paths.backbone, o);
+  const SceneInfo wo = overridden->load_scene(wide), fo = overridden->load_scene(fine);
+  EXPECT_FALSE(wo.scene_thresholds);
+  EXPECT_DOUBLE_EQ(wo.sc2pcr_d_thre, 2.0);
+  EXPECT_DOUBLE_EQ(wo.ransac_inlier_threshold, 2.0);
+  EXPECT_FLOAT_EQ(fo.voxel_size, 0.125f);
+  overridden->load_scene(paths.scene);
+  const LocalizeResult wr = overridden->localize({{"wide", &scan}})[0];
+  EXPECT_EQ(wr.solve.num_inliers, town_r.solve.num_inliers);  // = "town" with the defaults
+  EXPECT_LT((wr.solve.pose.matrix() - town_r.solve.pose.matrix()).norm(), 1e-4);
+  std::printf("inliers: 2 m thresholds %d, 50 m thresholds %d of %d\n", town_r.solve.num_inliers,
+              wide_r.solve.num_inliers, wide_r.num_correspondences);
+  EXPECT_GT(wide_r.solve.num_inliers, town_r.solve.num_inliers);  // untrained: far off at 2 m
 }

@@ -33,7 +33,7 @@ inline Scan scan_of(const Plan& plan, const Raycaster& caster, const GenConfig& 
   const Drive& d = plan.drives.at(drive);
   const DynamicScene dyn(dynamic_prims(plan.world, d, k), d.poses.at(k).translation(), cfg.sensor.max_range);
   return simulate_scan(caster, cfg.sensor, d.poses[k], d.group_on, &dyn,
-                       scan_key(cfg.seed, d.spec.index, static_cast<int>(k)));
+                       scan_key(cfg.seed, d.spec.index, static_cast<int>(k)), sensor_time(cfg.seed, d, k));
 }
 
 }  // namespace reloc::sim::testing

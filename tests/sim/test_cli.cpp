@@ -106,6 +106,26 @@ TEST_F(SimCli, GeneratesAndPreviews) {
   fs::remove_all(dir);
 }
 
+TEST_F(SimCli, SitePresetGeneratesAndPreviews) {
+  const std::string dir = reloc::sim::testing::temp_dir("cli_site");
+  auto [rc, out] = run("generate --preset site --scans 3 --seed 4 --no-progress --out " + dir + "/ds");
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_TRUE(fs::exists(fs::path(dir) / "ds" / "dataset.json"));
+  EXPECT_TRUE(fs::exists(fs::path(dir) / "ds" / "test_01" / "velodyne" / "000002.bin"));
+  EXPECT_TRUE(fs::exists(fs::path(dir) / "ds" / "test_01" / "labels" / "000002.label"));
+  std::tie(rc, out) = run("preview --preset site --scan test_01:2 --out " + dir + "/s.png");
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_GT(fs::file_size(dir + "/s.png"), 1000u);
+  // Flags that do not fit the sensor are refused, with a message.
+  std::tie(rc, out) = run("generate --preset site --beams 16 --out " + dir + "/x");
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("--beams"), std::string::npos) << out;
+  std::tie(rc, out) = run("generate --preset tiny --points 100 --out " + dir + "/x");
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("--points"), std::string::npos) << out;
+  fs::remove_all(dir);
+}
+
 TEST_F(SimCli, KilledRunLeavesNoManifest) {
   const std::string dir = reloc::sim::testing::temp_dir("cli_kill");
   // The bench preset takes minutes; killing it after a second interrupts it mid-way.

@@ -13,9 +13,12 @@ TEST(JobConfig, PaperDefaultsAndRoundTrip) {
   EXPECT_EQ(c.stage1.epochs, 50);
   EXPECT_EQ(c.stage1.batch, 512);
   EXPECT_EQ(c.stage2.epochs, 25);
-  EXPECT_DOUBLE_EQ(c.stage2.lr_min, 5e-4);
+  // torch OneCycleLR(max_lr=5e-3) defaults: 5e-3/25 -> 5e-3 -> 2e-4/1e4.
+  EXPECT_DOUBLE_EQ(c.stage2.lr_min, 2e-4);
   EXPECT_DOUBLE_EQ(c.stage2.lr_max, 5e-3);
+  EXPECT_DOUBLE_EQ(c.stage2.final_div, 1e4);
   EXPECT_DOUBLE_EQ(c.stage2.grad_clip, 1.0);
+  EXPECT_GT(c.stage1_aug_variants, 0);  // stage 1 augmented as in the reference
   EXPECT_EQ(c.samples_per_scan, 256);
   EXPECT_DOUBLE_EQ(c.pose_beta, 100.0);
   EXPECT_DOUBLE_EQ(c.barlow_weight, 1e-4);
@@ -23,6 +26,19 @@ TEST(JobConfig, PaperDefaultsAndRoundTrip) {
   EXPECT_DOUBLE_EQ(c.augment.yaw_deg, 10.0);
   const JobConfig back = JobConfig::from_json(c.to_json());
   EXPECT_EQ(back.to_json(), c.to_json());
+}
+
+TEST(JobConfig, NewFieldsRoundTripAndAreChecked) {
+  JobConfig c = JobConfig::defaults("cpu");
+  c.stage2.final_div = 30;
+  c.stage1_aug_variants = 5;
+  c.probe_dataset = "data/probe";
+  const JobConfig back = JobConfig::from_json(c.to_json());
+  EXPECT_DOUBLE_EQ(back.stage2.final_div, 30);
+  EXPECT_EQ(back.stage1_aug_variants, 5);
+  EXPECT_EQ(back.probe_dataset, "data/probe");
+  EXPECT_THROW(JobConfig::from_json(json{{"stage2", {{"final_div", 0.5}}}}), std::invalid_argument);
+  EXPECT_THROW(JobConfig::from_json(json{{"stage1_aug_variants", 65}}), std::invalid_argument);
 }
 
 TEST(JobConfig, RejectsUnknownKeysAndBadValues) {

@@ -37,6 +37,8 @@ int main(int argc, char** argv) {
                  "stride-8 cells per scan through the LFE/regressor (-1 = the profile's, 0 = all)")
       ->check(CLI::Range(-1, 10000000));
   app.add_option("--device", opt.device, "cpu | cuda");
+  app.add_flag("--override-scene-thresholds", opt.override_scene_geometry,
+               "use the default solver thresholds even where the scene bundle has its own");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error");
   CLI11_PARSE(app, argc, argv);
   setup_logging(log_level, "localize");
@@ -45,6 +47,14 @@ int main(int argc, char** argv) {
     const Dataset ds = load_dataset(dataset);
     auto loc = Localizer::open(backbone, opt);
     const SceneInfo info = loc->load_scene(scene_bundle);
+    // The scene's own geometry (its manifest's, else the backbone's / the options'): say which.
+    if (opt.solver == SolverKind::kSc2Pcr)
+      spdlog::info("scene '{}': voxel {:.4g} m, SC2-PCR d_thre {:.4g} m, inlier threshold {:.4g} m ({})", info.scene,
+                   info.voxel_size, info.sc2pcr_d_thre, info.sc2pcr_inlier_threshold,
+                   info.scene_thresholds ? "scene bundle" : "defaults");
+    else
+      spdlog::info("scene '{}': voxel {:.4g} m, RANSAC inlier threshold {:.4g} m ({})", info.scene, info.voxel_size,
+                   info.ransac_inlier_threshold, info.scene_thresholds ? "scene bundle" : "defaults");
     std::vector<const Sequence*> seqs;
     if (!sequence.empty()) seqs.push_back(&ds.sequence(sequence));
     else seqs = ds.with_role("test");
@@ -56,7 +66,7 @@ int main(int argc, char** argv) {
       timings.open(timings_out, std::ios::trunc);
       if (!timings) throw std::runtime_error("cannot write " + timings_out);
       timings << "sequence,index,batch,voxels,voxelize_ms,backbone_ms,global_ms,lfe_ms,regressor_ms,"
-                 "solver_ms,total_ms\n";
+                 "solver_ms,total_ms,voxel_size\n";
     }
     long total = 0, done = 0;
     for (auto* s : seqs) total += (static_cast<long>(s->size()) + every - 1) / every;
@@ -92,7 +102,8 @@ int main(int argc, char** argv) {
             const PhaseTimings& t = r.timings;
             timings << s->name << ',' << i << ',' << results.size() << ',' << r.num_voxels << ','
                     << t.voxelize_ms << ',' << t.backbone_ms << ',' << t.global_ms << ',' << t.lfe_ms
-                    << ',' << t.regressor_ms << ',' << t.solver_ms << ',' << t.total_ms << '\n';
+                    << ',' << t.regressor_ms << ',' << t.solver_ms << ',' << t.total_ms << ','
+                    << r.voxel_size << '\n';
           }
           if (corr) {
             std::vector<bool> inl(r.corr_lidar.size(), false);

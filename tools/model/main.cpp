@@ -42,12 +42,15 @@ int info(const std::string& bundle, const std::string& profile_name, long voxels
   if (from_bundle) {
     man = read_manifest(bundle);
     p = man.profile;
-    voxel_size = man.voxel_size;
+    if (man.voxel_size > 0) voxel_size = man.voxel_size;  // a scene without one: the backbone's (--voxel-size)
     std::printf("bundle %s: kind %s, scene '%s', version '%s', head %s, lfe %s, %zu bytes\n", bundle.c_str(),
                 man.kind.c_str(), man.scene.c_str(), man.version.c_str(), man.global_head.c_str(),
                 man.lfe ? "on" : "off", static_cast<std::size_t>(std::filesystem::file_size(bundle)));
     std::printf("coord mean (%.3f, %.3f, %.3f), checksum %s, training %s\n", man.coord_mean.x(),
                 man.coord_mean.y(), man.coord_mean.z(), man.checksum.c_str(), man.training.dump().c_str());
+    if (!man.solver.empty())
+      std::printf("scene solver thresholds: SC2-PCR d_thre %g m, inlier %g m; RANSAC inlier %g m (0 = the Localizer's)\n",
+                  man.solver.sc2pcr_d_thre, man.solver.sc2pcr_inlier_threshold, man.solver.ransac_inlier_threshold);
   } else {
     p = Profile::builtin(profile_name);
     man.global_head = "reloc";

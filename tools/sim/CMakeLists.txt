@@ -1,7 +1,7 @@
 # reloc_sim: world / sensor / trajectory library (linked by tests and benchmarks) + the CLI.
 add_library(reloc_sim_lib STATIC
-  world.cpp world_gen.cpp gen_objects.cpp raycast.cpp lidar.cpp traversal.cpp generate.cpp
-  preview.cpp raster.cpp)
+  world.cpp world_gen.cpp site_gen.cpp gen_objects.cpp raycast.cpp lidar.cpp traversal.cpp walk.cpp
+  generate.cpp preview.cpp raster.cpp)
 target_include_directories(reloc_sim_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(reloc_sim_lib PUBLIC reloc_common PRIVATE PNG::PNG)
 if(RELOC_WITH_OPENMP)

@@ -23,17 +23,28 @@ GenConfig preset_config(const std::string& name) {
   } else if (name == "demo") {
     c.train = 2, c.test = 1, c.scans = 70;
     c.world.size = 250, c.world.block_min = 45, c.world.block_max = 75;
+    c.train_reverse = true;
   } else if (name == "bench") {  // the benchmark scene (DESIGN.md section 7)
     c.train = 4, c.test = 4, c.scans = 300;
     c.world.size = 400, c.world.block_min = 55, c.world.block_max = 95;
+    c.train_reverse = true;
+  } else if (name == "site") {  // the second benchmark scene: a courtyard walked hand-held
+    c.train = 2, c.test = 2, c.scans = 250;
+    c.world.kind = WorldKind::kSite;
+    c.world.size = 16;
+    c.sensor = sensor_preset("livox");
+    c.sensor_name = "livox";
+    c.speed_min = 1.0, c.speed_max = 1.5;
+    c.traffic.pedestrian_spacing = 20;  // metres of courtyard perimeter per pedestrian
+    c.train_reverse = true;
   } else {
-    throw std::invalid_argument("unknown preset '" + name + "' (expected tiny, demo or bench)");
+    throw std::invalid_argument("unknown preset '" + name + "' (expected tiny, demo, bench or site)");
   }
   return c;
 }
 
 const std::vector<std::string>& preset_names() {
-  static const std::vector<std::string> names = {"tiny", "demo", "bench"};
+  static const std::vector<std::string> names = {"tiny", "demo", "bench", "site"};
   return names;
 }
 
@@ -44,13 +55,21 @@ void validate(const GenConfig& c) {
   if (c.train + c.test < 1) fail("need at least one sequence (--train + --test >= 1)");
   if (c.scans < 1) fail("--scans must be >= 1");
   if (c.scans > 100000) fail("--scans must be <= 100000");
-  if (!(c.sensor.az_res_deg >= 0.01 && c.sensor.az_res_deg <= 10)) fail("--az-res must be in [0.01, 10] deg");
+  const bool rosette = c.sensor.pattern == ScanPattern::kRosette;
+  if (!rosette && !(c.sensor.az_res_deg >= 0.01 && c.sensor.az_res_deg <= 10)) fail("--az-res must be in [0.01, 10] deg");
+  if (rosette && !(c.sensor.points_per_scan >= 100 && c.sensor.points_per_scan <= 1000000))
+    fail("--points must be in [100, 1000000]");
+  if (rosette && !(c.sensor.fov_deg > 1 && c.sensor.fov_deg < 180)) fail("--fov must be in (1, 180) deg");
   if (!(c.sensor.rate_hz > 0 && c.sensor.rate_hz <= 100)) fail("--rate must be in (0, 100] Hz");
   if (!(c.sensor.max_range > c.sensor.min_range && c.sensor.max_range <= 500)) fail("--max-range must be in (min range, 500] m");
   if (!(c.sensor.range_noise >= 0 && c.sensor.range_noise < 1)) fail("--noise must be in [0, 1) m");
   if (!(c.sensor.dropout >= 0 && c.sensor.dropout < 1)) fail("--dropout must be in [0, 1)");
-  if (c.sensor.beams() < 1) fail("--beams must be >= 1");
-  if (!(c.world.size >= 100 && c.world.size <= 5000)) fail("--world-size must be in [100, 5000] m");
+  if (!rosette && c.sensor.beams() < 1) fail("--beams must be >= 1");
+  if (c.world.kind == WorldKind::kSite) {
+    if (!(c.world.size >= 10 && c.world.size <= 60)) fail("--world-size must be in [10, 60] m for a site");
+  } else if (!(c.world.size >= 100 && c.world.size <= 5000)) {
+    fail("--world-size must be in [100, 5000] m");
+  }
   if (!(c.speed_min > 0 && c.speed_max >= c.speed_min && c.speed_max <= 40)) fail("speeds must satisfy 0 < min <= max <= 40 m/s");
   if (!(c.traffic.car_spacing >= 5)) fail("--car-spacing must be >= 5 m");
   if (!(c.traffic.pedestrian_spacing >= 2)) fail("--pedestrian-spacing must be >= 2 m");
@@ -63,10 +82,19 @@ Plan make_plan(const GenConfig& cfg) {
   WorldParams wp = cfg.world;
   wp.seed = cfg.seed;
   plan.world = build_world(wp);
+  if (wp.kind == WorldKind::kSite) {
+    plan.loop = make_walk_loop(plan.world);
+    for (const TraversalSpec& s : plan_walks(plan.loop, cfg.seed, cfg.train, cfg.test, cfg.scans, cfg.speed_min,
+                                             cfg.speed_max, cfg.sensor.rate_hz, cfg.train_reverse))
+      plan.drives.push_back(make_walk(plan.world, plan.loop, s, cfg.seed, cfg.sensor.rate_hz,
+                                      cfg.sensor.mount_height, cfg.traffic));
+    return plan;
+  }
   const double drive = cfg.scans * 0.5 * (cfg.speed_min + cfg.speed_max) / cfg.sensor.rate_hz;
   plan.loop = make_loop(plan.world, drive);
   for (const TraversalSpec& s : plan_traversals(plan.world, plan.loop, cfg.seed, cfg.train, cfg.test,
-                                                cfg.scans, cfg.speed_min, cfg.speed_max, cfg.sensor.rate_hz))
+                                                cfg.scans, cfg.speed_min, cfg.speed_max, cfg.sensor.rate_hz,
+                                                cfg.train_reverse))
     plan.drives.push_back(make_drive(plan.world, plan.loop, s, cfg.seed, cfg.sensor.rate_hz,
                                      cfg.sensor.mount_height, cfg.traffic));
   return plan;
@@ -74,6 +102,11 @@ Plan make_plan(const GenConfig& cfg) {
 
 uint64_t scan_key(uint64_t seed, int drive_index, int scan) {
   return hash_keys(seed, 0x5343414EULL, static_cast<uint64_t>(drive_index), static_cast<uint64_t>(scan));
+}
+
+double sensor_time(uint64_t seed, const Drive& drive, std::size_t k) {
+  const uint64_t h = hash_keys(seed, 0x45504F43ULL, static_cast<uint64_t>(drive.spec.index));  // "EPOC"
+  return 1000.0 * u01_from_bits(h) + drive.times.at(k);
 }
 
 namespace {
@@ -85,7 +118,14 @@ std::string scan_name(int k) {
 }
 
 nlohmann::json sensor_json(const SensorModel& s, const std::string& name) {
-  return {{"model", s.model}, {"preset", name}, {"beams", s.beams()},
+  if (s.pattern == ScanPattern::kRosette)
+    return {{"model", s.model}, {"preset", name}, {"pattern", "rosette"}, {"fov_deg", s.fov_deg},
+            {"points_per_scan", s.points_per_scan}, {"prism_hz", s.prism_hz},
+            {"prism_share", s.prism_share}, {"rate_hz", s.rate_hz}, {"max_range_m", s.max_range},
+            {"min_range_m", s.min_range}, {"range_noise_m", s.range_noise}, {"dropout", s.dropout},
+            {"mount_height_m", s.mount_height}, {"frame", "x forward (the cone's axis), y left, z up"},
+            {"point_format", "float32 x y z intensity (intensity in [0, 1]), in firing order"}};
+  return {{"pattern", "spinning"}, {"model", s.model}, {"preset", name}, {"beams", s.beams()},
           {"elevations_deg", s.elevations_deg}, {"azimuth_resolution_deg", s.az_res_deg},
           {"azimuth_steps", s.az_steps()}, {"rate_hz", s.rate_hz}, {"max_range_m", s.max_range},
           {"min_range_m", s.min_range}, {"range_noise_m", s.range_noise}, {"dropout", s.dropout},
@@ -138,7 +178,8 @@ nlohmann::json generate_dataset(const GenConfig& cfg, const ScanCallback& on_sca
     for (std::size_t k = 0; k < d.poses.size(); ++k) {
       const DynamicScene dyn(dynamic_prims(plan.world, d, k), d.poses[k].translation(), cfg.sensor.max_range);
       const Scan scan = simulate_scan(caster, cfg.sensor, d.poses[k], d.group_on, &dyn,
-                                      scan_key(cfg.seed, d.spec.index, static_cast<int>(k)));
+                                      scan_key(cfg.seed, d.spec.index, static_cast<int>(k)),
+                                      sensor_time(cfg.seed, d, k));
       write_kitti_bin((dir / "velodyne" / (scan_name(static_cast<int>(k)) + ".bin")).string(), scan.cloud);
       write_labels((dir / "labels" / (scan_name(static_cast<int>(k)) + ".label")).string(), scan.labels);
       points += static_cast<long>(scan.cloud.size());
@@ -167,14 +208,18 @@ nlohmann::json generate_dataset(const GenConfig& cfg, const ScanCallback& on_sca
       {"seed", cfg.seed},
       {"preset", cfg.preset},
       {"sensor", sensor_json(cfg.sensor, cfg.sensor_name)},
-      {"world", {{"size_m", w.params.size}, {"bounds", {w.x_min, w.y_min, w.x_max, w.y_max}},
+      {"world", {{"kind", w.params.kind == WorldKind::kSite ? "site" : "city"},
+                 {"size_m", w.params.size}, {"bounds", {w.x_min, w.y_min, w.x_max, w.y_max}},
                  {"roads_x", w.road_x}, {"roads_y", w.road_y}, {"primitives", w.prims.size()},
                  {"buildings", w.num_buildings}, {"trees", w.trees.size()},
                  {"parking_slots", w.parking.size()}, {"loop_length_m", plan.loop.length}}},
       {"label_classes", classes},
-      {"label_flags", {{"1", "dynamic (moving car, pedestrian)"}, {"2", "transient (parked car, seasonal foliage)"}}},
+      {"label_flags", {{"1", "dynamic (moving car, pedestrian)"},
+                       {"2", "transient (parked car, seasonal foliage, movable furniture)"}}},
       {"sequences", seqs},
       {"points_per_scan_mean", points / std::max(1L, done)}};
+  if (w.params.kind == WorldKind::kSite)
+    manifest["world"]["walkable"] = {w.walk_lo.x(), w.walk_lo.y(), w.walk_hi.x(), w.walk_hi.y()};
   write_manifest(cfg.out, manifest);
   return manifest;
 }

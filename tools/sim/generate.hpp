@@ -9,6 +9,7 @@
 
 #include "lidar.hpp"
 #include "traversal.hpp"
+#include "walk.hpp"
 #include "world.hpp"
 
 namespace reloc::sim {
@@ -22,17 +23,22 @@ struct GenConfig {
   WorldParams world;
   TrafficParams traffic;
   double speed_min = 8, speed_max = 12;  // m/s
+  // Every second training drive goes the loop the other way (in the other lane), as a fleet drives
+  // its streets both ways; otherwise a reversed test drive sees views no training scan had.
+  bool train_reverse = false;
   std::string out;
   bool progress = true;
 };
 
-// "tiny" | "demo" | "bench"; throws std::invalid_argument otherwise.
+// "tiny" | "demo" | "bench" (streets, spinning LiDAR on a car) | "site" (a courtyard walked with a
+// hand-held Livox-like sensor); throws std::invalid_argument otherwise.
 GenConfig preset_config(const std::string& name);
 const std::vector<std::string>& preset_names();
 // Throws std::invalid_argument with a message naming the bad field.
 void validate(const GenConfig& cfg);
 
-// Everything about a configuration that does not need ray casting: world, loop, drives.
+// Everything about a configuration that does not need ray casting: world, loop, drives (the
+// walks, for a site).
 struct Plan {
   World world;
   Loop loop;
@@ -50,6 +56,9 @@ nlohmann::json generate_dataset(const GenConfig& cfg, const ScanCallback& on_sca
 
 // Seed of the random stream of scan k of a drive (used by tests / benchmarks for a single scan).
 uint64_t scan_key(uint64_t seed, int drive_index, int scan);
+// The sensor's clock at scan k of a drive: the drive's time plus a per-drive power-on offset, so
+// that a rosette's prisms start each drive at other angles.
+double sensor_time(uint64_t seed, const Drive& drive, std::size_t k);
 
 // Top-down picture of the world with every traversal drawn (train blue, test red, dashed);
 // SVG, or PNG when the path ends in ".png". With a scan and its pose, the scan's points are

@@ -20,34 +20,39 @@ namespace {
 struct Flags {
   std::string preset = "tiny";
   long long seed = 1;
-  int train = 0, test = 0, scans = 0, beams = 0, threads = 0, lead_cars = 0;
+  int train = 0, test = 0, scans = 0, beams = 0, threads = 0, lead_cars = 0, points = 0;
   std::string sensor = "hdl32", out, log_level;
   double az_res = 0, rate = 0, max_range = 0, noise = 0, dropout = 0, world_size = 0, speed_min = 0,
          speed_max = 0, car_spacing = 0, ped_spacing = 0, mount = 0;
   bool no_progress = false;
+  int train_reverse = -1;
 };
 
 void add_common(CLI::App* cmd, Flags& f, std::vector<CLI::Option*>* opts) {
   const auto add = [&](CLI::Option* o) { opts->push_back(o); };
-  cmd->add_option("--preset,-p", f.preset, "tiny | demo | bench")->capture_default_str();
+  cmd->add_option("--preset,-p", f.preset, "tiny | demo | bench (streets) | site (courtyard, hand-held livox)")
+      ->capture_default_str();
   add(cmd->add_option("--seed", f.seed, "world + traversal seed (other seeds = other scenes)"));
   add(cmd->add_option("--train", f.train, "number of training traversals"));
   add(cmd->add_option("--test", f.test, "number of test traversals"));
   add(cmd->add_option("--scans", f.scans, "scans per traversal"));
-  add(cmd->add_option("--sensor", f.sensor, "hdl32 | vlp16 | hdl64"));
+  add(cmd->add_option("--sensor", f.sensor, "hdl32 | vlp16 | hdl64 (spinning) | livox (rosette, 70 deg cone)"));
   add(cmd->add_option("--beams", f.beams, "override the beam count (spread over the sensor's span)"));
+  add(cmd->add_option("--points", f.points, "points per scan of a rosette sensor (livox)"));
   add(cmd->add_option("--az-res", f.az_res, "azimuth resolution, degrees"));
   add(cmd->add_option("--rate", f.rate, "rotation rate, Hz (scan spacing = speed / rate)"));
   add(cmd->add_option("--max-range", f.max_range, "maximum range, m"));
   add(cmd->add_option("--noise", f.noise, "gaussian range noise sigma, m"));
   add(cmd->add_option("--dropout", f.dropout, "base dropout probability"));
-  add(cmd->add_option("--mount-height", f.mount, "sensor height above the road, m"));
-  add(cmd->add_option("--world-size", f.world_size, "world extent, m (square)"));
+  add(cmd->add_option("--mount-height", f.mount, "sensor height above the road (site: mean hand-held height), m"));
+  add(cmd->add_option("--world-size", f.world_size, "world extent, m (square; site: courtyard width)"));
   add(cmd->add_option("--speed-min", f.speed_min, "slowest cruise speed, m/s"));
   add(cmd->add_option("--speed-max", f.speed_max, "fastest cruise speed, m/s"));
   add(cmd->add_option("--car-spacing", f.car_spacing, "metres of road per moving car"));
   add(cmd->add_option("--pedestrian-spacing", f.ped_spacing, "metres of sidewalk per pedestrian"));
   add(cmd->add_option("--lead-cars", f.lead_cars, "cars driving ahead/behind on the ego route"));
+  add(cmd->add_option("--train-reverse", f.train_reverse,
+                      "1: every second training drive reversed (demo/bench presets), 0: all forward"));
   cmd->add_option("--log-level", f.log_level, "trace | debug | info | warn | error");
 }
 
@@ -65,18 +70,33 @@ reloc::sim::GenConfig to_config(const Flags& f, const std::vector<CLI::Option*>&
   }
   if (given(o, "sensor")) {
     const double az = c.sensor.az_res_deg;
+    const double mount = c.sensor.mount_height;
     c.sensor = reloc::sim::sensor_preset(f.sensor);
+    // A site is walked: the sensor stays at hand height whichever sensor it is.
+    if (c.world.kind == reloc::sim::WorldKind::kSite) c.sensor.mount_height = mount;
     c.sensor_name = f.sensor;
     if (c.preset == "tiny") c.sensor.az_res_deg = std::max(az, c.sensor.az_res_deg);
   }
   if (given(o, "train")) c.train = f.train;
+  if (given(o, "train-reverse")) {
+    if (f.train_reverse != 0 && f.train_reverse != 1) throw std::invalid_argument("--train-reverse must be 0 or 1");
+    c.train_reverse = f.train_reverse == 1;
+  }
   if (given(o, "test")) c.test = f.test;
   if (given(o, "scans")) c.scans = f.scans;
   if (given(o, "beams")) {
     if (f.beams < 1) throw std::invalid_argument("--beams must be >= 1");
     reloc::sim::set_beam_count(&c.sensor, f.beams);
   }
-  if (given(o, "az-res")) c.sensor.az_res_deg = f.az_res;
+  const bool rosette = c.sensor.pattern == reloc::sim::ScanPattern::kRosette;
+  if (given(o, "az-res")) {
+    if (rosette) throw std::invalid_argument("--az-res applies to spinning sensors only");
+    c.sensor.az_res_deg = f.az_res;
+  }
+  if (given(o, "points")) {
+    if (!rosette) throw std::invalid_argument("--points applies to rosette sensors (livox) only");
+    c.sensor.points_per_scan = f.points;
+  }
   if (given(o, "rate")) c.sensor.rate_hz = f.rate;
   if (given(o, "max-range")) c.sensor.max_range = f.max_range;
   if (given(o, "noise")) c.sensor.range_noise = f.noise;
@@ -101,7 +121,8 @@ reloc::sim::GenConfig to_config(const Flags& f, const std::vector<CLI::Option*>&
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "reloc_sim: seeded synthetic city + spinning LiDAR (HDL-32E / VLP-16 / HDL-64E).\n"
+      "reloc_sim: seeded synthetic city + spinning LiDAR (HDL-32E / VLP-16 / HDL-64E), or a\n"
+      "courtyard walked with a Livox-like solid-state LiDAR (--preset site).\n"
       "Writes datasets in the native layout (dataset.json, SEQ/velodyne/*.bin, poses.txt,\n"
       "times.txt, labels/*.label) with train/test traversals of the same streets."};
   app.require_subcommand(1);
@@ -164,7 +185,8 @@ int main(int argc, char** argv) {
         const reloc::sim::DynamicScene dyn(reloc::sim::dynamic_prims(plan.world, *drive, ku),
                                            drive->poses[ku].translation(), cfg.sensor.max_range);
         const auto scan = reloc::sim::simulate_scan(caster, cfg.sensor, drive->poses[ku], drive->group_on, &dyn,
-                                                    reloc::sim::scan_key(cfg.seed, drive->spec.index, static_cast<int>(k)));
+                                                    reloc::sim::scan_key(cfg.seed, drive->spec.index, static_cast<int>(k)),
+                                                    reloc::sim::sensor_time(cfg.seed, *drive, ku));
         reloc::sim::write_preview(plan, cfg.out, &scan, &drive->poses[ku]);
         spdlog::info("scan {}: {} points", show_scan, scan.cloud.size());
       }

@@ -108,7 +108,7 @@ void write_preview(const Plan& plan, const std::string& path, const Scan* scan, 
     Shape start;
     start.kind = Shape::kDisc;
     start.pts = {line.pts.front()};
-    start.r = 1.6;
+    start.r = std::clamp(0.004 * (w.x_max - w.x_min), 0.3, 1.6);  // metres: a site is small
     start.c = col;
     shapes.push_back(start);
     std::ostringstream label;

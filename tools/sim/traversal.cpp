@@ -108,7 +108,7 @@ Loop make_loop(const World& world, double target_length) {
 
 std::vector<TraversalSpec> plan_traversals(const World& world, const Loop& loop, uint64_t seed,
                                            int train, int test, int scans, double speed_min,
-                                           double speed_max, double rate_hz) {
+                                           double speed_max, double rate_hz, bool train_reverse) {
   Rng rng(hash_keys(seed, 0x504C414EULL));  // "PLAN"
   const double D = scans * 0.5 * (speed_min + speed_max) / rate_hz;  // nominal metres per drive
   const double P = loop.length;
@@ -128,8 +128,11 @@ std::vector<TraversalSpec> plan_traversals(const World& world, const Loop& loop,
     s.role = "train";
     s.index = k;
     s.name = "train_" + std::string(k < 10 ? "0" : "") + std::to_string(k);
-    s.kind = RouteKind::kForward;
-    s.start_s = base + (full ? rng.uniform(0, P) : rng.uniform(0, 0.2 * D));
+    const bool reverse = train_reverse && k % 2 == 1;
+    s.kind = reverse ? RouteKind::kReverse : RouteKind::kForward;
+    // A reversed drive starts at the far end of the stretch (same draws either way, so the other
+    // drives of a seed do not change with the flag).
+    s.start_s = base + (full ? rng.uniform(0, P) : rng.uniform(0, 0.2 * D)) + (reverse && !full ? D : 0.0);
     s.season = (season0 + k) % kNumSeasons;
     common(s);
     specs.push_back(s);
@@ -331,6 +334,7 @@ std::vector<Primitive> dynamic_prims(const World& world, const Drive& drive, std
   std::vector<Primitive> out;
   const double t = drive.times.at(k);
   const uint16_t dyn = kLabelDynamicFlag;
+  const Eigen::Vector2d sensor_xy = drive.poses.at(k).translation().head<2>();
   for (const Agent& a : drive.agents) {
     const double along = wrap(a.s0 + a.v * t, a.lo, a.hi);
     const Eigen::Vector2d xy = a.along_x ? Eigen::Vector2d(along, a.across) : Eigen::Vector2d(a.across, along);
@@ -338,7 +342,7 @@ std::vector<Primitive> dynamic_prims(const World& world, const Drive& drive, std
     if (a.car) {
       const double yaw = a.along_x ? (a.v > 0 ? 0.0 : kPi) : (a.v > 0 ? 0.5 * kPi : -0.5 * kPi);
       add_car(out, xy, z, yaw, a.kind, a.paint, PointClass::kMovingCar, dyn, -1);
-    } else {
+    } else if ((xy - sensor_xy).norm() > 0.8) {  // nobody walks through whoever carries the sensor
       add_pedestrian(out, xy, z, a.height, dyn);
     }
   }

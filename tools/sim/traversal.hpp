@@ -46,10 +46,11 @@ struct Loop {
 // `target_length` (at least one block).
 Loop make_loop(const World& world, double target_length);
 
-// Specs for `train` + `test` traversals of `scans` each (deterministic in seed).
+// Specs for `train` + `test` traversals of `scans` each (deterministic in seed). With
+// train_reverse, training drives 1, 3, ... cover the same stretch driven the other way.
 std::vector<TraversalSpec> plan_traversals(const World& world, const Loop& loop, uint64_t seed,
                                            int train, int test, int scans, double speed_min,
-                                           double speed_max, double rate_hz);
+                                           double speed_max, double rate_hz, bool train_reverse = false);
 
 struct Agent {  // a moving car or a pedestrian on a straight road / sidewalk line
   bool car = true;

@@ -1,7 +1,8 @@
 #pragma once
-// The synthetic world: a terrain heightfield with a street grid and curbs, plus static primitives
-// (boxes, vertical cylinders, ellipsoids). Primitives that change between traversals (parked cars,
-// seasonal tree crowns) carry a group id that each traversal switches on or off.
+// The synthetic world: a terrain heightfield with a street grid and curbs (or, for a site, a paved
+// courtyard without roads), plus static primitives (boxes, vertical cylinders, ellipsoids).
+// Primitives that change between traversals (parked cars, seasonal tree crowns, movable
+// furniture) carry a group id that each traversal switches on or off.
 #include <Eigen/Core>
 #include <cstdint>
 #include <string>
@@ -95,9 +96,14 @@ struct ParkingSlot {  // a curb-side place where a car may be parked in a traver
   int group = -1;  // the group its car's primitives use
 };
 
+// kCity: street grid for a car-mounted sensor. kSite: a small courtyard enclosed by buildings and
+// walls, for a hand-held or small-robot sensor (site_gen.cpp).
+enum class WorldKind : uint8_t { kCity, kSite };
+
 struct WorldParams {
   uint64_t seed = 1;
-  double size = 400;        // metres across (square)
+  WorldKind kind = WorldKind::kCity;
+  double size = 400;        // metres across (square); a site: the courtyard's nominal width
   double block_min = 55, block_max = 95;  // street spacing
   double building_density = 0.85;  // fraction of street frontage lined with buildings
 };
@@ -114,10 +120,15 @@ struct World {
   std::vector<Eigen::Vector2d> trees;  // trunk positions, for the preview
   int num_groups = 0;
   int num_buildings = 0;
+  // Site only: the courtyard floor (walkable, inside the facades) and the closed centre line of
+  // the walking loop, kept clear of everything below head height.
+  Eigen::Vector2d walk_lo{0, 0}, walk_hi{0, 0};
+  std::vector<Eigen::Vector2d> walkway;
   int new_group() { return num_groups++; }
 };
 
-// Builds the whole static world from params.seed (deterministic).
+// Builds the whole static world from params.seed (deterministic); dispatches on params.kind.
 World build_world(const WorldParams& params);
+World build_site(const WorldParams& params);
 
 }  // namespace reloc::sim

@@ -236,6 +236,7 @@ void parking_cars(World& world, Rng& rng) {
 }  // namespace
 
 World build_world(const WorldParams& params) {
+  if (params.kind == WorldKind::kSite) return build_site(params);
   if (!(params.size >= 60.0)) throw std::invalid_argument("world size must be >= 60 m");
   if (!(params.block_min >= 30.0 && params.block_max >= params.block_min))
     throw std::invalid_argument("block sizes must satisfy 30 <= min <= max");

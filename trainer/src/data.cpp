@@ -47,7 +47,8 @@ TrainSet load_train_set(const std::string& root, int scan_step, int max_scans) {
 nlohmann::json TrainSet::summary() const {
   nlohmann::json seqs = nlohmann::json::array();
   for (const Sequence* s : sequences) seqs.push_back({{"name", s->name}, {"scans", s->size()}});
-  return {{"root", fs::absolute(root).string()},
+  // As given (relative to where the trainer ran): a manifest that ships carries no machine's paths.
+  return {{"root", fs::path(root).lexically_normal().string()},
           {"name", name},
           {"train_sequences", seqs},
           {"training_scans", scans.size()},
@@ -175,6 +176,30 @@ std::mt19937_64 make_rng(uint64_t seed, uint64_t stream, uint64_t index) {
                     static_cast<uint32_t>(stream), static_cast<uint32_t>(index),
                     static_cast<uint32_t>(index >> 32)};
   return std::mt19937_64(seq);
+}
+
+Segments segment_scans(const TrainSet& set, double segment_m, uint64_t seed) {
+  Segments out;
+  out.of_scan.assign(set.scans.size(), 0);
+  for (std::size_t q = 0; q < set.sequences.size(); ++q) {
+    std::vector<std::size_t> idx;
+    std::vector<Eigen::Vector3d> pos;
+    double path = 0;
+    for (std::size_t i = 0; i < set.scans.size(); ++i) {
+      if (set.scans[i].seq != static_cast<int>(q)) continue;
+      if (!pos.empty()) path += (set.scans[i].pose.translation() - pos.back()).norm();
+      idx.push_back(i);
+      pos.push_back(set.scans[i].pose.translation());
+    }
+    if (pos.empty()) continue;
+    int k = segment_m > 0 ? static_cast<int>(std::lround(path / segment_m)) : 1;
+    k = std::clamp(k, 1, std::min<int>(64, static_cast<int>(pos.size())));
+    const KMeans km = kmeans(pos, k, seed + q);
+    const int base = static_cast<int>(out.centre.size());
+    out.centre.insert(out.centre.end(), km.centres.begin(), km.centres.end());
+    for (std::size_t j = 0; j < idx.size(); ++j) out.of_scan[idx[j]] = base + km.labels[j];
+  }
+  return out;
 }
 
 }  // namespace reloc::trainer

@@ -65,6 +65,17 @@ struct KMeans {
 };
 KMeans kmeans(const std::vector<Eigen::Vector3d>& pts, int k, uint64_t seed, int iterations = 100);
 
+// Stage 0's throw-away heads: each drive's scans grouped into segments of about `segment_m` of
+// travel (k-means on its scan positions, k = drive length / segment_m, 1..64), so each head
+// regresses a stretch of street seen with one heading; a head shared by a drive and its reverse
+// had to guess the heading from a local patch (loss 19.4 against 23 at the start after 420 steps).
+// segment_m <= 0: one segment per drive.
+struct Segments {
+  std::vector<int> of_scan;             // segment of each TrainSet scan
+  std::vector<Eigen::Vector3d> centre;  // mean scan position per segment (world)
+};
+Segments segment_scans(const TrainSet& set, double segment_m, uint64_t seed);
+
 // Reproducible per-(seed, stream, index) generators so an epoch's order does not depend on what
 // ran before it (needed for --resume to give the same result).
 std::mt19937_64 make_rng(uint64_t seed, uint64_t stream, uint64_t index = 0);

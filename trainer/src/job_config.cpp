@@ -14,12 +14,13 @@ namespace {
 json stage_to_json(const StageConfig& s) {
   return {{"epochs", s.epochs},       {"batch", s.batch},     {"lr_min", s.lr_min},
           {"lr_max", s.lr_max},       {"weight_decay", s.weight_decay},
-          {"warmup", s.warmup},       {"grad_clip", s.grad_clip}};
+          {"warmup", s.warmup},       {"grad_clip", s.grad_clip}, {"final_div", s.final_div}};
 }
 
 StageConfig stage_from_json(const json& j, const std::string& ctx) {
   if (!j.is_object()) throw std::invalid_argument(ctx + ": expected an object");
-  reject_unknown_keys(j, {"epochs", "batch", "lr_min", "lr_max", "weight_decay", "warmup", "grad_clip"},
+  reject_unknown_keys(j, {"epochs", "batch", "lr_min", "lr_max", "weight_decay", "warmup", "grad_clip",
+                          "final_div"},
                       ctx);
   StageConfig s;
   get_if_present(j, "epochs", s.epochs, ctx);
@@ -29,6 +30,7 @@ StageConfig stage_from_json(const json& j, const std::string& ctx) {
   get_if_present(j, "weight_decay", s.weight_decay, ctx);
   get_if_present(j, "warmup", s.warmup, ctx);
   get_if_present(j, "grad_clip", s.grad_clip, ctx);
+  get_if_present(j, "final_div", s.final_div, ctx);
   return s;
 }
 
@@ -40,6 +42,7 @@ std::string stage_problem(const StageConfig& s, const std::string& name) {
   if (!(s.weight_decay >= 0)) return name + ".weight_decay must be >= 0";
   if (!(s.warmup >= 0 && s.warmup < 1)) return name + ".warmup must be in [0, 1)";
   if (!(s.grad_clip >= 0)) return name + ".grad_clip must be >= 0";
+  if (!(s.final_div >= 1 && s.final_div <= 1e8)) return name + ".final_div must be in [1, 1e8]";
   return "";
 }
 
@@ -72,10 +75,15 @@ json JobConfig::to_json() const {
           {"resume", resume},
           {"progress", progress},
           {"voxel_size", voxel_size},
+          {"scene_geometry", scene_geometry},
           {"scan_step", scan_step},
           {"max_scans", max_scans},
           {"cache_mem_gb", cache_mem_gb},
           {"aug_variants", aug_variants},
+          {"stage1_aug_variants", stage1_aug_variants},
+          {"probe_dataset", probe_dataset},
+          {"stage0_segment_m", stage0_segment_m},
+          {"lfe_feature_scale", lfe_feature_scale},
           {"stage0", stage_to_json(stage0)},
           {"stage1", stage_to_json(stage1)},
           {"stage2", stage_to_json(stage2)},
@@ -97,8 +105,10 @@ JobConfig JobConfig::from_json(const json& j, const std::string& ctx) {
   reject_unknown_keys(j,
                       {"stage", "profile", "datasets", "backbone_datasets", "out", "scene", "backbone",
                        "global_head", "lfe", "clusters", "device", "threads", "seed", "resume",
-                       "progress", "voxel_size", "scan_step", "max_scans", "cache_mem_gb",
-                       "aug_variants", "stage0", "stage1", "stage2", "samples_per_scan", "pose_beta",
+                       "progress", "voxel_size", "scene_geometry", "scan_step", "max_scans",
+                       "cache_mem_gb", "aug_variants", "stage1_aug_variants", "probe_dataset",
+                       "stage0_segment_m", "lfe_feature_scale", "stage0", "stage1", "stage2",
+                       "samples_per_scan", "pose_beta",
                        "barlow_weight", "barlow_lambda", "positives", "label_smoothing", "augment"},
                       ctx);
   JobConfig c = defaults(j.value("profile", std::string("cpu")));
@@ -118,10 +128,15 @@ JobConfig JobConfig::from_json(const json& j, const std::string& ctx) {
   get_if_present(j, "resume", c.resume, ctx);
   get_if_present(j, "progress", c.progress, ctx);
   get_if_present(j, "voxel_size", c.voxel_size, ctx);
+  get_if_present(j, "scene_geometry", c.scene_geometry, ctx);
   get_if_present(j, "scan_step", c.scan_step, ctx);
   get_if_present(j, "max_scans", c.max_scans, ctx);
   get_if_present(j, "cache_mem_gb", c.cache_mem_gb, ctx);
   get_if_present(j, "aug_variants", c.aug_variants, ctx);
+  get_if_present(j, "stage1_aug_variants", c.stage1_aug_variants, ctx);
+  get_if_present(j, "probe_dataset", c.probe_dataset, ctx);
+  get_if_present(j, "stage0_segment_m", c.stage0_segment_m, ctx);
+  get_if_present(j, "lfe_feature_scale", c.lfe_feature_scale, ctx);
   get_if_present(j, "samples_per_scan", c.samples_per_scan, ctx);
   get_if_present(j, "pose_beta", c.pose_beta, ctx);
   get_if_present(j, "barlow_weight", c.barlow_weight, ctx);
@@ -155,10 +170,13 @@ JobConfig JobConfig::from_json(const json& j, const std::string& ctx) {
 JobConfig JobConfig::defaults(const std::string& profile) {
   JobConfig c;
   c.profile = profile;
-  // Paper (section IV): stage 1 50 epochs batch 512; stage 2 25 epochs batch 256; AdamW, one-cycle
-  // between 5e-4 and 5e-3; grad clip 1.0 in stage 2 (reference code).
+  // Paper (section IV): stage 1 50 epochs batch 512; stage 2 25 epochs batch 256; AdamW; grad clip
+  // 1.0 in stage 2. Stage 2's schedule is torch's OneCycleLR(max_lr=5e-3) with its defaults:
+  // 5e-3/25 = 2e-4 -> 5e-3 -> 2e-4/1e4 (the reference's learning_rate_min is overwritten by it).
   c.stage1 = {50, 512, 5e-4, 5e-3, 1e-2, 0.3, 0.0};
-  c.stage2 = {25, 256, 5e-4, 5e-3, 1e-2, 0.3, 1.0};
+  c.stage2 = {25, 256, 2e-4, 5e-3, 1e-2, 0.3, 1.0, 1e4};
+  // Reference: augmentation drawn fresh every epoch in stage 1 too (pose target unchanged).
+  c.stage1_aug_variants = 16;
   // Stage 0 has no paper value (the reference backbone is pre-trained elsewhere): SCR with a
   // throw-away head, gentler lr because the backbone has no normalisation layers.
   c.stage0 = {20, 8, 1e-4, 1e-3, 1e-2, 0.3, 1.0};
@@ -172,13 +190,18 @@ JobConfig JobConfig::defaults(const std::string& profile) {
     // buy optimiser steps, which is what a short run lacks (tiny: 5.4 m after 280 steps).
     c.stage0 = {2, 4, 1e-4, 1e-3, 1e-2, 0.3, 1.0};
     c.stage1 = {30, 64, 5e-4, 5e-3, 1e-2, 0.3, 0.0};
-    c.stage2 = {10, 4, 5e-4, 1e-2, 1e-2, 0.3, 1.0};
+    // 30 epochs: the demo town's training-scan error was 12 m after 10, 3.1 m after 60
+    // (bench/results/demo.md). final_div 25: annealing to 2e-5 measured 31 % against 28 % recall
+    // (DESIGN.md section 3).
+    c.stage2 = {30, 4, 5e-4, 1e-2, 1e-2, 0.3, 1.0, 25};
     c.aug_variants = 2;
+    c.stage1_aug_variants = 3;  // 4 cached views per scan (the cost is one backbone pass each)
   } else if (profile == "tiny") {
     c.stage0 = {4, 4, 2e-4, 2e-3, 1e-2, 0.3, 1.0};
     c.stage1 = {40, 16, 5e-4, 5e-3, 1e-2, 0.3, 0.0};
     c.stage2 = {40, 8, 5e-4, 1e-2, 1e-2, 0.3, 1.0};  // 280 steps: the peak lr the paper's 25 epochs don't need
     c.aug_variants = 2;
+    c.stage1_aug_variants = 1;
     c.clusters = 8;
   }
   return c;
@@ -194,10 +217,14 @@ std::string JobConfig::validate() const {
   if (clusters < 2 || clusters > 100000) return "clusters must be in 2..100000";
   if (threads < 0 || threads > 1024) return "threads must be in 0..1024";
   if (!(voxel_size > 0.f) || voxel_size > 10.f) return "voxel_size must be in (0, 10]";
+  if (scene_geometry != "fixed" && scene_geometry != "auto")
+    return "scene_geometry must be fixed or auto (got '" + scene_geometry + "')";
   if (scan_step < 1) return "scan_step must be >= 1";
   if (max_scans < 0) return "max_scans must be >= 0";
   if (!(cache_mem_gb >= 0)) return "cache_mem_gb must be >= 0";
   if (aug_variants < 0 || aug_variants > 64) return "aug_variants must be in 0..64";
+  if (stage1_aug_variants < 0 || stage1_aug_variants > 64) return "stage1_aug_variants must be in 0..64";
+  if (!(stage0_segment_m >= 0 && stage0_segment_m <= 1e5)) return "stage0_segment_m must be in [0, 1e5]";
   if (samples_per_scan < 1) return "samples_per_scan must be >= 1";
   if (!(pose_beta >= 0) || !(barlow_weight >= 0) || !(barlow_lambda >= 0))
     return "pose_beta, barlow_weight and barlow_lambda must be >= 0";

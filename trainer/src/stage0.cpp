@@ -1,12 +1,15 @@
 // Stage 0: pre-train the scene-agnostic backbone by scene coordinate regression over several
 // datasets (scenes), each with its own throw-away regressor head on the local features.
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <numeric>
 
 #include <spdlog/spdlog.h>
 
+#include "probe.hpp"
 #include "reloc/models/model_io.hpp"
 #include "stage_util.hpp"
 #include "stages.hpp"
@@ -25,7 +28,7 @@ struct Stage0NetImpl : torch::nn::Module {
     backbone = register_module("backbone", models::Backbone(p));
     heads = register_module("heads", torch::nn::ModuleList());
     const int c = p.regressor_width > 0 ? p.regressor_width : p.d;
-    for (int i = 0; i < scenes; ++i) heads->push_back(models::Regressor(p.d, c, p.regressor_blocks));
+    for (int i = 0; i < scenes; ++i) heads->push_back(models::Regressor(p.d, c, p.regressor_blocks, p.block_form));
   }
   models::Backbone backbone{nullptr};
   torch::nn::ModuleList heads{nullptr};
@@ -59,7 +62,41 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
   }
   const torch::Device dev = job_device(c);
   torch::manual_seed(c.seed);
-  Stage0Net net(p, static_cast<int>(sets.size()));
+  // One throw-away head per segment of every scene; a head regresses its cells relative to its
+  // segment's centre, in units of their RMS (as stage 2 sets the regressor's output unit: unit-scale
+  // outputs took hundreds of steps just to reach a town's tens of metres).
+  std::vector<Segments> segs;
+  std::vector<int> head_base;
+  int heads = 0;
+  for (std::size_t s = 0; s < sets.size(); ++s) {
+    segs.push_back(segment_scans(sets[s], c.stage0_segment_m, c.seed + s));
+    head_base.push_back(heads);
+    heads += static_cast<int>(segs.back().centre.size());
+  }
+  auto head_of = [&](int s, int i) { return head_base[s] + segs[s].of_scan[static_cast<std::size_t>(i)]; };
+  auto centre_of = [&](int s, int i) {  // segment centre, in the scene's label frame (minus coord_mean)
+    return (segs[s].centre[static_cast<std::size_t>(segs[s].of_scan[static_cast<std::size_t>(i)])] -
+            sets[s].coord_mean).cast<float>().eval();
+  };
+  spdlog::info("stage 0: {} scenes, {} segment heads (segment_m {})", sets.size(), heads, c.stage0_segment_m);
+  Stage0Net net(p, heads);
+  {
+    torch::NoGradGuard ng;
+    std::vector<double> sq(static_cast<std::size_t>(heads), 0.0), rows(static_cast<std::size_t>(heads), 0.0);
+    std::vector<int> seen(static_cast<std::size_t>(heads), 0);
+    for (std::size_t s = 0; s < sets.size(); ++s)
+      for (std::size_t i = 0; i < sets[s].scans.size(); i += 7) {  // a few scans per head suffice
+        const auto h = static_cast<std::size_t>(head_of(int(s), int(i)));
+        if (seen[h]++ >= 2) continue;
+        const Eigen::Vector3f ctr = centre_of(int(s), int(i));
+        for (const auto& l : prepare_scan(sets[s].cloud(i), sets[s].scans[i].pose, sets[s].coord_mean,
+                                          c.voxel_size, Augmentation{}).labels)
+          sq[h] += (l - ctr).cast<double>().squaredNorm(), rows[h] += 3;
+      }
+    for (int h = 0; h < heads; ++h)
+      net->heads[h]->as<models::RegressorImpl>()->out_scale.fill_(
+          std::max(1.0, std::sqrt(sq[static_cast<std::size_t>(h)] / std::max(1.0, rows[static_cast<std::size_t>(h)]))));
+  }
   net->to(dev);
 
   // (scene, scan) pairs, shuffled per epoch from a seed-derived generator.
@@ -68,13 +105,34 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
     for (std::size_t i = 0; i < sets[s].scans.size(); ++i) items.emplace_back(int(s), int(i));
   const long steps = std::max<long>(1, static_cast<long>(items.size()) / sc.batch);
   torch::optim::AdamW opt(net->parameters(), torch::optim::AdamWOptions(sc.lr_max).weight_decay(sc.weight_decay));
-  OneCycleLR sched(opt, steps * sc.epochs, sc.lr_min, sc.lr_max, sc.warmup);
+  OneCycleLR sched(opt, steps * sc.epochs, sc);
   const std::string ckpt = checkpoint_path(c, 0);
   const json fp = fingerprint(c, 0);
   int done = c.resume ? load_checkpoint(ckpt, *net, opt, sched, fp) : 0;
   if (done) spdlog::info("stage 0: resuming after epoch {} from {}", done, ckpt);
   fs::create_directories(c.out);
   TrainLog log((fs::path(c.out) / "stage0_log.csv").string(), {"loss"}, done);
+  // Per-epoch probe on a held-out scene (never one the heads train on).
+  std::unique_ptr<FeatureProbe> probe;
+  json probes = json::array();
+  if (!c.probe_dataset.empty()) {
+    for (const auto& r : roots)
+      if (fs::exists(r) && fs::exists(c.probe_dataset) && fs::equivalent(r, c.probe_dataset))
+        throw JobError("stage 0: the probe dataset must be held out ('" + r + "' is trained on)");
+    probe = std::make_unique<FeatureProbe>(c.probe_dataset, c.voxel_size);
+  }
+  auto run_probe = [&](int epoch) {
+    if (!probe) return;
+    json r = probe->measure(*net->backbone, dev);
+    r["epoch"] = epoch;
+    spdlog::info("stage 0: epoch {} probe (held-out scene, nearest feature across drives): median {:.2f} m, "
+                 "{:.1f} % within 2 m (constant predictor {:.2f} m)",
+                 epoch, r["probe_median_m"].get<double>(), 100.0 * r["probe_within_2m"].get<double>(),
+                 r["constant_median_m"].get<double>());
+    std::ofstream((fs::path(c.out) / "stage0_probe.jsonl").string(), std::ios::app) << r.dump() << "\n";
+    probes.push_back(r);
+  };
+  if (done == 0) run_probe(0);
   StepReporter rep(hooks, c, "0", sc.epochs, steps, done + 1);
 
   for (int epoch = done + 1; epoch <= sc.epochs; ++epoch) {
@@ -86,24 +144,29 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
     rep.begin_epoch(epoch);
     for (long s = 0; s < steps; ++s) {
       InputBatch batch;
-      std::vector<int> scene_of;
+      std::vector<int> head_idx;
+      std::vector<Eigen::Vector3f> centre;
       for (int k = 0; k < sc.batch; ++k) {
         const auto [si, i] = order[static_cast<std::size_t>(s * sc.batch + k)];
         const TrainSet& set = sets[si];
         // Stage 0 trains the backbone, so augmentation is sampled fresh for every scan.
         batch.scans.push_back(prepare_scan(set.cloud(i), set.scans[i].pose, set.coord_mean, c.voxel_size,
                                            sample_augmentation(c.augment, rng)));
-        scene_of.push_back(si);
+        head_idx.push_back(head_of(si, i));
+        centre.push_back(centre_of(si, i));
       }
       const models::SparseTensor f = net->backbone->forward(batch.input(dev));
       const auto off = f.offsets();
-      std::vector<torch::Tensor> preds;
+      std::vector<torch::Tensor> preds, targets;
+      const torch::Tensor labels = batch.labels().narrow(1, 0, 3);
       for (std::size_t b = 0; b < batch.scans.size(); ++b) {
-        const auto head = net->heads[scene_of[b]]->as<models::RegressorImpl>();
+        const auto head = net->heads[head_idx[b]]->as<models::RegressorImpl>();
         preds.push_back(head->forward(f.feats.narrow(0, off[b], off[b + 1] - off[b])));
+        const torch::Tensor ctr = torch::tensor({centre[b].x(), centre[b].y(), centre[b].z()});
+        targets.push_back(labels.narrow(0, off[b], off[b + 1] - off[b]) - ctr);
       }
       const torch::Tensor loss =
-          torch::nn::functional::l1_loss(torch::cat(preds, 0), batch.labels().narrow(1, 0, 3).to(dev));
+          torch::nn::functional::l1_loss(torch::cat(preds, 0), torch::cat(targets, 0).to(dev));
       opt.zero_grad();
       loss.backward();
       if (sc.grad_clip > 0) torch::nn::utils::clip_grad_norm_(net->parameters(), sc.grad_clip);
@@ -119,6 +182,7 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
     log.flush();
     log.plot((fs::path(c.out) / "stage0_loss").string(), "stage 0 (backbone) L1 loss");
     save_checkpoint(ckpt, *net, opt, sched, epoch, fp);
+    run_probe(epoch);
   }
 
   StageOutput out;
@@ -133,12 +197,14 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
   json data = json::array();
   for (const auto& s : sets) data.push_back(s.summary());
   m.training = {{"stage", 0},
-                {"method", "SCR pre-training with a throw-away regressor head per scene"},
+                {"method", "SCR pre-training with a throw-away regressor head per segment of each scene"},
+                {"segment_heads", heads},
                 {"datasets", data},
                 {"config", c.to_json()},
                 {"finished", now_iso()},
                 {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
                 {"final_losses", out.losses}};
+  if (probe) m.training["probe"] = {{"dataset", c.probe_dataset}, {"epochs", probes}};
   net->backbone->to(torch::kCPU);
   models::save_module(out.path, *net->backbone, m);
   spdlog::info("stage 0: backbone written to {}", out.path);

@@ -8,6 +8,7 @@
 #include <spdlog/spdlog.h>
 
 #include "reloc/common/geometry.hpp"
+#include "scene_geometry.hpp"
 #include "stage_util.hpp"
 #include "stages.hpp"
 #include "train_log.hpp"
@@ -24,13 +25,14 @@ struct Batch {
   models::Offsets off;
 };
 
+// `variant[k]`: which cached view of scans[k] (0 = un-augmented).
 Batch gather(const FeatureStore& store, const std::vector<std::vector<std::size_t>>& ids,
-             const std::vector<int>& scans, torch::Device dev) {
+             const std::vector<int>& scans, const std::vector<int>& variant, torch::Device dev) {
   std::vector<torch::Tensor> f;
   Batch b;
   b.off.push_back(0);
-  for (int s : scans) {
-    f.push_back(store.get(ids[static_cast<std::size_t>(s)][0]).first);
+  for (std::size_t k = 0; k < scans.size(); ++k) {
+    f.push_back(store.get(ids[static_cast<std::size_t>(scans[k])][static_cast<std::size_t>(variant[k])]).first);
     b.off.push_back(b.off.back() + f.back().size(0));
   }
   b.feats = torch::cat(f, 0).to(dev);
@@ -49,6 +51,17 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
   if (n < 2) throw JobError("stage 1 needs at least 2 training scans, dataset has " + std::to_string(n));
   const torch::Device dev = job_device(c);
   models::BackboneBundle bb = open_backbone(c, dev);
+  // The scene's voxel size and solver thresholds (fixed: the job's voxel size; auto: from the scans).
+  const SceneGeometry geo = scene_geometry_for(c, set);
+  if (geo.mode == "auto")
+    spdlog::info("stage 1: scene geometry auto: voxel {:.3f} m (cells {:.2f} m, {:.0f} per scan; limited by {}), "
+                 "solver thresholds {:.2f} m, from {} scans: {:.0f} points, ranges {:.1f} / {:.1f} m "
+                 "(median / p90), area {:.0f} m",
+                 geo.voxel_size, geo.cell_size, geo.median_cells, geo.limited_by, geo.sc2pcr_d_thre, geo.scans,
+                 geo.median_points, geo.median_range, geo.p90_range, geo.scene_extent);
+  else
+    spdlog::info("stage 1: scene geometry fixed: voxel {:.3f} m, the Localizer's solver thresholds",
+                 geo.voxel_size);
   const models::Profile& p = bb.manifest.profile;
   const bool lightloc = c.global_head == "lightloc";
 
@@ -96,25 +109,29 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
   const long steps = std::max(1, n / anchors);
 
   torch::optim::AdamW opt(params, torch::optim::AdamWOptions(sc.lr_max).weight_decay(sc.weight_decay));
-  OneCycleLR sched(opt, steps * sc.epochs, sc.lr_min, sc.lr_max, sc.warmup);
+  OneCycleLR sched(opt, steps * sc.epochs, sc);
   StepReporter rep(hooks, c, "1", sc.epochs, steps, 1);
   FeatureStore store((fs::path(c.out) / "cache" / "stage1_features.bin").string(),
                      static_cast<std::size_t>(c.cache_mem_gb * (1ull << 30)));
   std::vector<std::size_t> all(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) all[static_cast<std::size_t>(i)] = static_cast<std::size_t>(i);
-  const auto ids = cache_features(*bb.net, set, all, c, 1, true, 1, store, rep, dev);
-  spdlog::info("stage 1: features of {} scans cached ({} MiB in memory, {} MiB on disk)", n,
+  // View 0 un-augmented, then stage1_aug_variants augmented views (yaw/shift of the input only: the
+  // pose target stays), one drawn per scan and step, as the reference draws fresh ones per epoch.
+  const int views = 1 + c.stage1_aug_variants;
+  const auto ids = cache_features(*bb.net, set, all, c, geo.voxel_size, views, true, 1, store, rep, dev);
+  spdlog::info("stage 1: features of {} scans x {} views cached ({} MiB in memory, {} MiB on disk)", n, views,
                store.bytes_in_memory() >> 20, store.bytes_on_disk() >> 20);
 
-  // Training-data error: translation (m) of the pose head, or cluster accuracy for lightloc.
-  auto evaluate = [&]() {
+  // Training-data error of one view: translation (m) of the pose head, or cluster accuracy for
+  // lightloc. View 1 (augmented) shows what memorising view 0 hides.
+  auto evaluate_view = [&](int view) {
     torch::NoGradGuard ng;
     scene->eval();
     double terr = 0, correct = 0;
     for (int i0 = 0; i0 < n; i0 += 32) {
       std::vector<int> idx;
       for (int i = i0; i < std::min(n, i0 + 32); ++i) idx.push_back(i);
-      const Batch b = gather(store, ids, idx, dev);
+      const Batch b = gather(store, ids, idx, std::vector<int>(idx.size(), view), dev);
       if (lightloc) {
         const auto pred = scene->lightloc->forward(b.feats, b.off).argmax(1).to(torch::kCPU);
         correct += pred.eq(cluster_labels.narrow(0, i0, pred.size(0))).sum().item<double>();
@@ -123,7 +140,13 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
         terr += (pred.t.to(torch::kCPU) - t_all.narrow(0, i0, pred.t.size(0))).pow(2).sum(1).sqrt().sum().item<double>();
       }
     }
-    return lightloc ? json{{"cluster_accuracy", correct / n}} : json{{"mean_t_err_m", terr / n}};
+    return lightloc ? correct / n : terr / n;
+  };
+  auto evaluate = [&]() {
+    const char* key = lightloc ? "cluster_accuracy" : "mean_t_err_m";
+    json j{{key, evaluate_view(0)}};
+    if (views > 1) j[std::string(key) + "_augmented"] = evaluate_view(1);
+    return j;
   };
   StageOutput out;
   out.metrics["init"] = evaluate();
@@ -147,7 +170,7 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
     rep.begin_epoch(epoch);
     for (long s = 0; s < steps; ++s) {
       // Row layout: group-major (anchor, positives...) so z.view(G, gs, D) separates the views.
-      std::vector<int> idx;
+      std::vector<int> idx, view;
       for (int a = 0; a < anchors; ++a) {
         const int anchor = order[static_cast<std::size_t>(s * anchors + a)];
         if (lightloc)
@@ -155,7 +178,8 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
         else
           idx.insert(idx.end(), groups[anchor].begin(), groups[anchor].end());
       }
-      const Batch b = gather(store, ids, idx, dev);
+      for (std::size_t k = 0; k < idx.size(); ++k) view.push_back(static_cast<int>(rng() % views));
+      const Batch b = gather(store, ids, idx, view, dev);
       const auto sel = torch::tensor(std::vector<int64_t>(idx.begin(), idx.end()), torch::kInt64).to(dev);
       std::vector<double> parts;
       torch::Tensor loss;
@@ -210,6 +234,8 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
   m.lfe = c.lfe;
   m.num_clusters = scene->num_clusters;
   m.coord_mean = set.coord_mean;
+  m.voxel_size = geo.voxel_size;  // stage 2 and the Localizer follow it
+  m.solver = {geo.sc2pcr_d_thre, geo.sc2pcr_inlier_threshold, geo.ransac_inlier_threshold};  // 0 = unset
   json centres = json::array();
   for (const auto& ctr : km.centres) centres.push_back({ctr.x(), ctr.y(), ctr.z()});
   m.training = {{"stage", 1},
@@ -220,7 +246,8 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
                 {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
                 {"final_losses", out.losses},
                 {"train_metrics", out.metrics},
-                {"positives_per_anchor", gs - 1}};
+                {"positives_per_anchor", gs - 1},
+                {"scene_geometry", geo.to_json()}};
   if (lightloc) m.training["cluster_centres"] = centres;
   scene->to(torch::kCPU);
   models::save_module(out.path, *scene, m);

@@ -64,6 +64,13 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
   if ((prev.manifest.coord_mean - set.coord_mean).norm() > 1e-3)
     throw JobError("stage 2: the training scans differ from stage 1's (coordinate mean moved by " +
                    std::to_string((prev.manifest.coord_mean - set.coord_mean).norm()) + " m)");
+  // Stage 1 chose the scene's voxel size (and thresholds, carried over in the manifest): train on
+  // the same grid rather than choosing again.
+  const float voxel = prev.manifest.voxel_size;
+  if (c.scene_geometry == "fixed" && voxel != c.voxel_size)
+    spdlog::warn("stage 2: the stage-1 bundle uses voxel {} m, not the job's {} m (scene_geometry auto "
+                 "in stage 1?): keeping stage 1's", voxel, c.voxel_size);
+  spdlog::info("stage 2: scene voxel {:.3f} m (from stage 1)", voxel);
 
   // Fresh LFE/regressor (--no-lfe drops the LFE); the stage-1 head is copied in and frozen.
   torch::manual_seed(c.seed + 2);
@@ -95,7 +102,7 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
   const int per_step = std::min(n, sc.batch);
   const long steps = std::max(1, n / per_step);
   torch::optim::AdamW opt(params, torch::optim::AdamWOptions(sc.lr_max).weight_decay(sc.weight_decay));
-  OneCycleLR sched(opt, steps * sc.epochs, sc.lr_min, sc.lr_max, sc.warmup);
+  OneCycleLR sched(opt, steps * sc.epochs, sc);
   StepReporter rep(hooks, c, "2", sc.epochs, steps, 1);
 
   // Cache: K augmented variants per scan (each epoch draws one), plus un-augmented features of up
@@ -107,9 +114,9 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
   for (int k = 0; k < std::min(n, 64); ++k)
     eval_scans.push_back(static_cast<std::size_t>(k) * static_cast<std::size_t>(n) / std::min(n, 64));
   const int variants = c.aug_variants;
-  const auto ids = variants > 0 ? cache_features(*bb.net, set, all, c, variants, false, 2, store, rep, dev)
+  const auto ids = variants > 0 ? cache_features(*bb.net, set, all, c, voxel, variants, false, 2, store, rep, dev)
                                 : std::vector<std::vector<std::size_t>>();
-  const auto eval_ids = cache_features(*bb.net, set, eval_scans, c, 1, true, 3, store, rep, dev);
+  const auto eval_ids = cache_features(*bb.net, set, eval_scans, c, voxel, 1, true, 3, store, rep, dev);
   spdlog::info("stage 2: features cached ({} variants x {} scans + {} eval scans; {} MiB in memory, {} MiB on disk)",
                variants, n, eval_scans.size(), store.bytes_in_memory() >> 20, store.bytes_on_disk() >> 20);
 
@@ -139,6 +146,18 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
       rows += static_cast<double>(l.numel());
     }
     scene->regressor->out_scale.fill_(std::max(1.0, std::sqrt(sq / std::max(1.0, rows))));
+    if (scene->lfe && c.lfe_feature_scale) {
+      // The local features' RMS norm: the LFE's step is beta times this (see LfeImpl).
+      double fsq = 0, frows = 0;
+      for (const auto& id : eval_ids) {
+        const torch::Tensor f = store.get(id[0]).first;
+        fsq += f.pow(2).sum().item<double>();
+        frows += static_cast<double>(f.size(0));
+      }
+      const double rms = std::sqrt(fsq / std::max(1.0, frows));
+      scene->lfe->feature_scale.fill_(rms > 0 ? rms : 1.0);
+      spdlog::info("stage 2: local feature RMS norm {:.3g} (LFE step = beta x this)", rms);
+    }
   }
   StageOutput out;
   out.metrics["init"] = evaluate();
@@ -165,7 +184,7 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
         InputBatch in;
         for (int k = 0; k < per_step; ++k) {
           const std::size_t i = order[static_cast<std::size_t>(s * per_step + k)];
-          in.scans.push_back(prepare_scan(set.cloud(i), set.scans[i].pose, set.coord_mean, c.voxel_size,
+          in.scans.push_back(prepare_scan(set.cloud(i), set.scans[i].pose, set.coord_mean, voxel,
                                           sample_augmentation(c.augment, rng)));
         }
         e = backbone_features(*bb.net, in, dev);

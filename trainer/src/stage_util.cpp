@@ -57,8 +57,10 @@ void seed_epoch(const JobConfig& c, int stage, int epoch) {
 
 // ---- one-cycle ---------------------------------------------------------------------------------
 
-OneCycleLR::OneCycleLR(torch::optim::Optimizer& opt, long total, double lo, double hi, double warm)
-    : LRScheduler(opt), opt_(opt), total_(std::max(1L, total)), lo_(lo), hi_(hi), warm_(warm) {
+OneCycleLR::OneCycleLR(torch::optim::Optimizer& opt, long total, double lo, double hi, double warm,
+                       double final_div)
+    : LRScheduler(opt), opt_(opt), total_(std::max(1L, total)), lo_(lo), hi_(hi), warm_(warm),
+      end_(lo / std::max(1.0, final_div)) {
   for (auto& g : opt_.param_groups()) g.options().set_lr(lr_at(0));
 }
 
@@ -68,7 +70,7 @@ double OneCycleLR::lr_at(long step) const {
   const double s = static_cast<double>(std::min(step, total_));
   if (s < w) return lo_ + (hi_ - lo_) * 0.5 * (1 - std::cos(kPi * s / w));
   const double span = std::max(1.0, static_cast<double>(total_) - w);
-  return lo_ + (hi_ - lo_) * 0.5 * (1 + std::cos(kPi * std::min(1.0, (s - w) / span)));
+  return end_ + (hi_ - end_) * 0.5 * (1 + std::cos(kPi * std::min(1.0, (s - w) / span)));
 }
 
 // LRScheduler::step() asks for the lrs, then increments step_count_: return the next step's.
@@ -86,6 +88,8 @@ void OneCycleLR::restore(long steps_done) {
 json fingerprint(const JobConfig& c, int stage) {
   json j = c.to_json();
   for (const char* k : {"resume", "progress", "threads", "stage", "device", "cache_mem_gb"}) j.erase(k);
+  // "fixed" is what every job did before the field existed: their checkpoints stay resumable.
+  if (c.scene_geometry == "fixed") j.erase("scene_geometry");
   j["checkpoint_stage"] = stage;
   return j;
 }
@@ -278,8 +282,8 @@ models::BackboneBundle open_backbone(const JobConfig& c, torch::Device dev) {
 
 std::vector<std::vector<std::size_t>> cache_features(models::BackboneImpl& bb, const TrainSet& set,
                                                      const std::vector<std::size_t>& scans,
-                                                     const JobConfig& c, int variants, bool first_identity,
-                                                     uint64_t stream, FeatureStore& store,
+                                                     const JobConfig& c, float voxel_size, int variants,
+                                                     bool first_identity, uint64_t stream, FeatureStore& store,
                                                      StepReporter& rep, torch::Device dev) {
   constexpr std::size_t kBatch = 4;
   std::vector<std::vector<std::size_t>> ids(scans.size(), std::vector<std::size_t>(variants));
@@ -299,7 +303,7 @@ std::vector<std::vector<std::size_t>> cache_features(models::BackboneImpl& bb, c
         aug = sample_augmentation(c.augment, rng);
       }
       batch.scans.push_back(prepare_scan(set.cloud(scan), set.scans[scan].pose, set.coord_mean,
-                                         c.voxel_size, aug));
+                                         voxel_size, aug));
     }
     auto feats = backbone_features(bb, batch, dev);
     for (std::size_t w = w0; w < w1; ++w)

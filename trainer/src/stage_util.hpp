@@ -20,10 +20,14 @@
 namespace reloc::trainer {
 
 // One-cycle learning rate: cosine warm-up from lr_min to lr_max over the first `warmup` fraction
-// of the steps, then cosine annealing back to lr_min. torch 1.13 has no OneCycleLR in C++.
+// of the steps, then cosine annealing to lr_min / final_div (torch's OneCycleLR with
+// initial_lr = lr_min, min_lr = lr_min / final_div). torch 1.13 has no OneCycleLR in C++.
 class OneCycleLR : public torch::optim::LRScheduler {
  public:
-  OneCycleLR(torch::optim::Optimizer& opt, long total_steps, double lr_min, double lr_max, double warmup);
+  OneCycleLR(torch::optim::Optimizer& opt, long total_steps, double lr_min, double lr_max, double warmup,
+             double final_div = 1.0);
+  OneCycleLR(torch::optim::Optimizer& opt, long total_steps, const StageConfig& s)
+      : OneCycleLR(opt, total_steps, s.lr_min, s.lr_max, s.warmup, s.final_div) {}
   double lr_at(long step) const;
   long steps_done() const { return static_cast<long>(step_count_); }
   void restore(long steps_done);  // after a resume: jump to that step's lr
@@ -34,7 +38,7 @@ class OneCycleLR : public torch::optim::LRScheduler {
  private:
   torch::optim::Optimizer& opt_;
   long total_;
-  double lo_, hi_, warm_;
+  double lo_, hi_, warm_, end_;
 };
 
 torch::Device job_device(const JobConfig& c);
@@ -99,13 +103,13 @@ class StepReporter;
 // Loads the backbone bundle for stages 1/2 and checks it matches the job's profile (JobError).
 models::BackboneBundle open_backbone(const JobConfig& c, torch::Device dev);
 
-// Runs the frozen backbone once over every scan of `set`, `variants` times (variant 0 un-augmented
-// when first_identity, the others with augmentation drawn from seed-derived generators) and stores
-// the features; returns ids[scan][variant].
+// Runs the frozen backbone once over every scan of `set` voxelized at `voxel_size` (the scene's),
+// `variants` times (variant 0 un-augmented when first_identity, the others with augmentation drawn
+// from seed-derived generators) and stores the features; returns ids[scan][variant].
 std::vector<std::vector<std::size_t>> cache_features(models::BackboneImpl& bb, const TrainSet& set,
                                                      const std::vector<std::size_t>& scans,
-                                                     const JobConfig& c, int variants, bool first_identity,
-                                                     uint64_t stream, FeatureStore& store,
+                                                     const JobConfig& c, float voxel_size, int variants,
+                                                     bool first_identity, uint64_t stream, FeatureStore& store,
                                                      StepReporter& rep, torch::Device dev);
 
 // Checks a scene name is usable as a file name.

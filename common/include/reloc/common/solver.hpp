@@ -42,7 +42,7 @@ struct Sc2PcrParams {
   int k2 = 20;                  // second-stage consensus set size per seed
   double inlier_threshold = 2.0;  // residual below which a correspondence is an inlier (m)
   int max_correspondences = 2000; // larger inputs are subsampled (see solver docs for the rule)
-  double nms_radius = 0.0;      // seeds closer than this (source side, m) are suppressed; 0 = d_thre/2
+  double nms_radius = 0.1;      // seeds closer than this (source side, m) are suppressed (reference: 0.1); 0 = d_thre/2
   bool refine = true;           // final weighted Kabsch on all inliers, iterated
   unsigned seed = 0;            // RNG seed for the subsampling rule
   int num_threads = 0;          // OpenMP threads; 0 = the OpenMP default

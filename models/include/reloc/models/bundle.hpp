@@ -27,6 +27,22 @@ namespace models {
 
 constexpr int kBundleFormatVersion = 1;
 
+// A scene manifest's voxel_size, when present, must be in this range (m); a hostile value gets a
+// BundleError naming the field.
+constexpr float kMinSceneVoxelSize = 0.01f, kMaxSceneVoxelSize = 10.f;
+// Solver thresholds in a manifest, when present, must be in this range (m).
+constexpr double kMinSolverThreshold = 1e-3, kMaxSolverThreshold = 100.0;
+
+// Per-scene solver thresholds (m), written by the trainer with scene_geometry = "auto". 0 = not
+// set (bundles from before these fields, or trained with fixed geometry): the Localizer's
+// LocalizerOptions value applies. JSON: "solver": {"sc2pcr_d_thre": .., ...}, unset keys omitted.
+struct SolverThresholds {
+  double sc2pcr_d_thre = 0;            // Sc2PcrParams::d_thre
+  double sc2pcr_inlier_threshold = 0;  // Sc2PcrParams::inlier_threshold
+  double ransac_inlier_threshold = 0;  // RansacParams::inlier_threshold
+  bool empty() const { return sc2pcr_d_thre == 0 && sc2pcr_inlier_threshold == 0 && ransac_inlier_threshold == 0; }
+};
+
 struct BundleManifest {
   int format_version = kBundleFormatVersion;
   std::string kind;              // "backbone" or "scene"
@@ -36,7 +52,11 @@ struct BundleManifest {
   std::string global_head = "reloc";  // "reloc" or "lightloc" (scene bundles)
   bool lfe = true;
   int num_clusters = 0;          // LightLoc head: cluster count C
+  // Backbone: the voxel size it was trained at. Scene: the voxel size its queries are voxelized at
+  // (the Localizer follows it per scene). A scene manifest without the field decodes as 0 = the
+  // backbone's (load_scene resolves it); 0 is never written.
   float voxel_size = 0.25f;
+  SolverThresholds solver;       // scene bundles: per-scene solver thresholds (see above)
   Eigen::Vector3d coord_mean = Eigen::Vector3d::Zero();  // regressor output + mean = world xyz
   nlohmann::json training = nlohmann::json::object();    // free-form training data summary
   std::string checksum;          // "crc32:xxxxxxxx" of the data section (filled by the writer)

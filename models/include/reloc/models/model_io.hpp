@@ -29,7 +29,8 @@ struct SceneBundle {
   SceneModel net{nullptr};
   std::size_t bytes = 0;
 };
-// Throws BundleError if the scene's profile / voxel size does not match the backbone's.
+// Throws BundleError if the scene's profile does not match the backbone's. The scene keeps its own
+// voxel size (manifest.voxel_size; a manifest without one gets the backbone's).
 SceneBundle load_scene(const std::string& path, const BundleManifest& backbone,
                        torch::Device device = torch::kCPU);
 

@@ -16,7 +16,7 @@ using Offsets = std::vector<int64_t>;  // B + 1 row offsets into [N, C] features
 
 // conv1 3->s0 k3 s1; conv2 s0->s1 k3 s2; conv3 s1->s2 k3 s2; conv4 s2->s3 k3 s2 (stride 8);
 // res1: s3->s3 k3, k1, k3 + identity; res2: s3->d k3, d->d k1, d->d k3 + 1x1 skip. Bias + ReLU, no
-// norm. Input: a stride-1 SparseTensor with 3 features (voxel xyz). Output: stride-8, d features.
+// norm; residual joins per Profile::block_form. Input: a stride-1 SparseTensor with 3 features (voxel xyz). Output: stride-8, d features.
 class BackboneImpl : public torch::nn::Module {
  public:
   explicit BackboneImpl(const Profile& p);
@@ -29,6 +29,7 @@ class BackboneImpl : public torch::nn::Module {
   SparseConv3d conv1{nullptr}, conv2{nullptr}, conv3{nullptr}, conv4{nullptr};
   SparseConv3d res1a{nullptr}, res1b{nullptr}, res1c{nullptr};
   SparseConv3d res2a{nullptr}, res2b{nullptr}, res2c{nullptr}, res2skip{nullptr};
+  std::string block_form;  // Profile::block_form
 };
 TORCH_MODULE(Backbone);
 
@@ -82,7 +83,8 @@ class LightLocHeadImpl : public torch::nn::Module {
 TORCH_MODULE(LightLocHead);
 
 // Local feature enhancement: f_E = pre-norm [LN -> MHSA (heads, no QKV bias, dropout) -> +res;
-// LN -> FFN d->mult*d GELU ->d -> +res]; returns F + beta * normalize(f_E(F)), per scan. [N, d].
+// LN -> FFN d->mult*d GELU ->d -> +res]; returns F + beta * feature_scale * normalize(f_E(F)), per
+// scan. [N, d].
 // `rows` (optional, one int64 tensor per scan, indices local to that scan) asks for those output
 // rows only, concatenated scan by scan: keys and values still come from every cell, so the rows are
 // exactly those of the full output, at the cost of the rows asked for (stage 2 trains on 256
@@ -99,15 +101,19 @@ class LfeImpl : public torch::nn::Module {
   torch::nn::Linear ffn1{nullptr}, ffn2{nullptr};
   torch::nn::Dropout drop{nullptr};
   float beta;
+  // [1] buffer: the RMS norm of the backbone's local features (set by stage 2). The enhancement
+  // is added as F + beta * feature_scale * normalize(f_E(F)), so beta is relative to |F| as in the
+  // paper (whose features are ~unit); without it a 0.1 step on |F| >> 1 did nothing.
+  torch::Tensor feature_scale;
 };
 TORCH_MODULE(Lfe);
 
 // [M, in] -> [M, 3]: optional in->c Linear+ReLU (when in != c), `blocks` residual blocks
-// (c->c, c->2c, 2c->c + skip, ReLU), then c->c, c->2c, 2c->3 (ReLU between). Output: world xyz
+// (c->c, c->2c, 2c->c + skip, joined per Profile::block_form), then c->c, c->2c, 2c->3 (ReLU between). Output: world xyz
 // relative to the scene's coordinate mean.
 class RegressorImpl : public torch::nn::Module {
  public:
-  RegressorImpl(int in, int c, int blocks);
+  RegressorImpl(int in, int c, int blocks, const std::string& block_form = "reference");
   torch::Tensor forward(const torch::Tensor& x);
   torch::nn::Linear input{nullptr};
   torch::nn::ModuleList blocks{nullptr};

@@ -25,6 +25,11 @@ struct Profile {
   std::array<int, 2> lightloc_hidden = {512, 256};
   float lightloc_dropout = 0.5f;
   float global_noise = 0.1f;  // N(0, sigma) added to the global descriptor while training
+  // Residual blocks of the backbone encoder and the regressor. "reference" (the authors' code):
+  // x + relu(branch(x)), the identity path never clipped and the backbone output signed.
+  // "relu_after_sum": relu(x + branch(x)), what bundles written before this field used (a manifest
+  // without the field reads as this, so they load unchanged).
+  std::string block_form = "reference";
   // The (noisy) unit descriptor is multiplied by this in the regressor input. 1 in `paper`; sqrt(d)
   // in cpu/tiny, whose short-trained backbones give local features of much larger magnitude, so a
   // unit descriptor barely moved the first layer (tiny: 5.9 -> 3.3 m on training scans).

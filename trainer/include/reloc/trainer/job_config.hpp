@@ -19,6 +19,9 @@ struct StageConfig {
   double weight_decay = 1e-2;  // AdamW
   double warmup = 0.3;         // fraction of the steps spent warming up
   double grad_clip = 0.0;      // max gradient norm; 0 = off
+  // The cosine decay ends at lr_min / final_div. torch's OneCycleLR (the reference) starts at
+  // max_lr / div_factor (25) and ends at that / final_div_factor (1e4); 1 = back to lr_min.
+  double final_div = 1.0;
 };
 
 struct AugmentConfig {
@@ -42,12 +45,25 @@ struct JobConfig {
   uint64_t seed = 0;
   bool resume = false;
   bool progress = true;
-  float voxel_size = 0.25f;
+  float voxel_size = 0.25f;                    // m: stage 0 trains the backbone at it, stages 1/2
+                                               // check the backbone's; the scene's when "fixed"
+  // The scene's voxel size and solver thresholds. "fixed": voxel_size, the Localizer's thresholds
+  // (as before; every profile's default). "auto": stage 1 chooses them from the training scans
+  // (trainer/src/scene_geometry.hpp; thresholds = the 8 x voxel cell) and writes them into the
+  // scene bundle; stage 2 reuses stage 1's. Stage 0 always uses voxel_size.
+  std::string scene_geometry = "fixed";
   int scan_step = 1;                           // use every n-th training scan
   int max_scans = 0;                           // cap on training scans per dataset (0 = all)
   double cache_mem_gb = 8.0;                   // feature cache in memory up to this, then on disk
   int aug_variants = 4;                        // stage 2: cached augmented feature variants per scan
                                                // (0 = recompute the backbone every epoch)
+  int stage1_aug_variants = 0;                 // stage 1: cached augmented variants per scan besides the
+                                               // un-augmented one, one drawn per scan and step (0 = none)
+  std::string probe_dataset;                   // stage 0: held-out scene for the per-epoch feature probe
+  bool lfe_feature_scale = true;               // stage 2: LFE step = beta x the features' RMS norm (false:
+                                               // beta alone, as before; an ablation)
+  double stage0_segment_m = 50.0;              // stage 0: a throw-away head per this much travel of
+                                               // each drive (0 = one per drive)
   StageConfig stage0, stage1, stage2;
   int samples_per_scan = 256;                  // stage 2: voxels sampled per scan after the LFE
   double pose_beta = 100.0;                    // L1(t) + beta L1(logq)
