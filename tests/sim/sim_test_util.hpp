@@ -36,4 +36,14 @@ inline Scan scan_of(const Plan& plan, const Raycaster& caster, const GenConfig& 
                        scan_key(cfg.seed, d.spec.index, static_cast<int>(k)), sensor_time(cfg.seed, d, k));
 }
 
+// Two scans of the same pose, point for point (thread-count independence).
+inline void expect_same_scan(const Scan& a, const Scan& b) {
+  ASSERT_EQ(a.cloud.size(), b.cloud.size());
+  for (std::size_t i = 0; i < a.cloud.size(); ++i) {
+    ASSERT_EQ(a.cloud.xyz[i], b.cloud.xyz[i]);
+    ASSERT_EQ(a.cloud.intensity[i], b.cloud.intensity[i]);
+    ASSERT_EQ(a.labels[i].cls, b.labels[i].cls);
+  }
+}
+
 }  // namespace reloc::sim::testing

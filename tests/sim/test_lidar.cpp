@@ -13,6 +13,7 @@
 
 using namespace reloc;
 using namespace reloc::sim;
+using reloc::sim::testing::expect_same_scan;
 using reloc::sim::testing::scan_of;
 using reloc::sim::testing::tiny_hdl32;
 
@@ -105,12 +106,7 @@ TEST(SimLidar, SameResultForAnyThreadCount) {
   omp_set_num_threads(3);
   const Scan b = scan_of(fx().plan, fx().caster, fx().cfg, 2, 4);
   omp_set_num_threads(before);
-  ASSERT_EQ(a.cloud.size(), b.cloud.size());
-  for (std::size_t i = 0; i < a.cloud.size(); ++i) {
-    ASSERT_EQ(a.cloud.xyz[i], b.cloud.xyz[i]);
-    ASSERT_EQ(a.cloud.intensity[i], b.cloud.intensity[i]);
-    ASSERT_EQ(a.labels[i].cls, b.labels[i].cls);
-  }
+  expect_same_scan(a, b);
 #else
   GTEST_SKIP() << "built without OpenMP";
 #endif

@@ -21,6 +21,7 @@
 
 using namespace reloc;
 using namespace reloc::sim;
+using reloc::sim::testing::expect_same_scan;
 using reloc::sim::testing::scan_of;
 namespace fs = std::filesystem;
 
@@ -372,12 +373,7 @@ TEST(SimSite, RosetteScanSameForAnyThreadCount) {
   omp_set_num_threads(2);
   const Scan b = scan_of(f.plan, f.caster, f.cfg, 2, 17);
   omp_set_num_threads(before);
-  ASSERT_EQ(a.cloud.size(), b.cloud.size());
-  for (std::size_t i = 0; i < a.cloud.size(); ++i) {
-    ASSERT_EQ(a.cloud.xyz[i], b.cloud.xyz[i]);
-    ASSERT_EQ(a.cloud.intensity[i], b.cloud.intensity[i]);
-    ASSERT_EQ(a.labels[i].cls, b.labels[i].cls);
-  }
+  expect_same_scan(a, b);
 #else
   GTEST_SKIP() << "built without OpenMP";
 #endif
