@@ -8,6 +8,7 @@
 #include "reloc/common/cloud_io.hpp"
 #include "reloc/common/io_error.hpp"
 #include "pcd_header.hpp"
+#include "ply_header.hpp"
 
 namespace reloc {
 namespace {
@@ -84,6 +85,7 @@ void write_pcd(const std::string& path, const PointCloud& cloud, bool binary) {
 
 PointCloud read_ply(const std::string& path) {
   require_file(path);
+  detail::validate_ply_file(path);
   pcl::PCLPointCloud2 blob;
   pcl::PLYReader reader;
   int rc = -1;

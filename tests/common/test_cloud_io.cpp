@@ -117,6 +117,29 @@ TEST(CloudIo, PcdWithWrongHeaderIsRejected) {
   EXPECT_THROW(read_cloud(d.str("x.xyz")), IoError);
 }
 
+TEST(CloudIo, PlyWithOverstatedCountIsRejectedBeforeAllocating) {
+  // Found by fuzz_ply: PCL sized its buffer from the header's count and ran out of memory.
+  test::TempDir d;
+  const std::string header = "ply\nformat binary_little_endian 1.0\nelement vertex 999999993\n"
+                             "property float x\nproperty float y\nproperty float z\nend_header\n";
+  write_raw(d.str("huge.ply"), header + std::string(24, '\0'));
+  try {
+    read_ply(d.str("huge.ply"));
+    FAIL() << "expected IoError";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("huge.ply"), std::string::npos);
+  }
+  write_raw(d.str("short.ply"), "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                                "property float y\nproperty float z\nend_header\n1 2 3\n");
+  EXPECT_THROW(read_ply(d.str("short.ply")), IoError);
+  write_raw(d.str("notply.ply"), "hello\n");
+  EXPECT_THROW(read_ply(d.str("notply.ply")), IoError);
+  // The smallest honest ascii file, last newline missing, still reads.
+  write_raw(d.str("ok.ply"), "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\n"
+                             "property float y\nproperty float z\nend_header\n1 2 3\n4 5 6");
+  EXPECT_EQ(read_ply(d.str("ok.ply")).size(), 2u);
+}
+
 TEST(CloudIo, RealHdl64Scans) {
   const fs::path dir = fs::path(test::shared_data()) / "kitti-raw-hdl64";
   if (!fs::is_directory(dir)) GTEST_SKIP() << "shared data not found at " << dir;
