@@ -83,6 +83,7 @@ json JobConfig::to_json() const {
           {"stage1_aug_variants", stage1_aug_variants},
           {"probe_dataset", probe_dataset},
           {"stage0_segment_m", stage0_segment_m},
+          {"stage0_init", stage0_init},
           {"lfe_feature_scale", lfe_feature_scale},
           {"stage0", stage_to_json(stage0)},
           {"stage1", stage_to_json(stage1)},
@@ -107,7 +108,7 @@ JobConfig JobConfig::from_json(const json& j, const std::string& ctx) {
                        "global_head", "lfe", "clusters", "device", "threads", "seed", "resume",
                        "progress", "voxel_size", "scene_geometry", "scan_step", "max_scans",
                        "cache_mem_gb", "aug_variants", "stage1_aug_variants", "probe_dataset",
-                       "stage0_segment_m", "lfe_feature_scale", "stage0", "stage1", "stage2",
+                       "stage0_segment_m", "stage0_init", "lfe_feature_scale", "stage0", "stage1", "stage2",
                        "samples_per_scan", "pose_beta",
                        "barlow_weight", "barlow_lambda", "positives", "label_smoothing", "augment"},
                       ctx);
@@ -136,6 +137,7 @@ JobConfig JobConfig::from_json(const json& j, const std::string& ctx) {
   get_if_present(j, "stage1_aug_variants", c.stage1_aug_variants, ctx);
   get_if_present(j, "probe_dataset", c.probe_dataset, ctx);
   get_if_present(j, "stage0_segment_m", c.stage0_segment_m, ctx);
+  get_if_present(j, "stage0_init", c.stage0_init, ctx);
   get_if_present(j, "lfe_feature_scale", c.lfe_feature_scale, ctx);
   get_if_present(j, "samples_per_scan", c.samples_per_scan, ctx);
   get_if_present(j, "pose_beta", c.pose_beta, ctx);

@@ -97,6 +97,10 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
       net->heads[h]->as<models::RegressorImpl>()->out_scale.fill_(
           std::max(1.0, std::sqrt(sq[static_cast<std::size_t>(h)] / std::max(1.0, rows[static_cast<std::size_t>(h)]))));
   }
+  if (!c.stage0_init.empty()) {
+    load_checkpoint_weights(c.stage0_init, *net);
+    spdlog::info("stage 0: starting from the weights in {}", c.stage0_init);
+  }
   net->to(dev);
 
   // (scene, scan) pairs, shuffled per epoch from a seed-derived generator.

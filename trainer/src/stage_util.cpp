@@ -90,6 +90,7 @@ json fingerprint(const JobConfig& c, int stage) {
   for (const char* k : {"resume", "progress", "threads", "stage", "device", "cache_mem_gb"}) j.erase(k);
   // "fixed" is what every job did before the field existed: their checkpoints stay resumable.
   if (c.scene_geometry == "fixed") j.erase("scene_geometry");
+  if (c.stage0_init.empty()) j.erase("stage0_init");
   j["checkpoint_stage"] = stage;
   return j;
 }
@@ -149,6 +150,19 @@ int load_checkpoint(const std::string& path, torch::nn::Module& net, torch::opti
   }
   sched.restore(steps.item<int64_t>());
   return static_cast<int>(epoch.item<int64_t>());
+}
+
+void load_checkpoint_weights(const std::string& path, torch::nn::Module& net) {
+  if (!fs::exists(path)) throw JobError(path + ": no such checkpoint");
+  try {
+    torch::serialize::InputArchive ar, m;
+    ar.load_from(path);
+    ar.read("model", m);
+    net.load(m);
+  } catch (const std::exception& e) {
+    throw JobError(path + ": cannot start from this checkpoint (another profile or head count?): " +
+                   std::string(e.what()).substr(0, 200));
+  }
 }
 
 // ---- feature store -----------------------------------------------------------------------------

@@ -57,6 +57,8 @@ int load_checkpoint(const std::string& path, torch::nn::Module& net, torch::opti
                     OneCycleLR& sched, const nlohmann::json& fingerprint);
 // The config fields that must match for a resume to be valid.
 nlohmann::json fingerprint(const JobConfig& c, int stage);
+// Only the weights of a checkpoint (for a warm restart); throws JobError when it does not fit `net`.
+void load_checkpoint_weights(const std::string& path, torch::nn::Module& net);
 
 // Backbone features (stride 8, [M, d] float CPU) + labels ([M, 3]) per entry, in memory up to a
 // byte budget, then appended to a spill file on disk and read back on demand.

@@ -62,6 +62,9 @@ struct JobConfig {
   std::string probe_dataset;                   // stage 0: held-out scene for the per-epoch feature probe
   bool lfe_feature_scale = true;               // stage 2: LFE step = beta x the features' RMS norm (false:
                                                // beta alone, as before; an ablation)
+  std::string stage0_init;                     // stage 0: start from the weights (backbone and heads) of
+                                               // this earlier stage-0 checkpoint, with a fresh optimizer
+                                               // and schedule (a warm restart; "" = random init)
   double stage0_segment_m = 50.0;              // stage 0: a throw-away head per this much travel of
                                                // each drive (0 = one per drive)
   StageConfig stage0, stage1, stage2;
