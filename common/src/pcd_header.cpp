@@ -37,6 +37,10 @@ void validate_pcd_file(const std::string& path, std::size_t max_points) {
   while (std::getline(f, l)) {
     ++line;
     if (!l.empty() && l.back() == '\r') l.pop_back();
+    // PCL splits header lines differently around control bytes; a real header has none.
+    for (const char ch : l)
+      if (static_cast<unsigned char>(ch) < 0x20 && ch != '\t')
+        throw IoError(path, line, "PCD header line has a control byte");
     if (l.empty() || l[0] == '#') continue;
     auto tok = split(l);
     if (tok.empty()) continue;
@@ -65,6 +69,8 @@ void validate_pcd_file(const std::string& path, std::size_t max_points) {
     const long sz = to_long(sizes[i], path, 0), cnt = to_long(counts[i], path, 0);
     if (sz != 1 && sz != 2 && sz != 4 && sz != 8) throw IoError(path, 0, "PCD header: bad SIZE " + sizes[i]);
     if (types[i] != "F" && types[i] != "I" && types[i] != "U") throw IoError(path, 0, "PCD header: bad TYPE " + types[i]);
+    // PCL has no 1- or 2-byte float: it would take the field as unknown and mis-size the point.
+    if (types[i] == "F" && sz != 4 && sz != 8) throw IoError(path, 0, "PCD header: a float field of SIZE " + sizes[i]);
     if (cnt < 1 || cnt > 4096) throw IoError(path, 0, "PCD header: bad COUNT " + counts[i]);
     step += sz * cnt;
   }
