@@ -45,6 +45,20 @@ endif()
 if(RELOC_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
 endif()
+# The Python API (python/) needs the ML core; sanitized builds leave it out (the interpreter would
+# need the ASan runtime preloaded).
+set(_python_default OFF)
+if(RELOC_WITH_TORCH AND NOT RELOC_SANITIZE AND NOT RELOC_BUILD_FUZZERS)
+  # Debian's interpreter (the one scripts/install-deps gives pytest), not whatever python3 comes
+  # first on PATH (pyenv, conda); -DPython_EXECUTABLE=... picks another.
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)
+  endif()
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 2.10 CONFIG QUIET)
+  set(_python_default ${pybind11_FOUND})
+endif()
+option(RELOC_BUILD_PYTHON "Build the Python API (python/; default: on when pybind11 is found)" ${_python_default})
 
 if(RELOC_BUILD_FUZZERS)
   # Coverage instrumentation for everything the fuzz targets link.
@@ -76,6 +90,9 @@ if(RELOC_WITH_DDS)
 endif()
 if(RELOC_WITH_TORCH)
   add_subdirectory(trainer)
+endif()
+if(RELOC_BUILD_PYTHON)
+  add_subdirectory(python)
 endif()
 if(RELOC_BUILD_BENCHMARKS)
   add_subdirectory(bench)

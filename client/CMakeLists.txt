@@ -2,6 +2,7 @@
 add_library(reloc_client_lib STATIC src/client.cpp src/server_directory.cpp src/velodyne.cpp src/pcap.cpp)
 target_include_directories(reloc_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(reloc_client_lib PUBLIC reloc_dds reloc_common)
+set_target_properties(reloc_client_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)  # python/ links it
 reloc_set_warnings(reloc_client_lib)
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/main.cpp)
