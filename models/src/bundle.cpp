@@ -277,6 +277,13 @@ SolverThresholds solver_from_json(const json& j, const std::string& file) {
   return t;
 }
 
+bool is_sha256_hex(const json& v) {
+  if (!v.is_string()) return false;
+  const std::string& s = v.get_ref<const std::string&>();
+  return s.size() == 64 &&
+         std::all_of(s.begin(), s.end(), [](char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'); });
+}
+
 }  // namespace
 
 json BundleManifest::to_json() const {
@@ -293,6 +300,7 @@ json BundleManifest::to_json() const {
          {"checksum", checksum}};
   if (voxel_size != 0.f) j["voxel_size"] = voxel_size;  // 0 = a scene's "the backbone's"
   if (!solver.empty()) j["solver"] = solver_to_json(solver);
+  if (!backbone_sha256.empty()) j["backbone_sha256"] = backbone_sha256;  // absent = not recorded
   return j;
 }
 
@@ -337,6 +345,12 @@ BundleManifest BundleManifest::from_json(const json& j, const std::string& file)
       m.voxel_size = static_cast<float>(vs);
     }
     if (const auto sv = j.find("solver"); sv != j.end()) m.solver = solver_from_json(*sv, file);
+    if (const auto h = j.find("backbone_sha256"); h != j.end()) {
+      if (!is_sha256_hex(*h))
+        throw BundleError(file + ": manifest field 'backbone_sha256' must be 64 lowercase hex digits, got " +
+                          shown(*h));
+      m.backbone_sha256 = h->get<std::string>();
+    }
     const json& cm = field("coord_mean");
     if (!cm.is_array() || cm.size() != 3) throw BundleError(file + ": coord_mean must be [x, y, z]");
     m.coord_mean = {cm[0].get<double>(), cm[1].get<double>(), cm[2].get<double>()};

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <csignal>
+#include <filesystem>
 #include <thread>
 #include <pthread.h>
 
@@ -15,9 +16,11 @@ int main(int argc, char** argv) {
   reloc::server::ServerOptions opt;
   std::string log_level, device = "cpu";
   int torch_threads = 0, max_cells = -1;
-  app.add_option("--backbone", opt.backbone_path, "shared backbone bundle (loaded once)")
-      ->required()->check(CLI::ExistingFile);
-  app.add_option("--scenes", opt.scenes_dir, "directory of scene bundles (*.safetensors); SIGHUP rescans it")
+  app.add_option("--backbone", opt.backbone_path,
+                 "shared backbone bundle, loaded once (default: MODEL_ROOT/backbone.safetensors)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--scenes", opt.scenes_dir,
+                 "directory of scene bundles (*.safetensors); SIGHUP rescans it (none: start with 0 scenes)")
       ->check(CLI::ExistingDirectory);
   app.add_option("--scene-bundle", opt.scene_bundles, "scene bundle file (repeatable)")
       ->check(CLI::ExistingFile);
@@ -47,8 +50,15 @@ int main(int argc, char** argv) {
   reloc::dds::add_dds_options(app, opt.dds);
   CLI11_PARSE(app, argc, argv);
   reloc::setup_logging(log_level, "reloc_server");
-  if (opt.scenes_dir.empty() && opt.scene_bundles.empty()) {
-    spdlog::error("give --scenes DIR and/or --scene-bundle FILE");
+  // The backbone is the server's identity (every scene it serves was trained against it), so it is
+  // fixed at start: a server never takes one from the network. Scenes may come later.
+  if (opt.backbone_path.empty() && !opt.model_root.empty() &&
+      std::filesystem::is_regular_file(std::filesystem::path(opt.model_root) / "backbone.safetensors"))
+    opt.backbone_path = (std::filesystem::path(opt.model_root) / "backbone.safetensors").string();
+  if (opt.backbone_path.empty()) {
+    spdlog::error("no backbone: give --backbone FILE or put backbone.safetensors into --model-root DIR (from "
+                  "`reloc_trainer run --stage 0`, or a shipped models/pretrained/backbone-<profile>.safetensors); "
+                  "scene bundles may come later, the backbone they are trained against must be there at start");
     return 2;
   }
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <filesystem>
 
+#include "reloc/common/sha256.hpp"
 #include "reloc/models/bundle.hpp"
 #include "server_impl.hpp"
 
@@ -44,27 +45,58 @@ void Server::Impl::note_failure(const std::string& what) {
   last_reload_error = what;
 }
 
-bool Server::Impl::try_load(const std::string& path, const std::string& reason) {
+std::string Server::Impl::backbone_problem(const models::BundleManifest& m, const std::string& path,
+                                           const ReloadJob* event) const {
+  if (!m.backbone_sha256.empty()) {
+    if (backbone_sha256.empty() || m.backbone_sha256 == backbone_sha256) return "";
+    return "trained against backbone sha256 " + short_hash(m.backbone_sha256) + ", this server runs " +
+           short_hash(backbone_sha256) + " (" + opt.backbone_path + ")";
+  }
+  // Manifests from before the hash: only a ModelReady says which backbone, by path.
+  if (!event || event->backbone_path.empty() || opt.backbone_path.empty()) {
+    spdlog::info("{}: no backbone hash in its manifest (an older or untrained bundle): backbone not checked", path);
+    return "";
+  }
+  spdlog::info("{}: no backbone hash in its manifest (an older bundle): comparing the announced backbone path",
+               path);
+  std::error_code ec;
+  if (fs::equivalent(event->backbone_path, opt.backbone_path, ec)) return "";
+  return "needs backbone " + event->backbone_path + " but this server runs " + opt.backbone_path +
+         " (restart the server with it)";
+}
+
+bool Server::Impl::try_load(const std::string& path, const std::string& reason, const ReloadJob* event) {
   attempted[path] = file_stamp(path);
+  const std::string shown = event ? event->path : path;
   try {
+    // The manifest first: a bundle of another scene or backbone must not replace anything.
+    const models::BundleManifest m = models::read_manifest(path);
+    if (m.kind != "scene") throw std::runtime_error("kind '" + m.kind + "', expected 'scene'");
+    if (event && !event->expect_scene.empty() && m.scene != event->expect_scene)
+      throw std::runtime_error("bundle is scene '" + m.scene + "', event named '" + event->expect_scene + "'");
+    const std::string why = backbone_problem(m, path, event);
+    if (!why.empty()) throw std::runtime_error(why);
     SceneInfo info = localizer->load_scene(path);
     ++reloads_total;
     spdlog::info("scene '{}' version {} loaded from {} ({}, {} bytes, voxel {} m)", info.scene,
                  info.version, path, reason, info.bytes, info.voxel_size);
-    return true;
   } catch (const std::exception& e) {
-    note_failure("bundle " + path + " rejected (" + reason + "): " + e.what() +
+    note_failure("bundle " + shown + " rejected (" + reason + "): " + e.what() +
                  "; the previous model keeps serving");
     return false;
   }
+  // A server that started with no scene warms up with its first one.
+  if (running && !warmed) warm_up();
+  return true;
 }
 
-int Server::Impl::load_initial() {
+int Server::Impl::load_initial(std::size_t& found) {
   std::vector<std::string> paths = opt.scene_bundles;
   if (!opt.scenes_dir.empty()) {
-    auto found = find_scene_bundles(opt.scenes_dir);
-    paths.insert(paths.end(), found.begin(), found.end());
+    auto bundles = find_scene_bundles(opt.scenes_dir);
+    paths.insert(paths.end(), bundles.begin(), bundles.end());
   }
+  found = paths.size();
   int ok = 0;
   for (const auto& p : paths) ok += try_load(p, "start-up") ? 1 : 0;
   // try_load counted these as swaps; start-up loads are not reloads.
@@ -100,14 +132,6 @@ void Server::Impl::run_reload(const ReloadJob& job) {
     rescan();
     return;
   }
-  std::error_code ec;
-  if (!job.backbone_path.empty() && !opt.backbone_path.empty() &&
-      !fs::equivalent(job.backbone_path, opt.backbone_path, ec)) {
-    note_failure("model-ready for scene '" + job.expect_scene + "' needs backbone " +
-                 job.backbone_path + " but this server runs " + opt.backbone_path +
-                 " (restart the server with it); ignored");
-    return;
-  }
   // ModelReady paths arrive over the network: only bundles under the model root may load, and
   // the resolved path is what gets loaded (a symlink swapped in later is not followed again).
   std::string why;
@@ -117,19 +141,7 @@ void Server::Impl::run_reload(const ReloadJob& job) {
                  "; the previous model keeps serving");
     return;
   }
-  // Check the manifest before swapping: a bundle of another scene must not replace anything.
-  try {
-    models::BundleManifest m = models::read_manifest(path);
-    if (m.kind != "scene") throw std::runtime_error("kind '" + m.kind + "', expected 'scene'");
-    if (!job.expect_scene.empty() && m.scene != job.expect_scene)
-      throw std::runtime_error("bundle is scene '" + m.scene + "', event named '" +
-                               job.expect_scene + "'");
-  } catch (const std::exception& e) {
-    note_failure("bundle " + job.path + " rejected (" + job.reason + "): " + e.what() +
-                 "; the previous model keeps serving");
-    return;
-  }
-  try_load(path, job.reason);
+  try_load(path, job.reason, &job);
 }
 
 std::string Server::Impl::confine_to_model_root(const std::string& path, std::string& why) const {

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "reloc/common/sha256.hpp"
 #include "server_impl.hpp"
 
 namespace reloc::server {
@@ -67,8 +68,20 @@ const std::string& Server::server_id() const { return impl_->opt.server_id; }
 
 void Server::start() {
   Impl& s = *impl_;
-  const int loaded = s.load_initial();
-  if (loaded == 0) throw std::runtime_error("no scene bundle could be loaded");
+  // Scenes name their backbone by content: a copy of the same bytes at another path is the same.
+  if (!s.opt.backbone_path.empty()) {
+    s.backbone_sha256 = sha256_file_hex(s.opt.backbone_path);
+    spdlog::info("backbone {} sha256 {}", s.opt.backbone_path, short_hash(s.backbone_sha256));
+  }
+  std::size_t found = 0;
+  const int loaded = s.load_initial(found);
+  // Bundles that were there but all failed are a misconfiguration, not an empty deployment.
+  if (loaded == 0 && found > 0)
+    throw std::runtime_error("none of the " + std::to_string(found) + " scene bundle(s) could be loaded (see above)");
+  if (loaded == 0)
+    spdlog::warn("serving 0 scenes: no scene bundle yet; requests get unknown_scene until one loads (a "
+                 "ModelReady from `reloc_trainer serve` for a bundle under the model root {}, or SIGHUP after "
+                 "adding bundles to --scenes)", s.opt.model_root);
   s.warm_up();
   s.participant = std::make_unique<dds::Participant>(s.opt.dds, "reloc_server/" + s.opt.server_id);
   auto* req_t = s.participant->topic<msg::ScanRequestPubSubType>(dds::kScanRequestTopic);
@@ -104,7 +117,8 @@ void Server::Impl::warm_up() {
     cloud.push_back(Eigen::Vector3f(r * std::cos(a), r * std::sin(a), static_cast<float>(i % 11) * 0.3f - 1.5f));
   }
   const auto scenes = localizer->scenes();
-  if (scenes.empty()) return;
+  if (scenes.empty()) return;  // the first scene to load warms up (try_load)
+  warmed = true;
   localizer->localize({LocalizeQuery{scenes.front().scene, &cloud}});  // the result does not matter
   spdlog::info("warm-up query took {:.0f} ms",
                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());

@@ -12,6 +12,7 @@
 #include <thread>
 #include <unordered_set>
 
+#include "reloc/models/bundle.hpp"
 #include "reloc/server/server.hpp"
 #include "reloc/server/stats.hpp"
 #include "reloc/server/work_queue.hpp"
@@ -47,7 +48,7 @@ struct ReloadJob {
   std::string path;
   std::string expect_scene;    // non-empty for ModelReady: the bundle must be this scene
   std::string expect_version;  // non-empty for ModelReady
-  std::string backbone_path;
+  std::string backbone_path;   // as the event announced it: checked only for bundles without a hash
   std::string reason;
   bool rescan = false;         // rescan the directory and the listed bundles instead
 };
@@ -69,6 +70,8 @@ struct Server::Impl : fdds::DataReaderListener {
   std::atomic<bool> running{false};
   std::atomic<bool> accepting{false};
   uint64_t heartbeat_seq = 0;
+  std::string backbone_sha256;  // of opt.backbone_path, hashed once at start
+  std::atomic<bool> warmed{false};
 
   // Reload state.
   std::mutex reload_mutex;
@@ -94,13 +97,18 @@ struct Server::Impl : fdds::DataReaderListener {
   std::optional<float> scene_voxel(const std::string& scene) const;
 
   // reload.cpp
-  int load_initial();
+  int load_initial(std::size_t& found);  // bundles loaded; `found`: bundles tried
   void warm_up();
   void reloader_loop();
   void enqueue_reload(ReloadJob job);
   void run_reload(const ReloadJob& job);
   void rescan();
-  bool try_load(const std::string& path, const std::string& reason);
+  // Checks the bundle (a scene; the event's scene name; trained against this backbone), then
+  // loads it. False when refused or broken (logged, counted); the previous model keeps serving.
+  bool try_load(const std::string& path, const std::string& reason, const ReloadJob* event = nullptr);
+  // Empty when a scene of this manifest may run on this server's backbone, else why not.
+  std::string backbone_problem(const models::BundleManifest& m, const std::string& path,
+                               const ReloadJob* event) const;
   void on_model_ready(const msg::ModelReady& ev);
   // The bundle path resolved (symlinks, '..'; relative = under the root), or empty with `why`
   // set when it lies outside opt.model_root.

@@ -17,6 +17,8 @@
 #include <thread>
 #include <vector>
 
+#include "test_util.hpp"  // env_or, build_dir
+
 extern char** environ;
 
 namespace reloc::test {
@@ -27,11 +29,6 @@ inline int test_domain(int salt = 0) {
   std::string name = std::string(info->test_suite_name()) + "." + info->name();
   return 100 + static_cast<int>((std::hash<std::string>{}(name) + static_cast<std::size_t>(::getpid()) +
                                  static_cast<std::size_t>(salt)) % 100);
-}
-
-inline std::string env_or(const char* name, const std::string& fallback) {
-  const char* v = std::getenv(name);
-  return (v && *v) ? v : fallback;
 }
 
 inline std::filesystem::path make_temp_dir(const std::string& tag) {

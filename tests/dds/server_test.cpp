@@ -14,6 +14,8 @@
 #include "reloc/client/client.hpp"
 #include "reloc/common/dataset.hpp"
 #include "reloc/common/results_csv.hpp"
+#include "reloc/common/sha256.hpp"
+#include "reloc/models/bundle.hpp"
 #include "reloc/dds/convert.hpp"
 
 namespace fs = std::filesystem;
@@ -415,4 +417,97 @@ TEST(ServerProcess, ModelReadyOutsideTheModelRootIsRejected) {
   EXPECT_EQ(failures(), escapes.size());
   server->signal(SIGTERM);
   EXPECT_EQ(server->wait(30), 0) << server->log();
+}
+
+namespace {
+// A copy of a bundle with its manifest's backbone hash set ("" removes it); the checksum covers the
+// data, not the manifest.
+void stamp_backbone(const fs::path& src, const fs::path& dst, const std::string& sha) {
+  reloc::models::SafetensorsFile f = reloc::models::read_safetensors(src.string());
+  nlohmann::json j = nlohmann::json::parse(f.metadata.at("manifest"));
+  if (sha.empty()) j.erase("backbone_sha256");
+  else j["backbone_sha256"] = sha;
+  f.metadata["manifest"] = j.dump();
+  reloc::models::write_safetensors(dst.string(), f);
+}
+}  // namespace
+
+// A server started on a model root that holds only a backbone: no --backbone (found in the root),
+// no scenes; it says 0 scenes, answers unknown_scene, and a ModelReady loads the first scene.
+// Backbones are compared by content: a scene trained against the same bytes at another path loads,
+// one trained against other bytes is refused naming both hashes, an old manifest without a hash
+// is compared by the announced path (and the log says so).
+TEST(ServerProcess, StartsWithNoSceneAndChecksBackbonesByContent) {
+  const World& w = world();
+  const int domain = reloc::test::test_domain();
+  const fs::path dir = reloc::test::make_temp_dir("no_scene");
+  const fs::path root = dir / "root";
+  fs::create_directories(root);
+  fs::copy_file(w.backbone, root / "backbone.safetensors");
+  const std::string sha = reloc::sha256_file_hex(w.backbone.string());
+  const std::string sha_v2 = reloc::sha256_file_hex((w.dir / "models_v2" / "backbone.safetensors").string());
+  ASSERT_NE(sha, sha_v2);
+  stamp_backbone(w.scene, root / "town_same.safetensors", sha);
+  stamp_backbone(w.scene_v2, root / "town_other.safetensors", sha_v2);
+  stamp_backbone(w.scene_v2, root / "town_old.safetensors", "");
+
+  Process server({bin("server/reloc_server"), "--model-root", root.string(), "--domain", std::to_string(domain),
+                  "--server-id", "empty_server", "--heartbeat", "0.2", "--workers", "1"},
+                 (dir / "server.log").string());
+  ASSERT_TRUE(server.wait_for_log("ready", 60)) << server.log();
+  EXPECT_NE(server.log().find("serving 0 scenes"), std::string::npos) << server.log();
+  EXPECT_NE(server.log().find((root / "backbone.safetensors").string()), std::string::npos) << server.log();
+  reloc::client::Client c(client_options(domain, "robot_e"));
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!c.latest_status() && std::chrono::steady_clock::now() - t0 < 30s) std::this_thread::sleep_for(50ms);
+  ASSERT_TRUE(c.latest_status()) << server.log();
+  EXPECT_EQ(c.latest_status()->scenes().size(), 0u);
+  const reloc::PointCloud scan = reloc::load_dataset(w.data.string()).sequences[0].scan(0);
+  auto r = c.send(request_from(scan, "town", 0.25f)).get();
+  ASSERT_TRUE(r.replied) << r.status;
+  EXPECT_EQ(r.code, reloc::msg::STATUS_UNKNOWN_SCENE) << r.message;
+
+  auto failures = [&] { auto s = c.latest_status(); return s ? s->reload_failures() : 0ull; };
+  auto wait_failures = [&](uint64_t n) {
+    const auto t1 = std::chrono::steady_clock::now();
+    while (failures() < n && std::chrono::steady_clock::now() - t1 < 20s) std::this_thread::sleep_for(50ms);
+    return failures();
+  };
+  // Other bytes: refused, both hashes named; still 0 scenes.
+  publish_model_ready(domain, "town", "random-seed-2", "town_other.safetensors", w.backbone.string());
+  ASSERT_EQ(wait_failures(1), 1u) << server.log();
+  const std::string err = c.latest_status()->last_reload_error();
+  EXPECT_NE(err.find(sha_v2.substr(0, 12)), std::string::npos) << err;
+  EXPECT_NE(err.find(sha.substr(0, 12)), std::string::npos) << err;
+  EXPECT_EQ(scene_version(c), "");
+  // No hash, announced with a backbone at another path: the old path rule refuses it.
+  publish_model_ready(domain, "town", "random-seed-2", "town_old.safetensors",
+                      (w.dir / "models_v2" / "backbone.safetensors").string());
+  ASSERT_EQ(wait_failures(2), 2u) << server.log();
+  EXPECT_NE(c.latest_status()->last_reload_error().find("needs backbone"), std::string::npos)
+      << c.latest_status()->last_reload_error();
+  EXPECT_NE(server.log().find("no backbone hash in its manifest"), std::string::npos) << server.log();
+  // Same bytes, announced at the trainer's path (not the server's): loads and serves.
+  publish_model_ready(domain, "town", "random-seed-1", "town_same.safetensors", w.backbone.string());
+  const auto t2 = std::chrono::steady_clock::now();
+  while (scene_version(c) != "random-seed-1" && std::chrono::steady_clock::now() - t2 < 30s)
+    std::this_thread::sleep_for(50ms);
+  ASSERT_EQ(scene_version(c), "random-seed-1") << server.log();
+  r = c.localize(scan, "town").get();
+  ASSERT_TRUE(r.replied) << r.status;
+  EXPECT_TRUE(r.code == reloc::msg::STATUS_OK || r.code == reloc::msg::STATUS_LOW_CONFIDENCE) << r.message;
+  EXPECT_EQ(r.result.model_version, "random-seed-1");
+  EXPECT_EQ(failures(), 2u);
+  server.signal(SIGTERM);
+  EXPECT_EQ(server.wait(30), 0) << server.log();
+}
+
+// No --backbone and none in the model root: a clear message, exit 2, before any DDS.
+TEST(ServerProcess, NoBackboneAnywhereExitsWithAClearMessage) {
+  const fs::path dir = reloc::test::make_temp_dir("no_backbone");
+  Process server({bin("server/reloc_server"), "--model-root", dir.string(), "--domain", "0"},
+                 (dir / "server.log").string());
+  EXPECT_EQ(server.wait(30), 2) << server.log();
+  EXPECT_NE(server.log().find("no backbone: give --backbone FILE or put backbone.safetensors into --model-root"),
+            std::string::npos) << server.log();
 }

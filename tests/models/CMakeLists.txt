@@ -5,5 +5,4 @@ reloc_add_gtest(test_models_sparse SOURCES test_sparse.cpp LIBS reloc_models TIM
 reloc_add_gtest(test_models_networks SOURCES test_networks.cpp LIBS reloc_models TIMEOUT 120)
 reloc_add_gtest(test_models_bundle SOURCES test_bundle.cpp LIBS reloc_models TIMEOUT 120)
 reloc_add_gtest(test_models_localizer SOURCES test_localizer.cpp LIBS reloc_models TIMEOUT 120)
-find_package(OpenSSL REQUIRED COMPONENTS Crypto)
-reloc_add_gtest(test_models_pretrained SOURCES test_pretrained.cpp LIBS reloc_models OpenSSL::Crypto TIMEOUT 120)
+reloc_add_gtest(test_models_pretrained SOURCES test_pretrained.cpp LIBS reloc_models TIMEOUT 120)

@@ -8,6 +8,8 @@
 #include <functional>
 #include <random>
 
+#include "reloc/common/io_error.hpp"
+#include "reloc/common/sha256.hpp"
 #include "reloc/models/model_io.hpp"
 
 using namespace reloc::models;
@@ -258,5 +260,44 @@ TEST(Bundle, HostileSceneGeometryIsRejectedNamingTheField) {
   const std::string bad = with_manifest(paths.scene, dir + "/bad.safetensors",
                                         [](nlohmann::json& j) { j["solver"] = {{"sc2pcr_d_thre", -3}}; });
   expect_error([&] { load_scene(bad, read_manifest(paths.backbone)); }, "bad.safetensors: manifest field 'solver.sc2pcr_d_thre'");
+  std::filesystem::remove_all(dir);
+}
+
+// ---- backbone identity: a scene records its backbone's SHA-256 ----------------------------------
+
+TEST(Bundle, BackboneHashRoundTripsIsValidatedAndOptional) {
+  const std::string dir = tmpdir("backbone_hash");
+  const InitPaths paths = init_random_bundles(Profile::builtin("tiny"), dir, "town", 6);
+  const std::string sha = reloc::sha256_file_hex(paths.backbone);
+  ASSERT_EQ(sha.size(), 64u);
+  // Content, not path: a byte copy elsewhere hashes the same, a different backbone does not.
+  std::filesystem::create_directories(dir + "/elsewhere");
+  std::filesystem::copy_file(paths.backbone, dir + "/elsewhere/copy.safetensors");
+  EXPECT_EQ(reloc::sha256_file_hex(dir + "/elsewhere/copy.safetensors"), sha);
+  const InitPaths other = init_random_bundles(Profile::builtin("tiny"), dir + "/other", "town", 7);
+  EXPECT_NE(reloc::sha256_file_hex(other.backbone), sha);
+  // SHA-256 of "abc" (FIPS 180-2 test vector): the helper is the standard digest.
+  dump(dir + "/abc", {'a', 'b', 'c'});
+  EXPECT_EQ(reloc::sha256_file_hex(dir + "/abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+
+  // Untrained init scenes and old manifests have no hash, and no key is written for them.
+  BundleManifest m = read_manifest(paths.scene);
+  EXPECT_TRUE(m.backbone_sha256.empty());
+  EXPECT_FALSE(m.to_json().contains("backbone_sha256"));
+  m.backbone_sha256 = sha;
+  EXPECT_EQ(BundleManifest::from_json(m.to_json(), "m.json").backbone_sha256, sha);
+  // Through a file: recorded in the manifest, the bundle still loads.
+  const std::string stamped = with_manifest(paths.scene, dir + "/stamped.safetensors",
+                                            [&](nlohmann::json& j) { j["backbone_sha256"] = sha; });
+  EXPECT_EQ(read_manifest(stamped).backbone_sha256, sha);
+  EXPECT_EQ(load_scene(stamped, read_manifest(paths.backbone)).manifest.backbone_sha256, sha);
+  // Anything but 64 lowercase hex digits is refused, naming the field.
+  for (const nlohmann::json& v : {nlohmann::json(""), nlohmann::json(sha.substr(0, 63)), nlohmann::json(sha + "0"),
+                                  nlohmann::json(std::string(64, 'G')), nlohmann::json(1), nlohmann::json(nullptr)}) {
+    nlohmann::json j = m.to_json();
+    j["backbone_sha256"] = v;
+    expect_error([&] { BundleManifest::from_json(j, "m.json"); }, "'backbone_sha256' must be 64 lowercase hex digits");
+  }
+  EXPECT_THROW(reloc::sha256_file_hex(dir + "/missing"), reloc::IoError);
   std::filesystem::remove_all(dir);
 }

@@ -2,16 +2,14 @@
 // its bytes match the recorded SHA-256, it loads as a backbone of the built-in profile it names,
 // its manifest says how it was trained (stage 0 with a probe, no machine paths), and it runs.
 #include <gtest/gtest.h>
-#include <openssl/evp.h>
 #include <torch/torch.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <iomanip>
 #include <random>
-#include <sstream>
 
+#include "reloc/common/sha256.hpp"
 #include "reloc/common/voxelize.hpp"
 #include "reloc/models/model_io.hpp"
 
@@ -23,22 +21,6 @@ namespace {
 fs::path pretrained_dir() {
   const char* src = std::getenv("RELOC_SOURCE_DIR");
   return fs::path(src ? src : ".") / "models" / "pretrained";
-}
-
-std::string sha256_hex(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  EVP_MD_CTX* ctx = EVP_MD_CTX_new();
-  EVP_DigestInit_ex(ctx, EVP_sha256(), nullptr);
-  std::vector<char> buf(1 << 16);
-  while (in.read(buf.data(), static_cast<std::streamsize>(buf.size())) || in.gcount() > 0)
-    EVP_DigestUpdate(ctx, buf.data(), static_cast<std::size_t>(in.gcount()));
-  unsigned char md[EVP_MAX_MD_SIZE];
-  unsigned int n = 0;
-  EVP_DigestFinal_ex(ctx, md, &n);
-  EVP_MD_CTX_free(ctx);
-  std::ostringstream hex;
-  for (unsigned int i = 0; i < n; ++i) hex << std::hex << std::setw(2) << std::setfill('0') << int(md[i]);
-  return hex.str();
 }
 
 }  // namespace
@@ -58,7 +40,7 @@ TEST(Pretrained, EveryShippedBackboneMatchesItsHashLoadsAndRuns) {
     std::string want, name;
     in >> want >> name;
     EXPECT_EQ(name, e.path().filename().string());
-    EXPECT_EQ(sha256_hex(e.path()), want) << "weights differ from their recorded SHA-256";
+    EXPECT_EQ(reloc::sha256_file_hex(e.path().string()), want) << "weights differ from their recorded SHA-256";
 
     BackboneBundle bb = load_backbone(e.path().string());
     EXPECT_EQ(bb.manifest.kind, "backbone");

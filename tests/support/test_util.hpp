@@ -31,9 +31,10 @@ class TempDir {
   std::filesystem::path path_;
 };
 
+// A variable that is unset or empty gives the fallback.
 inline std::string env_or(const char* name, const std::string& fallback) {
   const char* v = std::getenv(name);
-  return v ? v : fallback;
+  return (v && *v) ? v : fallback;
 }
 inline std::string build_dir() { return env_or("RELOC_BUILD_DIR", "."); }
 inline std::string shared_data() { return env_or("RELOC_SHARED_DATA", "../shared/data"); }

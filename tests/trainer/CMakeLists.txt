@@ -17,4 +17,13 @@ if(RELOC_WITH_DDS)
   # A real `reloc_trainer serve` process driven by `reloc_trainer submit` over DDS.
   reloc_add_gtest(test_trainer_service SOURCES test_trainer_service.cpp LIBS reloc_common LABELS "slow" TIMEOUT 400)
   add_dependencies(test_trainer_service reloc_trainer)
+  if(TARGET reloc_server AND TARGET reloc_client_lib)
+    # The operator's train -> serve flow: reloc_server with no scene first, then the trainer
+    # service, stage 1 and stage 2 as two jobs, the new scene served without a restart (about a
+    # minute). nosanitize: its 60-epoch stage 2 is test_trainer_learns' size; the pieces run under
+    # ASan in test_trainer_service and dds_server_test.
+    reloc_add_gtest(test_train_serve SOURCES test_train_serve.cpp LIBS reloc_client_lib reloc_bundle_format
+      LABELS "slow;nosanitize" TIMEOUT 400)
+    add_dependencies(test_train_serve reloc_trainer reloc_server)
+  endif()
 endif()

@@ -41,6 +41,24 @@ TEST(JobConfig, NewFieldsRoundTripAndAreChecked) {
   EXPECT_THROW(JobConfig::from_json(json{{"stage1_aug_variants", 65}}), std::invalid_argument);
 }
 
+TEST(JobConfig, Stage1BundleRoundTripsAndIsForStage2Only) {
+  JobConfig c = JobConfig::defaults("tiny");
+  c.stage = "2";
+  c.stage1_bundle = "models/town/s1/town.stage1.safetensors";
+  EXPECT_EQ(JobConfig::from_json(c.to_json()).stage1_bundle, c.stage1_bundle);
+  EXPECT_EQ(JobConfig::defaults("tiny").stage1_bundle, "");  // default: OUT/<scene>.stage1.safetensors
+  for (const char* stage : {"0", "1", "all"}) {
+    try {
+      JobConfig::from_json(json{{"stage", stage}, {"stage1_bundle", "x.safetensors"}});
+      ADD_FAILURE() << "stage " << stage << " accepted stage1_bundle";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("stage1_bundle names what a stage-2 job builds on"), std::string::npos)
+          << e.what();
+    }
+  }
+  EXPECT_THROW(JobConfig::from_json(json{{"stage", "2"}, {"stage1_bundle", 3}}), std::invalid_argument);
+}
+
 TEST(JobConfig, RejectsUnknownKeysAndBadValues) {
   EXPECT_THROW(JobConfig::from_json(json{{"epochs", 3}}), std::invalid_argument);
   EXPECT_THROW(JobConfig::from_json(json{{"stage2", {{"epoch", 3}}}}), std::invalid_argument);

@@ -122,6 +122,20 @@ TEST_F(TrainerCli, BadJobsFailWithClearMessages) {
           tmp_->str("bb/backbone.safetensors") + " --out " + out);
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.output.find("run --stage 1 first"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--stage1-bundle PATH"), std::string::npos) << r.output;
+  // ... or naming one that is not there, or that is not a stage-1 bundle (here: the backbone).
+  const std::string stage2 = "run --stage 2 --profile tiny --no-progress --dataset " + tmp_->str("data") +
+                             " --backbone " + tmp_->str("bb/backbone.safetensors") + " --out " + out;
+  r = run(stage2 + " --stage1-bundle " + tmp_->str("nowhere.stage1.safetensors"));
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.output.find("nowhere.stage1.safetensors': stage1_bundle does not exist"), std::string::npos) << r.output;
+  r = run(stage2 + " --stage1-bundle " + tmp_->str("bb/backbone.safetensors"));
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.output.find("is not a stage-1 bundle (kind 'backbone'"), std::string::npos) << r.output;
+  // Only stage 2 builds on one.
+  r = run(stage1_args(out) + " --stage1-bundle " + tmp_->str("bb/backbone.safetensors"));
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.output.find("stage1_bundle names what a stage-2 job builds on"), std::string::npos) << r.output;
 
   // A backbone of another profile.
   r = run("run --stage 1 --profile cpu --no-progress --dataset " + tmp_->str("data") + " --backbone " +

@@ -15,7 +15,7 @@ namespace reloc::trainer {
 namespace {
 
 struct RunArgs {
-  std::string stage = "all", profile = "cpu", config, out, scene, backbone, global_head, device;
+  std::string stage = "all", profile = "cpu", config, out, scene, backbone, stage1_bundle, global_head, device;
   std::vector<std::string> datasets, backbone_datasets, sets;
   int epochs = 0, batch = 0, threads = -1, clusters = 0, aug_variants = -1, scan_step = 0, max_scans = -1;
   double lr_min = 0, lr_max = 0;
@@ -32,6 +32,7 @@ int run(const RunArgs& a, CLI::App& cmd) {
   if (!a.out.empty()) ov["out"] = a.out;
   if (!a.scene.empty()) ov["scene"] = a.scene;
   if (!a.backbone.empty()) ov["backbone"] = a.backbone;
+  if (!a.stage1_bundle.empty()) ov["stage1_bundle"] = a.stage1_bundle;
   if (!a.global_head.empty()) ov["global_head"] = a.global_head;
   if (!a.device.empty()) ov["device"] = a.device;
   if (a.no_lfe) ov["lfe"] = false;
@@ -93,6 +94,8 @@ Command add_run_command(CLI::App& app) {
   c->add_option("--config", a->config, "JSON config (unknown keys rejected)");
   c->add_option("--scene", a->scene, "scene name (default: the dataset's name)");
   c->add_option("--backbone", a->backbone, "backbone bundle for stages 1/2 (default OUT/backbone.safetensors)");
+  c->add_option("--stage1-bundle", a->stage1_bundle,
+                "stage 2: the stage-1 bundle to build on (default OUT/<scene>.stage1.safetensors)");
   c->add_option("--global", a->global_head, "reloc | lightloc");
   c->add_flag("--no-lfe", a->no_lfe, "stage 2 without the local feature enhancement (ablation)");
   c->add_flag("--resume", a->resume, "continue from the last checkpoint in OUT/checkpoints");

@@ -1,5 +1,6 @@
 #include "job_queue.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 
@@ -21,7 +22,7 @@ std::string confined_path(const std::string& root, const std::string& rel, const
   return (fs::path(root) / p).lexically_normal().string();
 }
 
-JobConfig config_from_request(const JobRequestData& r, const ServiceRoots& roots) {
+JobConfig config_from_request(const JobRequestData& r, const ServiceRoots& roots, std::string* stage1_job) {
   if (r.job_id.empty()) throw JobError("job_id is empty");
   json ov = json::object();
   if (!r.config_json.empty()) {
@@ -38,6 +39,22 @@ JobConfig config_from_request(const JobRequestData& r, const ServiceRoots& roots
   if (ov.contains("backbone")) {
     if (!ov["backbone"].is_string()) throw JobError("config_json: 'backbone' must be a string");
     ov["backbone"] = confined_path(roots.model_root, ov["backbone"].get<std::string>(), "backbone");
+  }
+  if (ov.contains("stage1_bundle")) {
+    if (!ov["stage1_bundle"].is_string()) throw JobError("config_json: 'stage1_bundle' must be a string");
+    const std::string p = confined_path(roots.model_root, ov["stage1_bundle"].get<std::string>(), "stage1_bundle");
+    if (!fs::is_regular_file(p)) throw JobError("stage1_bundle '" + ov["stage1_bundle"].get<std::string>() +
+                                                "' does not exist under the model root");
+    ov["stage1_bundle"] = p;
+  }
+  if (ov.contains("stage1_job")) {
+    if (!ov["stage1_job"].is_string() || ov["stage1_job"].get<std::string>().empty())
+      throw JobError("config_json: 'stage1_job' must be a job id");
+    if (ov.contains("stage1_bundle")) throw JobError("config_json: give 'stage1_job' or 'stage1_bundle', not both");
+    if (r.stage != "2") throw JobError("stage1_job names what a stage-2 job builds on (this job is stage '" + r.stage + "')");
+    if (!stage1_job) throw JobError("config_json: 'stage1_job' is not accepted here");
+    *stage1_job = ov["stage1_job"].get<std::string>();
+    ov.erase("stage1_job");
   }
   if (ov.contains("backbone_datasets")) {
     if (!ov["backbone_datasets"].is_array()) throw JobError("config_json: 'backbone_datasets' must be an array");
@@ -82,9 +99,14 @@ void JobQueue::submit(const JobRequestData& r) {
   JobStatusData st;
   st.job_id = r.job_id;
   st.stage = r.stage;
-  Item it{r, {}};
+  Item it{r, {}, {}};
   try {
-    it.cfg = config_from_request(r, roots_);
+    it.cfg = config_from_request(r, roots_, &it.stage1_job);
+    std::lock_guard<std::mutex> lock(mu_);
+    // Jobs run in order, so a stage-1 job still queued or running is done by the time this starts.
+    if (!it.stage1_job.empty() && !known(it.stage1_job))
+      throw JobError("stage1_job '" + it.stage1_job + "' is not a job of this service (it knows the jobs since it "
+                     "started; name the bundle with stage1_bundle instead)");
   } catch (const std::exception& e) {
     st.state = JobStateKind::kFailed;
     st.message = e.what();
@@ -128,12 +150,29 @@ bool JobQueue::cancel(const std::string& id) {
       st.stage = it->cfg.stage;
       st.state = JobStateKind::kCancelled;
       st.message = "cancelled while queued";
+      finished_[id] = {JobStateKind::kCancelled, {}};
       queue_.erase(it);
       on_status_(st);
       publish_positions();
       return true;
     }
   return false;
+}
+
+bool JobQueue::known(const std::string& id) const {
+  if (running_id_ == id || finished_.count(id)) return true;
+  return std::any_of(queue_.begin(), queue_.end(), [&](const Item& q) { return q.req.job_id == id; });
+}
+
+std::string JobQueue::stage1_of(const std::string& id) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  const auto f = finished_.find(id);
+  if (f == finished_.end()) throw JobError("stage1_job '" + id + "' is unknown to this service");
+  if (f->second.state != JobStateKind::kDone)
+    throw JobError(std::string("stage1_job '") + id + "' did not finish (" +
+                   (f->second.state == JobStateKind::kFailed ? "failed" : "cancelled") + ")");
+  if (f->second.stage1_path.empty()) throw JobError("stage1_job '" + id + "' ran no stage 1");
+  return f->second.stage1_path;
 }
 
 std::size_t JobQueue::pending() const {
@@ -157,6 +196,7 @@ void JobQueue::worker() {
     JobStatusData st;
     st.job_id = it.req.job_id;
     st.stage = it.cfg.stage;
+    Finished fin{JobStateKind::kFailed, {}};
     st.state = JobStateKind::kRunning;
     st.message = "started";
     st.output = it.cfg.out;
@@ -179,7 +219,12 @@ void JobQueue::worker() {
       on_status_(st);
     };
     try {
+      if (!it.stage1_job.empty()) {
+        it.cfg.stage1_bundle = stage1_of(it.stage1_job);
+        spdlog::info("job {} builds on job {}: {}", st.job_id, it.stage1_job, it.cfg.stage1_bundle);
+      }
       const JobResult r = run_job(it.cfg, hooks);
+      fin = {JobStateKind::kDone, r.stage1_path};
       st.state = JobStateKind::kDone;
       st.output = r.scene_path.empty() ? r.backbone_path : r.scene_path;
       st.message = "done in " + std::to_string(static_cast<int>(r.seconds)) + " s; losses " + r.final_losses.dump();
@@ -189,7 +234,7 @@ void JobQueue::worker() {
         on_ready_({r.scene, r.version, fs::absolute(r.scene_path).string(), fs::absolute(r.backbone_path).string()});
       spdlog::info("job {} done: {}", st.job_id, st.output);
     } catch (const JobCancelled& e) {
-      st.state = JobStateKind::kCancelled;
+      fin.state = st.state = JobStateKind::kCancelled;
       st.message = e.what();
       on_status_(st);
       spdlog::info("job {} cancelled", st.job_id);
@@ -201,6 +246,7 @@ void JobQueue::worker() {
       spdlog::warn("job {} failed: {}", st.job_id, st.message);
     }
     std::lock_guard<std::mutex> lock(mu_);
+    finished_[st.job_id] = fin;
     running_id_.clear();
   }
 }

@@ -5,6 +5,7 @@
 #include <condition_variable>
 #include <deque>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -41,7 +42,10 @@ struct ServiceRoots {
 // Resolves `rel` under `root`; throws JobError for empty, absolute or ".."-containing paths.
 std::string confined_path(const std::string& root, const std::string& rel, const std::string& what);
 // Request -> config (profile defaults <- config_json overrides). Throws JobError with the reason.
-JobConfig config_from_request(const JobRequestData& r, const ServiceRoots& roots);
+// config_json's "stage1_bundle" is confined to the model root like "backbone"; its "stage1_job"
+// (a stage-2 job builds on that job's stage-1 bundle) is not a config field: it is taken out and
+// returned in `stage1_job` (the queue resolves it when the job starts).
+JobConfig config_from_request(const JobRequestData& r, const ServiceRoots& roots, std::string* stage1_job = nullptr);
 
 class JobQueue {
  public:
@@ -59,9 +63,17 @@ class JobQueue {
   struct Item {
     JobRequestData req;
     JobConfig cfg;
+    std::string stage1_job;  // builds on this job's stage-1 bundle
+  };
+  struct Finished {
+    JobStateKind state;
+    std::string stage1_path;  // done and ran stage 1: its bundle
   };
   void worker();
   void publish_positions();  // caller holds mu_
+  bool known(const std::string& job_id) const;  // queued, running or finished; caller holds mu_
+  // The stage-1 bundle of a finished job; throws JobError naming why there is none.
+  std::string stage1_of(const std::string& job_id) const;
 
   ServiceRoots roots_;
   StatusFn on_status_;
@@ -70,6 +82,7 @@ class JobQueue {
   std::condition_variable cv_;
   std::deque<Item> queue_;
   std::string running_id_;
+  std::map<std::string, Finished> finished_;  // since the service started
   std::atomic<bool> cancel_running_{false};
   bool stop_ = false;
   std::thread thread_;

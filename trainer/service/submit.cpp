@@ -32,6 +32,7 @@ volatile std::sig_atomic_t g_interrupt = 0;
 struct SubmitArgs {
   dds::DdsConfig dds;
   std::string job_id, stage = "all", dataset, scene, output_dir, config_json, config_file, requester;
+  std::string from_job, stage1_bundle;  // stage 2: what it builds on (config_json's stage1_job / stage1_bundle)
   double wait_s = 15, timeout_s = 0;
   bool no_progress = false;
 };
@@ -55,6 +56,22 @@ int submit(SubmitArgs a) {
   if (!a.config_file.empty()) {
     try {
       a.config_json = load_json_file(a.config_file).dump();
+    } catch (const std::exception& e) {
+      std::cerr << "reloc_trainer submit: " << e.what() << "\n";
+      return 2;
+    }
+  }
+  if (!a.from_job.empty() || !a.stage1_bundle.empty()) {
+    if (a.stage != "2") {
+      std::cerr << "reloc_trainer submit: --from-job and --stage1-bundle are for --stage 2 jobs\n";
+      return 2;
+    }
+    try {
+      nlohmann::json ov = a.config_json.empty() ? nlohmann::json::object() : parse_json_text(a.config_json, "--config-json");
+      if (!ov.is_object()) throw std::invalid_argument("--config-json must be a JSON object");
+      if (!a.from_job.empty()) ov["stage1_job"] = a.from_job;
+      if (!a.stage1_bundle.empty()) ov["stage1_bundle"] = a.stage1_bundle;
+      a.config_json = ov.dump();
     } catch (const std::exception& e) {
       std::cerr << "reloc_trainer submit: " << e.what() << "\n";
       return 2;
@@ -169,6 +186,9 @@ Command add_submit_command(CLI::App& app) {
   c->add_option("--out", a->output_dir, "output dir relative to the model root (default SCENE/JOB_ID)");
   c->add_option("--config-json", a->config_json, "config overrides as a JSON object");
   c->add_option("--config", a->config_file, "config overrides from a JSON file");
+  c->add_option("--from-job", a->from_job, "stage 2: build on the stage-1 bundle of this earlier job of the service");
+  c->add_option("--stage1-bundle", a->stage1_bundle, "stage 2: build on this stage-1 bundle (relative to the model root)")
+      ->excludes("--from-job");
   c->add_option("--job-id", a->job_id, "job id (default: generated)");
   c->add_option("--requester", a->requester, "who asks (default $USER)");
   c->add_option("--wait", a->wait_s, "seconds to wait for a service");

@@ -41,7 +41,7 @@ JobResult run_job(const JobConfig& c, const JobHooks& hooks) {
   r.backbone_path = backbone_path(cc);
   if (c.runs(1)) {
     StageOutput o = run_stage1(cc, hooks);
-    r.scene_path = o.path;
+    r.scene_path = r.stage1_path = o.path;
     r.scene = o.scene;
     r.version = o.version;
     stages["stage1"] = {{"path", o.path}, {"losses", o.losses}, {"metrics", o.metrics}};

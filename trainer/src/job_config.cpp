@@ -66,6 +66,7 @@ json JobConfig::to_json() const {
           {"out", out},
           {"scene", scene},
           {"backbone", backbone},
+          {"stage1_bundle", stage1_bundle},
           {"global_head", global_head},
           {"lfe", lfe},
           {"clusters", clusters},
@@ -104,7 +105,7 @@ json JobConfig::to_json() const {
 JobConfig JobConfig::from_json(const json& j, const std::string& ctx) {
   if (!j.is_object()) throw std::invalid_argument(ctx + ": expected a JSON object");
   reject_unknown_keys(j,
-                      {"stage", "profile", "datasets", "backbone_datasets", "out", "scene", "backbone",
+                      {"stage", "profile", "datasets", "backbone_datasets", "out", "scene", "backbone", "stage1_bundle",
                        "global_head", "lfe", "clusters", "device", "threads", "seed", "resume",
                        "progress", "voxel_size", "scene_geometry", "scan_step", "max_scans",
                        "cache_mem_gb", "aug_variants", "stage1_aug_variants", "probe_dataset",
@@ -120,6 +121,7 @@ JobConfig JobConfig::from_json(const json& j, const std::string& ctx) {
   get_if_present(j, "out", c.out, ctx);
   get_if_present(j, "scene", c.scene, ctx);
   get_if_present(j, "backbone", c.backbone, ctx);
+  get_if_present(j, "stage1_bundle", c.stage1_bundle, ctx);
   get_if_present(j, "global_head", c.global_head, ctx);
   get_if_present(j, "lfe", c.lfe, ctx);
   get_if_present(j, "clusters", c.clusters, ctx);
@@ -213,6 +215,8 @@ std::string JobConfig::validate() const {
   if (stage != "0" && stage != "1" && stage != "2" && stage != "all")
     return "stage must be 0, 1, 2 or all (got '" + stage + "')";
   if (profile.empty()) return "profile is empty";
+  if (!stage1_bundle.empty() && stage != "2")
+    return "stage1_bundle names what a stage-2 job builds on (this job is stage '" + stage + "')";
   if (global_head != "reloc" && global_head != "lightloc")
     return "global_head must be reloc or lightloc (got '" + global_head + "')";
   if (device != "cpu" && device != "cuda") return "device must be cpu or cuda (got '" + device + "')";

@@ -8,6 +8,7 @@
 #include <spdlog/spdlog.h>
 
 #include "reloc/common/geometry.hpp"
+#include "reloc/common/sha256.hpp"
 #include "scene_geometry.hpp"
 #include "stage_util.hpp"
 #include "stages.hpp"
@@ -236,6 +237,7 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
   m.coord_mean = set.coord_mean;
   m.voxel_size = geo.voxel_size;  // stage 2 and the Localizer follow it
   m.solver = {geo.sc2pcr_d_thre, geo.sc2pcr_inlier_threshold, geo.ransac_inlier_threshold};  // 0 = unset
+  m.backbone_sha256 = sha256_file_hex(backbone_path(c));  // servers and stage 2 compare it
   json centres = json::array();
   for (const auto& ctr : km.centres) centres.push_back({ctr.x(), ctr.y(), ctr.z()});
   m.training = {{"stage", 1},

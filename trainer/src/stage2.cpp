@@ -8,6 +8,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "reloc/common/sha256.hpp"
 #include "stage_util.hpp"
 #include "stages.hpp"
 #include "train_log.hpp"
@@ -40,6 +41,41 @@ Batch cat_entries(const std::vector<std::pair<torch::Tensor, torch::Tensor>>& e,
   return b;
 }
 
+// The stage-1 bundle this job builds on (c.stage1_bundle, else OUT/<scene>.stage1.safetensors),
+// checked to be stage 1 of this scene, profile and backbone; JobError with the reason otherwise.
+models::SceneBundle open_stage1(const JobConfig& c, const std::string& scene, const models::BundleManifest& bb,
+                                const std::string& bb_sha256, torch::Device dev) {
+  const bool named = !c.stage1_bundle.empty();
+  const std::string s1 = named ? c.stage1_bundle : stage1_path(c, scene);
+  if (!fs::is_regular_file(s1))
+    throw JobError("stage 2 needs the stage-1 bundle '" + s1 + "'" +
+                   (named ? std::string(": stage1_bundle does not exist")
+                          : std::string(" (run --stage 1 first with this --out, or name the one to build on: "
+                                        "--stage1-bundle PATH, or `submit --from-job ID`)")));
+  models::SceneBundle prev;
+  try {
+    const models::BundleManifest m = models::read_manifest(s1);
+    const json stage = m.training.is_object() ? m.training.value("stage", json()) : json();
+    if (m.kind != "scene" || stage != 1)
+      throw JobError("'" + s1 + "' is not a stage-1 bundle (kind '" + m.kind + "', training.stage " + stage.dump() + ")");
+    if (m.scene != scene)
+      throw JobError("stage-1 bundle '" + s1 + "' is scene '" + m.scene + "', this job trains '" + scene + "'");
+    if (m.profile.name != bb.profile.name)
+      throw JobError("stage-1 bundle '" + s1 + "' is profile '" + m.profile.name + "', the backbone's is '" +
+                     bb.profile.name + "'");
+    if (!m.backbone_sha256.empty() && m.backbone_sha256 != bb_sha256)
+      throw JobError("stage-1 bundle '" + s1 + "' was trained against backbone sha256 " + short_hash(m.backbone_sha256) +
+                     ", this job's backbone '" + backbone_path(c) + "' is " + short_hash(bb_sha256));
+    prev = models::load_scene(s1, bb, dev);
+  } catch (const JobError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw JobError(e.what());
+  }
+  spdlog::info("stage 2: builds on the stage-1 bundle {} (version {})", s1, prev.manifest.version);
+  return prev;
+}
+
 }  // namespace
 
 StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
@@ -53,14 +89,8 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
   models::BackboneBundle bb = open_backbone(c, dev);
   const models::Profile& p = bb.manifest.profile;
 
-  const std::string s1 = stage1_path(c, scene_name);
-  if (!fs::exists(s1)) throw JobError("stage 2 needs the stage-1 bundle '" + s1 + "' (run --stage 1 first)");
-  models::SceneBundle prev;
-  try {
-    prev = models::load_scene(s1, bb.manifest, dev);
-  } catch (const std::exception& e) {
-    throw JobError(e.what());
-  }
+  const std::string bb_sha256 = sha256_file_hex(backbone_path(c));
+  models::SceneBundle prev = open_stage1(c, scene_name, bb.manifest, bb_sha256, dev);
   if ((prev.manifest.coord_mean - set.coord_mean).norm() > 1e-3)
     throw JobError("stage 2: the training scans differ from stage 1's (coordinate mean moved by " +
                    std::to_string((prev.manifest.coord_mean - set.coord_mean).norm()) + " m)");
@@ -236,6 +266,7 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
   models::BundleManifest m = prev.manifest;
   m.version = out.version;
   m.lfe = c.lfe;
+  m.backbone_sha256 = bb_sha256;  // checked equal to stage 1's above (or stage 1 predates the field)
   m.training = {{"stage", 2},
                 {"data", set.summary()},
                 {"backbone", {{"path", backbone_path(c)}, {"version", bb.manifest.version}}},

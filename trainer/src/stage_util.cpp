@@ -91,6 +91,7 @@ json fingerprint(const JobConfig& c, int stage) {
   // "fixed" is what every job did before the field existed: their checkpoints stay resumable.
   if (c.scene_geometry == "fixed") j.erase("scene_geometry");
   if (c.stage0_init.empty()) j.erase("stage0_init");
+  if (c.stage1_bundle.empty()) j.erase("stage1_bundle");
   j["checkpoint_stage"] = stage;
   return j;
 }

@@ -57,6 +57,10 @@ struct BundleManifest {
   // backbone's (load_scene resolves it); 0 is never written.
   float voxel_size = 0.25f;
   SolverThresholds solver;       // scene bundles: per-scene solver thresholds (see above)
+  // Scene bundles: SHA-256 (64 lowercase hex digits) of the backbone file it was trained against;
+  // the server compares it with its own backbone's bytes, so a copy at another path is the same
+  // backbone. Empty: a bundle from before the field, or an untrained `reloc_model init` scene.
+  std::string backbone_sha256;
   Eigen::Vector3d coord_mean = Eigen::Vector3d::Zero();  // regressor output + mean = world xyz
   nlohmann::json training = nlohmann::json::object();    // free-form training data summary
   std::string checksum;          // "crc32:xxxxxxxx" of the data section (filled by the writer)

@@ -16,7 +16,7 @@ namespace reloc::server {
 struct ServerOptions {
   dds::DdsConfig dds;
   std::string server_id;                  // empty: <hostname>-<pid>
-  std::string backbone_path;              // for ModelReady backbone checks
+  std::string backbone_path;              // the loaded backbone: scenes must record its SHA-256
   std::string scenes_dir;                 // every scene bundle (*.safetensors) in it
   std::vector<std::string> scene_bundles; // and/or explicit bundle files
   std::string model_root;                 // ModelReady bundles must lie under it (symlinks and
@@ -42,7 +42,9 @@ class Server {
   Server& operator=(const Server&) = delete;
 
   // Loads the initial scenes (a failing bundle is logged and skipped), then starts DDS, the
-  // workers and the heartbeat. Throws when no scene could be loaded or DDS fails.
+  // workers and the heartbeat. With no scene bundle to load it starts serving 0 scenes (requests
+  // get unknown_scene until a ModelReady or a rescan loads one). Throws when bundles were found
+  // but none of them loaded, or when DDS fails.
   void start();
   // Stops taking requests, answers what is queued, joins all threads. Idempotent.
   void stop();

@@ -39,6 +39,7 @@ struct JobHooks {
 struct JobResult {
   std::string backbone_path;  // the backbone used / produced
   std::string scene_path;     // stage 2 (or stage 1 when it is the last stage): the scene bundle
+  std::string stage1_path;    // stage 1 ran: its bundle (what a later stage-2 job builds on)
   std::string scene;
   std::string version;
   nlohmann::json final_losses = nlohmann::json::object();

@@ -37,6 +37,8 @@ struct JobConfig {
   std::string out;                             // output directory
   std::string scene;                           // scene name (default: the dataset's name)
   std::string backbone;                        // stages 1/2: backbone bundle (default out/backbone.safetensors)
+  std::string stage1_bundle;                   // stage 2: the stage-1 bundle it builds on (default
+                                               // out/<scene>.stage1.safetensors)
   std::string global_head = "reloc";           // reloc | lightloc
   bool lfe = true;
   int clusters = 25;                           // lightloc: k-means clusters on training positions
