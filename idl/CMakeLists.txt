@@ -1,6 +1,6 @@
 # Generated DDS types: fastddsgen runs at build time; its output lives in the build dir only.
 set(_gen ${CMAKE_CURRENT_BINARY_DIR}/gen)
-set(_idls Localization Training)
+set(_idls Localization Training Ros2)  # Ros2: the ROS 2 standard messages (server/src/ros2_front.cpp)
 set(_srcs)
 foreach(_n ${_idls})
   set(_out ${_gen}/${_n}.cxx ${_gen}/${_n}PubSubTypes.cxx ${_gen}/${_n}TypeObject.cxx

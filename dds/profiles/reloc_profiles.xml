@@ -119,6 +119,38 @@
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
 
+    <!-- ROS 2 front (server/src/ros2_front.hpp). PointCloud2 reader: best effort, so it matches
+         both SensorDataQoS drivers (best effort, keep last 5, volatile) and reliable publishers;
+         a burst beyond the queue is the native path's 'overloaded'. Pose and diagnostics writers:
+         reliable, volatile, keep last, as ROS 2's default subscriptions (reliable, volatile)
+         read them (a best-effort subscription matches a reliable writer too). -->
+    <data_reader profile_name="ros2_points_reader">
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos></topic>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
+    <data_writer profile_name="ros2_pose_writer">
+      <qos>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec></max_blocking_time></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>32</depth></historyQos></topic>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+    <data_writer profile_name="ros2_diagnostics_writer">
+      <qos>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec></max_blocking_time></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+      </qos>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>64</depth></historyQos></topic>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+
     <!-- Heartbeat and events: a late joiner gets the latest sample per key at once. -->
     <data_writer profile_name="status_writer">
       <qos>

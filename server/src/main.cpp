@@ -47,8 +47,22 @@ int main(int argc, char** argv) {
                  "stride-8 cells per scan through the LFE/regressor (-1 = the profile's, 0 = all)")
       ->capture_default_str()->check(CLI::Range(-1, 10000000));
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error (default $RELOC_LOG_LEVEL or info)");
+  std::vector<std::string> ros2_robots;
+  app.add_option("--ros2-robot", ros2_robots,
+                 "serve a ROS 2 robot: NS or NS=SCENE (repeatable): sensor_msgs/PointCloud2 on /NS/points -> "
+                 "geometry_msgs/PoseWithCovarianceStamped on /NS/reloc/pose, diagnostics on /diagnostics");
+  app.add_option("--ros2-scene", opt.ros2_default_scene,
+                 "scene of ROS 2 robots given without one (default: the only loaded scene)");
+  app.add_option("--ros2-map-frame", opt.ros2_map_frame,
+                 "header.frame_id of ROS 2 poses; {scene} is replaced by the scene name")->capture_default_str();
+  app.add_flag("--ros2-low-confidence-poses", opt.ros2_low_confidence_poses,
+               "also publish low_confidence poses to ROS 2 robots (their diagnostic is WARN)");
   reloc::dds::add_dds_options(app, opt.dds);
   CLI11_PARSE(app, argc, argv);
+  for (const std::string& r : ros2_robots) {
+    const auto eq = r.find('=');
+    opt.ros2_robots.push_back({r.substr(0, eq), eq == std::string::npos ? std::string() : r.substr(eq + 1)});
+  }
   reloc::setup_logging(log_level, "reloc_server");
   // The backbone is the server's identity (every scene it serves was trained against it), so it is
   // fixed at start: a server never takes one from the network. Scenes may come later.

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "reloc/common/sha256.hpp"
+#include "ros2_front.hpp"
 #include "server_impl.hpp"
 
 namespace reloc::server {
@@ -43,6 +44,7 @@ bool DuplicateFilter::seen(const std::string& robot, uint64_t id) {
 Server::Impl::Impl(ServerOptions o, std::shared_ptr<Localizer> l)
     : opt(std::move(o)), localizer(std::move(l)), queue(opt.queue_capacity),
       duplicates(opt.duplicate_window) {}
+Server::Impl::~Impl() = default;
 
 Server::Server(ServerOptions options, std::shared_ptr<Localizer> localizer) {
   if (!localizer) throw std::invalid_argument("server needs a localizer");
@@ -90,6 +92,8 @@ void Server::start() {
   auto* mr_t = s.participant->topic<msg::ModelReadyPubSubType>(dds::kModelReadyTopic);
   s.reply_writer = s.participant->writer(rep_t, dds::kReplyWriterQos);
   s.status_writer = s.participant->writer(st_t, dds::kStatusWriterQos);
+  // Made before the workers (they read s.ros2 on every reply); its DDS entities come later.
+  if (!s.opt.ros2_robots.empty()) s.ros2 = std::make_unique<Ros2Front>(s);
   s.running = true;
   s.accepting = true;
   for (int i = 0; i < s.opt.workers; ++i) s.workers.emplace_back([&s] { s.worker_loop(); });
@@ -99,6 +103,7 @@ void Server::start() {
   fdds::StatusMask data = fdds::StatusMask::data_available();
   s.request_reader = s.participant->reader(req_t, dds::kRequestReaderQos, &s, data);
   s.model_ready_reader = s.participant->reader(mr_t, dds::kEventReaderQos, &s, data);
+  if (s.ros2) s.ros2->start();  // its writers, then its readers
   s.publish_status();
   s.heartbeat = std::thread([&s] { s.heartbeat_loop(); });
   spdlog::info("server {} ready: domain {}, profile {}, {} scene(s), {} worker(s), queue {}, batch {}",
@@ -132,6 +137,7 @@ void Server::stop() {
   // Listeners off first so no request slips in, then drain: queued requests still get replies.
   if (s.request_reader) s.request_reader->set_listener(nullptr);
   if (s.model_ready_reader) s.model_ready_reader->set_listener(nullptr);
+  if (s.ros2) s.ros2->stop();
   s.queue.close();
   for (auto& w : s.workers) w.join();
   s.workers.clear();
@@ -173,10 +179,16 @@ void Server::Impl::on_data_available(fdds::DataReader* reader) {
 }
 
 // Runs on the DDS receive thread: only cheap checks here; compute happens in the workers.
-void Server::Impl::intake(msg::ScanRequest& req) {
+void Server::Impl::intake(msg::ScanRequest& req, bool from_ros2) {
   const auto received = Clock::now();
   // Addressed to another server (client-side server choice): not ours to answer or count.
   if (!req.target_server().empty() && req.target_server() != opt.server_id) return;
+  if (!from_ros2 && req.robot_id().rfind(kRos2RobotPrefix, 0) == 0) {
+    reply_now(req, msg::STATUS_BAD_INPUT,
+              std::string("robot ids starting with '") + kRos2RobotPrefix + "' are reserved for ROS 2 robots",
+              received, /*native_only=*/true);
+    return;
+  }
   if (!accepting) {
     reply_now(req, msg::STATUS_OVERLOADED, "server shutting down", received);
     return;
@@ -201,7 +213,7 @@ void Server::Impl::intake(msg::ScanRequest& req) {
 }
 
 void Server::Impl::reply_now(const msg::ScanRequest& req, msg::ReplyStatus status,
-                             const std::string& message, Clock::time_point received) {
+                             const std::string& message, Clock::time_point received, bool native_only) {
   msg::PoseReply rep;
   rep.robot_id(req.robot_id());
   rep.request_id(req.request_id());
@@ -210,12 +222,16 @@ void Server::Impl::reply_now(const msg::ScanRequest& req, msg::ReplyStatus statu
   rep.status(status);
   rep.message(message);
   rep.orientation({0, 0, 0, 1});
-  send_reply(rep, received);
+  send_reply(rep, received, native_only);
 }
 
-void Server::Impl::send_reply(msg::PoseReply& rep, Clock::time_point received) {
+void Server::Impl::send_reply(msg::PoseReply& rep, Clock::time_point received, bool native_only) {
   rep.server_id(opt.server_id);
   rep.timings().total_ms(static_cast<float>(ms_since(received)));
+  if (!native_only && ros2 && ros2->answer(rep)) {
+    stats.record(rep.status(), ms_since(received));
+    return;
+  }
   if (!reply_writer->write(&rep))
     spdlog::warn("reply {}/{} could not be written", rep.robot_id(), rep.request_id());
   stats.record(rep.status(), ms_since(received));
@@ -272,7 +288,7 @@ void Server::Impl::process(std::vector<Job>& batch) {
       rep.message(r.error);
     } else if (!r.solve.valid) {
       rep.status(msg::STATUS_LOW_CONFIDENCE);
-      rep.message("no pose: " + r.solve.reason);
+      rep.message(kNoPoseMessage + r.solve.reason);
     } else if (r.solve.num_inliers < opt.min_inliers || r.solve.inlier_ratio < opt.min_inlier_ratio) {
       rep.status(msg::STATUS_LOW_CONFIDENCE);
       rep.message(std::to_string(r.solve.num_inliers) + " inliers, ratio " +

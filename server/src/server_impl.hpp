@@ -21,6 +21,8 @@ namespace reloc::server {
 
 namespace fdds = eprosima::fastdds::dds;
 using Clock = std::chrono::steady_clock;
+// Message prefix of low_confidence replies whose solver found no pose at all (vs. a weak one).
+inline constexpr const char* kNoPoseMessage = "no pose: ";
 
 struct Job {
   msg::ScanRequest request;
@@ -53,6 +55,8 @@ struct ReloadJob {
   bool rescan = false;         // rescan the directory and the listed bundles instead
 };
 
+class Ros2Front;  // ros2_front.hpp
+
 struct Server::Impl : fdds::DataReaderListener {
   ServerOptions opt;
   std::shared_ptr<Localizer> localizer;
@@ -61,6 +65,7 @@ struct Server::Impl : fdds::DataReaderListener {
   fdds::DataWriter* status_writer = nullptr;
   fdds::DataReader* request_reader = nullptr;
   fdds::DataReader* model_ready_reader = nullptr;
+  std::unique_ptr<Ros2Front> ros2;  // when ROS 2 robots are configured
 
   BoundedQueue<Job> queue;
   DuplicateFilter duplicates;
@@ -83,13 +88,17 @@ struct Server::Impl : fdds::DataReaderListener {
   std::string last_reload_error;
 
   Impl(ServerOptions o, std::shared_ptr<Localizer> l);
+  ~Impl() override;
 
   // server.cpp
   void on_data_available(fdds::DataReader* reader) override;
-  void intake(msg::ScanRequest& req);
+  // `from_ros2`: built by the ROS 2 front (robot id "ros2:NS"); native requests may not use
+  // that prefix, so their answers never land on a ROS 2 robot's topics.
+  void intake(msg::ScanRequest& req, bool from_ros2 = false);
   void reply_now(const msg::ScanRequest& req, msg::ReplyStatus status, const std::string& message,
-                 Clock::time_point received);
-  void send_reply(msg::PoseReply& reply, Clock::time_point received);
+                 Clock::time_point received, bool native_only = false);
+  // native_only: on the PoseReply topic even for a "ros2:" robot id (a native impostor's).
+  void send_reply(msg::PoseReply& reply, Clock::time_point received, bool native_only = false);
   void worker_loop();
   void process(std::vector<Job>& batch);
   void heartbeat_loop();

@@ -13,6 +13,12 @@
 
 namespace reloc::server {
 
+// A ROS 2 robot namespace served by the ROS 2 front (server/src/ros2_front.hpp).
+struct Ros2Robot {
+  std::string ns;     // e.g. "robot1": clouds on rt/robot1/points, poses on rt/robot1/reloc/pose
+  std::string scene;  // empty: ServerOptions::ros2_default_scene
+};
+
 struct ServerOptions {
   dds::DdsConfig dds;
   std::string server_id;                  // empty: <hostname>-<pid>
@@ -31,7 +37,14 @@ struct ServerOptions {
   double min_inlier_ratio = 0.1;
   double heartbeat_s = 1.0;
   std::size_t duplicate_window = 4096;    // request ids remembered per robot
+  // ROS 2 front: PointCloud2 in, PoseWithCovarianceStamped + DiagnosticArray out.
+  std::vector<Ros2Robot> ros2_robots;
+  std::string ros2_default_scene;         // for robots without one; empty: the only loaded scene
+  std::string ros2_map_frame = "map";     // header.frame_id of poses; "{scene}" becomes the scene
+  bool ros2_low_confidence_poses = false; // also publish low_confidence poses (diagnostic says so)
 };
+
+class Ros2Front;  // server/src/ros2_front.hpp
 
 class Server {
  public:
@@ -54,6 +67,7 @@ class Server {
 
  private:
   struct Impl;
+  friend class Ros2Front;  // the ROS 2 front feeds Impl's intake
   std::unique_ptr<Impl> impl_;
 };
 

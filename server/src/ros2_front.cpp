@@ -1,0 +1,230 @@
+#include "ros2_front.hpp"
+
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <spdlog/spdlog.h>
+
+#include <Eigen/Geometry>
+#include <cctype>
+#include <cstdio>
+
+namespace reloc::server {
+
+using eprosima::fastrtps::types::ReturnCode_t;
+namespace ros_sensor = sensor_msgs::msg::dds_;
+namespace ros_geom = geometry_msgs::msg::dds_;
+namespace ros_diag = diagnostic_msgs::msg::dds_;
+
+namespace {
+constexpr uint8_t kDiagOk = 0, kDiagWarn = 1, kDiagError = 2;
+
+std::string fmt_num(double v) {
+  char b[64];
+  std::snprintf(b, sizeof(b), "%.6g", v);
+  return b;
+}
+}  // namespace
+
+std::string normalize_ros2_namespace(const std::string& in) {
+  std::size_t a = 0, b = in.size();
+  while (a < b && in[a] == '/') ++a;
+  while (b > a && in[b - 1] == '/') --b;
+  const std::string ns = in.substr(a, b - a);
+  if (ns.empty()) return {};
+  bool token_start = true;
+  for (std::size_t i = 0; i < ns.size(); ++i) {
+    const char c = ns[i];
+    if (c == '/') {
+      if (token_start) return {};  // "//"
+      token_start = true;
+      continue;
+    }
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_')) return {};
+    if (token_start && std::isdigit(static_cast<unsigned char>(c))) return {};
+    token_start = false;
+  }
+  return ns;
+}
+
+void ros2_covariance(const double rot_trans[36], const double q[4], double out[36]) {
+  // T·exp([w; v]) = exp([R w; R v] about the world axes at the pose's position)·T to first order
+  // (position perturbation R v, orientation perturbation R w), so C_ros = A C A^T with
+  // A = [[0, R], [R, 0]] mapping [w; v] to [R v; R w].
+  Eigen::Matrix<double, 6, 6> c;
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) c(i, j) = rot_trans[i * 6 + j];
+  const Eigen::Matrix3d R = Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized().toRotationMatrix();
+  Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
+  A.block<3, 3>(0, 3) = R;
+  A.block<3, 3>(3, 0) = R;
+  const Eigen::Matrix<double, 6, 6> r = A * c * A.transpose();
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) out[i * 6 + j] = r(i, j);
+}
+
+void Ros2Front::start() {
+  dds::Participant& p = *s_.participant;
+  auto* diag_t = p.topic<ros_diag::DiagnosticArray_PubSubType>(kRos2DiagnosticsTopic);
+  diag_writer_ = p.writer(diag_t, kRos2DiagnosticsWriterQos);
+  for (const Ros2Robot& r : s_.opt.ros2_robots) {
+    auto robot = std::make_unique<Robot>();
+    robot->ns = normalize_ros2_namespace(r.ns);
+    if (robot->ns.empty()) throw dds::DdsError("invalid ROS 2 namespace '" + r.ns + "'");
+    if (robots_.count(robot->ns)) throw dds::DdsError("ROS 2 namespace '" + robot->ns + "' given twice");
+    robot->scene = r.scene;
+    auto* pose_t = p.topic<ros_geom::PoseWithCovarianceStamped_PubSubType>("rt/" + robot->ns + "/reloc/pose");
+    robot->pose_writer = p.writer(pose_t, kRos2PoseWriterQos);
+    robots_[robot->ns] = std::move(robot);
+  }
+  // Readers last: a cloud that arrives finds its pose writer.
+  for (auto& [ns, robot] : robots_) {
+    auto* pts_t = p.topic<ros_sensor::PointCloud2_PubSubType>("rt/" + ns + "/points");
+    robot->reader = p.reader(pts_t, kRos2PointsReaderQos, this, fdds::StatusMask::data_available());
+    by_reader_[robot->reader] = robot.get();
+    spdlog::info("ROS 2 robot '{}': PointCloud2 on /{}/points -> PoseWithCovarianceStamped on /{}/reloc/pose "
+                 "(scene {}), /diagnostics", ns, ns, ns, robot->scene.empty() ? "default" : robot->scene);
+  }
+}
+
+void Ros2Front::stop() {
+  for (auto& [r, robot] : by_reader_) r->set_listener(nullptr);
+}
+
+std::string Ros2Front::scene_for(const Robot& robot) const {
+  if (!robot.scene.empty()) return robot.scene;
+  if (!s_.opt.ros2_default_scene.empty()) return s_.opt.ros2_default_scene;
+  const auto scenes = s_.localizer->scenes();
+  return scenes.size() == 1 ? scenes.front().scene : std::string();
+}
+
+std::string Ros2Front::map_frame(const std::string& scene) const {
+  std::string f = s_.opt.ros2_map_frame;
+  const auto at = f.find("{scene}");
+  if (at != std::string::npos) f.replace(at, 7, scene);
+  return f;
+}
+
+void Ros2Front::on_data_available(fdds::DataReader* reader) {
+  auto it = by_reader_.find(reader);
+  if (it == by_reader_.end()) return;
+  ros_sensor::PointCloud2_ cloud;
+  fdds::SampleInfo info;
+  while (reader->take_next_sample(&cloud, &info) == ReturnCode_t::RETCODE_OK)
+    if (info.valid_data) take_cloud(*it->second, cloud);
+}
+
+// DDS receive thread: decode (linear in the cloud), then the native intake.
+void Ros2Front::take_cloud(Robot& robot, ros_sensor::PointCloud2_& m) {
+  const auto received = Clock::now();
+  Pc2View view;
+  view.height = m.height();
+  view.width = m.width();
+  view.is_bigendian = m.is_bigendian();
+  view.point_step = m.point_step();
+  view.row_step = m.row_step();
+  view.data = m.data().data();
+  view.data_size = m.data().size();
+  view.fields.reserve(m.fields().size());
+  for (const auto& f : m.fields()) view.fields.push_back({f.name(), f.offset(), f.datatype(), f.count()});
+  Pc2Limits limits;
+  limits.max_points = s_.opt.limits.max_points;
+  std::string error;
+  auto decoded = decode_pointcloud2(view, error, limits);
+  const uint64_t id = next_id_++;
+  if (!decoded) {
+    spdlog::debug("ROS 2 robot {}: cloud refused: {}", robot.ns, error);
+    publish_diagnostic(robot, kDiagError, "bad_input: " + error, m.header().stamp(),
+                       {{"status", "bad_input"}, {"request_id", std::to_string(id)}});
+    s_.stats.record(msg::STATUS_BAD_INPUT, std::chrono::duration<double, std::milli>(Clock::now() - received).count());
+    return;
+  }
+  msg::ScanRequest req;
+  req.robot_id(kRos2RobotPrefix + robot.ns);
+  req.request_id(id);
+  req.scene(scene_for(robot));
+  req.stamp().sec(m.header().stamp().sec());
+  req.stamp().nanosec(m.header().stamp().nanosec());
+  req.frame_id(m.header().frame_id());
+  dds::fill_scan_points(decoded->cloud, 0.f, decoded->has_intensity, req);
+  s_.intake(req, true);
+}
+
+bool Ros2Front::answer(const msg::PoseReply& rep) {
+  const std::string& id = rep.robot_id();
+  const std::size_t plen = std::char_traits<char>::length(kRos2RobotPrefix);
+  if (id.compare(0, plen, kRos2RobotPrefix) != 0) return false;
+  auto it = robots_.find(id.substr(plen));
+  if (it == robots_.end()) return false;
+  const Robot& robot = *it->second;
+  builtin_interfaces::msg::dds_::Time_ stamp;
+  stamp.sec(rep.stamp().sec());
+  stamp.nanosec(rep.stamp().nanosec());
+  const bool ok = rep.status() == msg::STATUS_OK;
+  // low_confidence with a solved (weak) pose; "no pose" ones have nothing to publish.
+  const bool low = rep.status() == msg::STATUS_LOW_CONFIDENCE && rep.message().rfind(kNoPoseMessage, 0) != 0;
+  const bool pose = ok || (low && s_.opt.ros2_low_confidence_poses);
+  if (pose) {
+    ros_geom::PoseWithCovarianceStamped_ out;
+    out.header().stamp(stamp);
+    out.header().frame_id(map_frame(rep.scene()));
+    auto& p = out.pose().pose();
+    p.position().x(rep.position()[0]);
+    p.position().y(rep.position()[1]);
+    p.position().z(rep.position()[2]);
+    p.orientation().x(rep.orientation()[0]);
+    p.orientation().y(rep.orientation()[1]);
+    p.orientation().z(rep.orientation()[2]);
+    p.orientation().w(rep.orientation()[3]);
+    ros2_covariance(rep.covariance().data(), rep.orientation().data(), out.pose().covariance().data());
+    if (!robot.pose_writer->write(&out)) spdlog::warn("ROS 2 pose for {} could not be written", robot.ns);
+  }
+  const char* status = dds::status_name(rep.status());
+  std::string message = status;
+  if (!rep.message().empty()) message += ": " + rep.message();
+  if (low) message += pose ? " (pose published)" : " (no pose published)";
+  const uint8_t level = ok ? kDiagOk : rep.status() == msg::STATUS_LOW_CONFIDENCE ? kDiagWarn : kDiagError;
+  publish_diagnostic(robot, level, message, stamp,
+                     {{"status", status},
+                      {"request_id", std::to_string(rep.request_id())},
+                      {"pose_published", pose ? "true" : "false"},
+                      {"scene", rep.scene()},
+                      {"model_version", rep.model_version()},
+                      {"server_id", rep.server_id()},
+                      {"num_points", std::to_string(rep.num_points())},
+                      {"num_voxels", std::to_string(rep.num_voxels())},
+                      {"num_correspondences", std::to_string(rep.num_correspondences())},
+                      {"num_inliers", std::to_string(rep.num_inliers())},
+                      {"inlier_ratio", fmt_num(rep.inlier_ratio())},
+                      {"mean_residual_m", fmt_num(rep.mean_residual())},
+                      {"total_ms", fmt_num(rep.timings().total_ms())}});
+  return true;
+}
+
+void Ros2Front::publish_diagnostic(const Robot& robot, uint8_t level, const std::string& message,
+                                   const builtin_interfaces::msg::dds_::Time_& stamp,
+                                   const std::vector<std::pair<std::string, std::string>>& values) {
+  ros_diag::DiagnosticArray_ arr;
+  arr.header().stamp(stamp);  // the scan's: a robot pairs the diagnostic with its cloud
+  ros_diag::DiagnosticStatus_ st;
+  st.level(level);
+  st.name("reloc_server: /" + robot.ns);
+  st.message(message);
+  st.hardware_id(robot.ns);
+  st.values().reserve(values.size() + 2);
+  for (const auto& [k, v] : values) {
+    ros_diag::KeyValue_ kv;
+    kv.key(k);
+    kv.value(v);
+    st.values().push_back(std::move(kv));
+  }
+  ros_diag::KeyValue_ sec, nsec;
+  sec.key("stamp_sec");
+  sec.value(std::to_string(stamp.sec()));
+  nsec.key("stamp_nanosec");
+  nsec.value(std::to_string(stamp.nanosec()));
+  st.values().push_back(sec);
+  st.values().push_back(nsec);
+  arr.status().push_back(std::move(st));
+  if (!diag_writer_->write(&arr)) spdlog::warn("ROS 2 diagnostic for {} could not be written", robot.ns);
+}
+
+}  // namespace reloc::server
