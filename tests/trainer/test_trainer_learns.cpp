@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include "reloc/common/dataset.hpp"
 #include "reloc/common/geometry.hpp"
@@ -14,6 +16,25 @@
 
 namespace reloc {
 namespace {
+
+// Mean loss of the first 3 rows of a stage log (epoch,step,loss,...).
+double first_steps_loss(const std::string& csv) {
+  std::ifstream f(csv);
+  std::string line;
+  std::getline(f, line);
+  double sum = 0;
+  int n = 0;
+  while (n < 3 && std::getline(f, line)) {
+    std::stringstream ss(line);
+    std::string epoch, step, loss;
+    std::getline(ss, epoch, ',');
+    std::getline(ss, step, ',');
+    std::getline(ss, loss, ',');
+    sum += std::stod(loss);
+    ++n;
+  }
+  return n ? sum / n : 0;
+}
 
 TEST(TrainerTiny, StagesLearnAndBundleLocalizes) {
   test::TempDir tmp("trainer-learn");
@@ -78,6 +99,22 @@ TEST(TrainerTiny, StagesLearnAndBundleLocalizes) {
   // tiny on 60 scans learns the scene coarsely: 4 of 16 training scans within 2 m (median 4.4 m)
   // when this was written; an untrained model places none.
   EXPECT_GE(good, total / 5);
+
+  // A warm restart (stage0_init) starts from the trained weights, heads included: its first
+  // steps' loss is well below the fresh start's.
+  trainer::JobConfig warm = c;
+  warm.stage = "0";
+  warm.out = tmp.str("warm");
+  warm.stage0.epochs = 1;
+  warm.stage0_init = out + "/checkpoints/stage0.pt";
+  trainer::run_job(warm);
+  const double fresh_loss = first_steps_loss(out + "/stage0_log.csv");
+  const double warm_loss = first_steps_loss(warm.out + "/stage0_log.csv");
+  std::cout << "stage 0 first-steps loss: fresh " << fresh_loss << ", warm restart " << warm_loss << "\n";
+  EXPECT_LT(warm_loss, 0.8 * fresh_loss);
+  warm.stage0_init = tmp.str("missing.pt");
+  warm.out = tmp.str("warm-missing");
+  EXPECT_THROW(trainer::run_job(warm), trainer::JobError);
 }
 
 }  // namespace
