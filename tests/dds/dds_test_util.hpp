@@ -23,12 +23,33 @@ extern char** environ;
 
 namespace reloc::test {
 
-// A domain in 100..199 from the test name and the pid, so parallel ctest runs do not meet.
+// A domain in 100..199 for this test and salt, held against every other test process (a lock
+// file, see claim_dds_domain): two suites that ctest runs side by side once met on one domain
+// and answered each other's robots. The same test and salt get the same domain back; a new test
+// releases the previous test's domains.
 inline int test_domain(int salt = 0) {
+  struct Claim {
+    std::string key;
+    int domain, fd;
+  };
+  static std::vector<Claim> claims;
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  std::string name = std::string(info->test_suite_name()) + "." + info->name();
-  return 100 + static_cast<int>((std::hash<std::string>{}(name) + static_cast<std::size_t>(::getpid()) +
-                                 static_cast<std::size_t>(salt)) % 100);
+  const std::string name = std::string(info->test_suite_name()) + "." + info->name();
+  const std::string key = name + "#" + std::to_string(salt);
+  for (const auto& c : claims)
+    if (c.key == key) return c.domain;
+  for (auto it = claims.begin(); it != claims.end();)
+    if (it->key.rfind(name + "#", 0) != 0) {
+      if (it->fd >= 0) ::close(it->fd);
+      it = claims.erase(it);
+    } else {
+      ++it;
+    }
+  const std::size_t start = std::hash<std::string>{}(key) + static_cast<std::size_t>(::getpid());
+  int fd = -1;
+  const int domain = claim_dds_domain(100, 100, start, fd);
+  claims.push_back({key, domain, fd});
+  return domain;
 }
 
 inline std::filesystem::path make_temp_dir(const std::string& tag) {

@@ -16,8 +16,24 @@ def run_tool(rel, *args, log, timeout=300):
     assert rc == 0, f"{rel} exited {rc}:\n{pathlib.Path(log).read_text()[-3000:]}"
 
 
+_domain_locks = []
+
+
 def dds_domain():
-    """A DDS domain of its own per pytest process (the gtest suites use 100..199)."""
+    """A DDS domain no other test process holds (the gtest suites use 100..199): the first of
+    200..231 whose lock file this process can flock, held until it exits."""
+    import fcntl
+    import tempfile
+    for k in range(32):
+        d = 200 + (os.getpid() + k) % 32
+        f = open(os.path.join(tempfile.gettempdir(), f"reloc-test-domain-{d}.lock"), "a")
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            continue
+        _domain_locks.append(f)
+        return d
     return 200 + os.getpid() % 32
 
 

@@ -1,5 +1,7 @@
 #pragma once
 // Helpers shared by the test suites: scratch directories and paths to the build and shared data.
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -30,6 +32,26 @@ class TempDir {
  private:
   std::filesystem::path path_;
 };
+
+// A DDS domain in [first, first + count) that no other test process holds: starting at `start`,
+// the first whose lock file (under the temp dir) this call can flock. The lock lasts until `fd` is
+// closed or the process exits (O_CLOEXEC: servers started by the test do not inherit it), so
+// suites that ctest runs in parallel never share a domain. All taken: `start` unlocked (fd -1).
+inline int claim_dds_domain(int first, int count, std::size_t start, int& fd) {
+  fd = -1;
+  for (int k = 0; k < count; ++k) {
+    const int d = first + static_cast<int>((start + static_cast<std::size_t>(k)) % static_cast<std::size_t>(count));
+    const auto lock = std::filesystem::temp_directory_path() / ("reloc-test-domain-" + std::to_string(d) + ".lock");
+    const int f = ::open(lock.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0666);
+    if (f < 0) continue;
+    if (::flock(f, LOCK_EX | LOCK_NB) == 0) {
+      fd = f;
+      return d;
+    }
+    ::close(f);
+  }
+  return first + static_cast<int>(start % static_cast<std::size_t>(count));
+}
 
 // A variable that is unset or empty gives the fallback.
 inline std::string env_or(const char* name, const std::string& fallback) {

@@ -41,7 +41,8 @@ TEST(TrainerService, JobsThroughDdsToDoneAndFailed) {
   const CmdResult bb = run("run --stage 0 --profile tiny --epochs 1 --no-progress --dataset " + data + "/other --out " + models);
   ASSERT_EQ(bb.rc, 0) << bb.output;
 
-  const int domain = 150 + static_cast<int>(getpid() % 70);
+  int domain_lock = -1;  // held for the test: no other suite's server on this domain
+  const int domain = test::claim_dds_domain(100, 100, static_cast<std::size_t>(getpid()), domain_lock);
   const std::string dom = " --domain " + std::to_string(domain) + " --dds-profile udp";
   const std::string log = tmp.str("serve.log");
   const pid_t pid = fork();
