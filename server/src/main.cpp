@@ -51,6 +51,13 @@ int main(int argc, char** argv) {
   app.add_option("--ros2-robot", ros2_robots,
                  "serve a ROS 2 robot: NS or NS=SCENE (repeatable): sensor_msgs/PointCloud2 on /NS/points -> "
                  "geometry_msgs/PoseWithCovarianceStamped on /NS/reloc/pose, diagnostics on /diagnostics");
+  std::vector<std::string> ros2_discover;
+  app.add_option("--ros2-discover", ros2_discover,
+                 "serve every ROS 2 robot whose PointCloud2 topic matches PATTERN or PATTERN=SCENE (repeatable), "
+                 "e.g. '/*/points' ('*' one namespace token, '**' one or more): its namespace NS is the topic "
+                 "without the last token, poses on /NS/reloc/pose");
+  app.add_option("--ros2-max-robots", opt.ros2_max_robots, "robots discovery may add")
+      ->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--ros2-scene", opt.ros2_default_scene,
                  "scene of ROS 2 robots given without one (default: the only loaded scene)");
   app.add_option("--ros2-map-frame", opt.ros2_map_frame,
@@ -59,9 +66,18 @@ int main(int argc, char** argv) {
                "also publish low_confidence poses to ROS 2 robots (their diagnostic is WARN)");
   reloc::dds::add_dds_options(app, opt.dds);
   CLI11_PARSE(app, argc, argv);
+  // "NAME" or "NAME=SCENE"
+  const auto split_scene = [](const std::string& arg) {
+    const auto eq = arg.find('=');
+    return std::make_pair(arg.substr(0, eq), eq == std::string::npos ? std::string() : arg.substr(eq + 1));
+  };
   for (const std::string& r : ros2_robots) {
-    const auto eq = r.find('=');
-    opt.ros2_robots.push_back({r.substr(0, eq), eq == std::string::npos ? std::string() : r.substr(eq + 1)});
+    auto [ns, scene] = split_scene(r);
+    opt.ros2_robots.push_back({ns, scene});
+  }
+  for (const std::string& d : ros2_discover) {
+    auto [pattern, scene] = split_scene(d);
+    opt.ros2_discover.push_back({pattern, scene});
   }
   reloc::setup_logging(log_level, "reloc_server");
   // The backbone is the server's identity (every scene it serves was trained against it), so it is

@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <cctype>
 #include <cstdio>
+#include <functional>
 
 namespace reloc::server {
 
@@ -45,6 +46,54 @@ std::string normalize_ros2_namespace(const std::string& in) {
   return ns;
 }
 
+namespace {
+std::vector<std::string> split_topic(const std::string& name) {
+  std::vector<std::string> tokens;
+  std::size_t a = name.empty() || name[0] != '/' ? 0 : 1;
+  while (a <= name.size()) {
+    const std::size_t b = std::min(name.find('/', a), name.size());
+    tokens.push_back(name.substr(a, b - a));
+    a = b + 1;
+  }
+  return tokens;
+}
+
+bool is_wildcard(const std::string& t) { return t == "*" || t == "**"; }
+
+// tokens[i..] against pattern[j..]: '*' takes one token, '**' one or more.
+bool match_tokens(const std::vector<std::string>& pat, std::size_t j, const std::vector<std::string>& top,
+                  std::size_t i) {
+  if (j == pat.size()) return i == top.size();
+  if (i == top.size()) return false;
+  if (pat[j] == "**") {
+    for (std::size_t k = i + 1; k <= top.size(); ++k)
+      if (match_tokens(pat, j + 1, top, k)) return true;
+    return false;
+  }
+  return (pat[j] == "*" || pat[j] == top[i]) && match_tokens(pat, j + 1, top, i + 1);
+}
+}  // namespace
+
+std::string validate_ros2_topic_pattern(const std::string& pattern) {
+  const auto tokens = split_topic(pattern);
+  if (tokens.size() < 2) return "needs a namespace and a topic name, e.g. '/*/points'";
+  for (const std::string& t : tokens) {
+    if (t.empty()) return "empty token (a '//' or a trailing '/')";
+    if (!is_wildcard(t) && normalize_ros2_namespace(t) != t)
+      return "token '" + t + "' is neither a ROS 2 name nor '*' or '**'";
+  }
+  if (is_wildcard(tokens.back())) return "the last token (the topic's name) must be literal";
+  return {};
+}
+
+std::string ros2_namespace_for_topic(const std::string& pattern, const std::string& topic) {
+  const auto pat = split_topic(pattern), top = split_topic(topic);
+  if (!validate_ros2_topic_pattern(pattern).empty() || !match_tokens(pat, 0, top, 0)) return {};
+  std::string ns;
+  for (std::size_t i = 0; i + 1 < top.size(); ++i) ns += (i ? "/" : "") + top[i];
+  return normalize_ros2_namespace(ns) == ns ? ns : std::string();
+}
+
 void ros2_covariance(const double rot_trans[36], const double q[4], double out[36]) {
   // T·exp([w; v]) = exp([R w; R v] about the world axes at the pose's position)·T to first order
   // (position perturbation R v, orientation perturbation R w), so C_ros = A C A^T with
@@ -61,31 +110,123 @@ void ros2_covariance(const double rot_trans[36], const double q[4], double out[3
     for (int j = 0; j < 6; ++j) out[i * 6 + j] = r(i, j);
 }
 
+Ros2Front::~Ros2Front() { stop(); }
+
 void Ros2Front::start() {
+  for (const Ros2Discovery& d : s_.opt.ros2_discover) {
+    const std::string why = validate_ros2_topic_pattern(d.pattern);
+    if (!why.empty()) throw dds::DdsError("invalid ROS 2 discovery pattern '" + d.pattern + "': " + why);
+  }
   dds::Participant& p = *s_.participant;
   auto* diag_t = p.topic<ros_diag::DiagnosticArray_PubSubType>(kRos2DiagnosticsTopic);
   diag_writer_ = p.writer(diag_t, kRos2DiagnosticsWriterQos);
-  for (const Ros2Robot& r : s_.opt.ros2_robots) {
-    auto robot = std::make_unique<Robot>();
-    robot->ns = normalize_ros2_namespace(r.ns);
-    if (robot->ns.empty()) throw dds::DdsError("invalid ROS 2 namespace '" + r.ns + "'");
-    if (robots_.count(robot->ns)) throw dds::DdsError("ROS 2 namespace '" + robot->ns + "' given twice");
-    robot->scene = r.scene;
-    auto* pose_t = p.topic<ros_geom::PoseWithCovarianceStamped_PubSubType>("rt/" + robot->ns + "/reloc/pose");
-    robot->pose_writer = p.writer(pose_t, kRos2PoseWriterQos);
-    robots_[robot->ns] = std::move(robot);
+  {
+    std::unique_lock lock(robots_mutex_);
+    for (const Ros2Robot& r : s_.opt.ros2_robots) {
+      const std::string ns = normalize_ros2_namespace(r.ns);
+      if (ns.empty()) throw dds::DdsError("invalid ROS 2 namespace '" + r.ns + "'");
+      if (robots_.count(ns)) throw dds::DdsError("ROS 2 namespace '" + ns + "' given twice");
+      add_robot(ns, r.scene, "rt/" + ns + "/points");
+    }
   }
-  // Readers last: a cloud that arrives finds its pose writer.
-  for (auto& [ns, robot] : robots_) {
-    auto* pts_t = p.topic<ros_sensor::PointCloud2_PubSubType>("rt/" + ns + "/points");
-    robot->reader = p.reader(pts_t, kRos2PointsReaderQos, this, fdds::StatusMask::data_available());
-    by_reader_[robot->reader] = robot.get();
-    spdlog::info("ROS 2 robot '{}': PointCloud2 on /{}/points -> PoseWithCovarianceStamped on /{}/reloc/pose "
-                 "(scene {}), /diagnostics", ns, ns, ns, robot->scene.empty() ? "default" : robot->scene);
+  if (s_.opt.ros2_discover.empty()) return;
+  discovery_thread_ = std::thread([this] { discovery_loop(); });
+  // Mask none: only the discovery callbacks (which no mask gates); with data statuses the
+  // participant's listener would take data_on_readers from every reader.
+  p.get()->set_listener(&discovery_, fdds::StatusMask::none());
+  for (const Ros2Discovery& d : s_.opt.ros2_discover)
+    spdlog::info("ROS 2 discovery: PointCloud2 topics matching '{}' are served (scene {})", d.pattern,
+                 d.scene.empty() ? "default" : d.scene);
+}
+
+Ros2Front::Robot& Ros2Front::add_robot(const std::string& ns, const std::string& scene,
+                                       const std::string& points_topic) {
+  dds::Participant& p = *s_.participant;
+  auto robot = std::make_unique<Robot>();
+  robot->ns = ns;
+  robot->scene = scene;
+  robot->points_topic = points_topic;
+  auto* pose_t = p.topic<ros_geom::PoseWithCovarianceStamped_PubSubType>("rt/" + ns + "/reloc/pose");
+  robot->pose_writer = p.writer(pose_t, kRos2PoseWriterQos);
+  auto* pts_t = p.topic<ros_sensor::PointCloud2_PubSubType>(points_topic);
+  robot->reader = p.reader(pts_t, kRos2PointsReaderQos, this, fdds::StatusMask::data_available());
+  by_reader_[robot->reader] = robot.get();
+  spdlog::info("ROS 2 robot '{}': PointCloud2 on {} -> PoseWithCovarianceStamped on /{}/reloc/pose "
+               "(scene {}), /diagnostics", ns, points_topic.substr(2), ns, scene.empty() ? "default" : scene);
+  Robot& r = *robot;
+  robots_[ns] = std::move(robot);
+  return r;
+}
+
+void Ros2Front::DiscoveryListener::on_publisher_discovery(fdds::DomainParticipant*,
+                                                          eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) {
+  if (info.status != eprosima::fastrtps::rtps::WriterDiscoveryInfo::DISCOVERED_WRITER) return;
+  if (info.info.typeName() != kRos2PointCloud2Type) return;
+  const std::string topic = info.info.topicName().to_string();
+  if (topic.rfind("rt/", 0) != 0) return;
+  {
+    std::lock_guard lock(front.discovery_mutex_);
+    if (front.discovery_stop_ || front.discovered_topics_.size() >= 4096) return;  // a flood is dropped
+    front.discovered_topics_.push_back(topic);
+  }
+  front.discovery_cv_.notify_one();
+}
+
+void Ros2Front::discovery_loop() {
+  std::unique_lock lock(discovery_mutex_);
+  while (true) {
+    discovery_cv_.wait(lock, [this] { return discovery_stop_ || !discovered_topics_.empty(); });
+    if (discovery_stop_) return;
+    const std::string topic = std::move(discovered_topics_.front());
+    discovered_topics_.pop_front();
+    lock.unlock();
+    try {
+      discovered(topic);
+    } catch (const std::exception& e) {
+      spdlog::warn("ROS 2 discovery: could not serve {}: {}", topic.substr(2), e.what());
+    }
+    lock.lock();
+  }
+}
+
+void Ros2Front::discovered(const std::string& dds_topic) {
+  const std::string ros_topic = dds_topic.substr(2);  // "rt/a/b" -> "/a/b"
+  for (const Ros2Discovery& d : s_.opt.ros2_discover) {
+    const std::string ns = ros2_namespace_for_topic(d.pattern, ros_topic);
+    if (ns.empty()) continue;
+    std::unique_lock lock(robots_mutex_);
+    auto it = robots_.find(ns);
+    if (it != robots_.end()) {  // a second publisher of a known robot, or another topic of its namespace
+      if (it->second->points_topic != dds_topic)
+        spdlog::warn("ROS 2 discovery: {} ignored, robot '{}' is served on {}", ros_topic, ns,
+                     it->second->points_topic.substr(2));
+      return;
+    }
+    if (robots_.size() >= s_.opt.ros2_max_robots) {
+      spdlog::warn("ROS 2 discovery: {} ignored, already serving {} robots (--ros2-max-robots)", ros_topic,
+                   robots_.size());
+      return;
+    }
+    add_robot(ns, d.scene, dds_topic);
+    return;
   }
 }
 
 void Ros2Front::stop() {
+  if (stopped_.exchange(true)) return;
+  {
+    std::lock_guard lock(discovery_mutex_);
+    discovery_stop_ = true;
+  }
+  discovery_cv_.notify_all();
+  // After a participant shutdown its entities are gone and no callback comes any more.
+  fdds::DomainParticipant* participant = s_.participant ? s_.participant->get() : nullptr;
+  if (discovery_thread_.joinable()) {
+    if (participant) participant->set_listener(nullptr);
+    discovery_thread_.join();
+  }
+  if (!participant) return;
+  std::shared_lock lock(robots_mutex_);
   for (auto& [r, robot] : by_reader_) r->set_listener(nullptr);
 }
 
@@ -104,12 +245,17 @@ std::string Ros2Front::map_frame(const std::string& scene) const {
 }
 
 void Ros2Front::on_data_available(fdds::DataReader* reader) {
-  auto it = by_reader_.find(reader);
-  if (it == by_reader_.end()) return;
+  Robot* robot = nullptr;
+  {
+    std::shared_lock lock(robots_mutex_);
+    auto it = by_reader_.find(reader);
+    if (it == by_reader_.end()) return;
+    robot = it->second;  // robots are never removed while the front runs
+  }
   ros_sensor::PointCloud2_ cloud;
   fdds::SampleInfo info;
   while (reader->take_next_sample(&cloud, &info) == ReturnCode_t::RETCODE_OK)
-    if (info.valid_data) take_cloud(*it->second, cloud);
+    if (info.valid_data) take_cloud(*robot, cloud);
 }
 
 // DDS receive thread: decode (linear in the cloud), then the native intake.
@@ -152,9 +298,14 @@ bool Ros2Front::answer(const msg::PoseReply& rep) {
   const std::string& id = rep.robot_id();
   const std::size_t plen = std::char_traits<char>::length(kRos2RobotPrefix);
   if (id.compare(0, plen, kRos2RobotPrefix) != 0) return false;
-  auto it = robots_.find(id.substr(plen));
-  if (it == robots_.end()) return false;
-  const Robot& robot = *it->second;
+  const Robot* found = nullptr;
+  {
+    std::shared_lock lock(robots_mutex_);
+    auto it = robots_.find(id.substr(plen));
+    if (it == robots_.end()) return false;
+    found = it->second.get();
+  }
+  const Robot& robot = *found;
   builtin_interfaces::msg::dds_::Time_ stamp;
   stamp.sec(rep.stamp().sec());
   stamp.nanosec(rep.stamp().nanosec());

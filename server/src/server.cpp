@@ -93,7 +93,7 @@ void Server::start() {
   s.reply_writer = s.participant->writer(rep_t, dds::kReplyWriterQos);
   s.status_writer = s.participant->writer(st_t, dds::kStatusWriterQos);
   // Made before the workers (they read s.ros2 on every reply); its DDS entities come later.
-  if (!s.opt.ros2_robots.empty()) s.ros2 = std::make_unique<Ros2Front>(s);
+  if (!s.opt.ros2_robots.empty() || !s.opt.ros2_discover.empty()) s.ros2 = std::make_unique<Ros2Front>(s);
   s.running = true;
   s.accepting = true;
   for (int i = 0; i < s.opt.workers; ++i) s.workers.emplace_back([&s] { s.worker_loop(); });

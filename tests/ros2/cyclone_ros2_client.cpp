@@ -132,7 +132,7 @@ bool wait_until(double timeout_s, const std::function<bool()>& done) {
   const auto end = Clock::now() + std::chrono::duration<double>(timeout_s);
   while (Clock::now() < end) {
     if (done()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    std::this_thread::sleep_for(std::chrono::microseconds(200));  // fine enough to time a round trip
   }
   return done();
 }
@@ -190,8 +190,10 @@ int main(int argc, char** argv) {
   std::ofstream out(argv[6]);
   int failures = 0;
   static char frame[] = "velodyne";
+  double last_rtt_ms = 0;  // first write to the complete answer (pose and diagnostic)
   auto send_and_wait = [&](Cloud& c, int32_t sec, uint32_t nsec, bool want_pose_or_diag,
                            dds_entity_t writer) -> Answer* {
+    const auto sent = Clock::now();
     bind(c, sec, nsec, frame);
     builtin_interfaces_msg_dds__Time_ t{sec, nsec};
     Answer& a = answers[key(t)];
@@ -204,6 +206,7 @@ int main(int argc, char** argv) {
         return a.diagnostics > 0 && (!want_pose_or_diag || a.values["pose_published"] != "true" || a.poses > 0);
       });
     }
+    last_rtt_ms = std::chrono::duration<double, std::milli>(Clock::now() - sent).count();
     // Late duplicates have a moment to show up.
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     take_all(r_pose, r_diag, ns);
@@ -221,11 +224,11 @@ int main(int argc, char** argv) {
     if (a->poses != (published ? 1 : 0)) { std::fprintf(stderr, "scan %zu: %d poses (published=%d)\n", i, a->poses, published); ++failures; }
     const auto& p = a->pose.pose.pose;
     char line[1024];
-    std::snprintf(line, sizeof(line), "scan %zu %s %d %d %.9f %.9f %.9f %.12f %.12f %.12f %.12f %s %d %u %.9g %s\n", i,
+    std::snprintf(line, sizeof(line), "scan %zu %s %d %d %.9f %.9f %.9f %.12f %.12f %.12f %.12f %s %d %u %.9g %s %.3f\n", i,
                   a->status.empty() ? "none" : a->status.c_str(), a->level, a->poses, p.position.x, p.position.y,
                   p.position.z, p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w,
                   a->frame.empty() ? "-" : a->frame.c_str(), a->pose.header.stamp.sec, a->pose.header.stamp.nanosec,
-                  a->pose.pose.covariance[0], a->values["num_inliers"].c_str());
+                  a->pose.pose.covariance[0], a->values["num_inliers"].c_str(), last_rtt_ms);
     out << line;
   }
 

@@ -1,4 +1,5 @@
-// The ROS 2 front's pure parts: covariance from the solver's frame/order to ROS's, namespaces.
+// The ROS 2 front's pure parts: covariance from the solver's frame/order to ROS's, namespaces,
+// discovery patterns.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -46,6 +47,32 @@ TEST(Ros2Front, NamespacesAreNormalizedOrRefused) {
   EXPECT_EQ(normalize_ros2_namespace("fleet/2b"), "");
   EXPECT_EQ(normalize_ros2_namespace("rob-ot"), "");
   EXPECT_EQ(normalize_ros2_namespace("rob ot"), "");
+}
+
+TEST(Ros2Front, DiscoveryPatternsAreCheckedBeforeUse) {
+  EXPECT_EQ(validate_ros2_topic_pattern("/*/points"), "");
+  EXPECT_EQ(validate_ros2_topic_pattern("fleet/**/lidar/points"), "");
+  EXPECT_EQ(validate_ros2_topic_pattern("/robot1/points"), "");
+  EXPECT_NE(validate_ros2_topic_pattern("/points"), "");   // no namespace
+  EXPECT_NE(validate_ros2_topic_pattern("/*/*"), "");      // wildcard leaf
+  EXPECT_NE(validate_ros2_topic_pattern("/*//points"), ""); // empty token
+  EXPECT_NE(validate_ros2_topic_pattern("/*/points/"), "");
+  EXPECT_NE(validate_ros2_topic_pattern("/r*/points"), ""); // partial wildcards are not supported
+  EXPECT_NE(validate_ros2_topic_pattern("/*/po-ints"), "");
+  EXPECT_NE(validate_ros2_topic_pattern(""), "");
+}
+
+TEST(Ros2Front, DiscoveredTopicsMapToTheirNamespace) {
+  EXPECT_EQ(ros2_namespace_for_topic("/*/points", "/rover/points"), "rover");
+  EXPECT_EQ(ros2_namespace_for_topic("/*/points", "/fleet/rover/points"), "");  // '*' is one token
+  EXPECT_EQ(ros2_namespace_for_topic("/**/points", "/fleet/rover/points"), "fleet/rover");
+  EXPECT_EQ(ros2_namespace_for_topic("/**/points", "/points"), "");  // '**' is at least one
+  EXPECT_EQ(ros2_namespace_for_topic("/fleet/*/lidar/points", "/fleet/r7/lidar/points"), "fleet/r7/lidar");
+  EXPECT_EQ(ros2_namespace_for_topic("/fleet/*/points", "/depot/r7/points"), "");
+  EXPECT_EQ(ros2_namespace_for_topic("/*/points", "/rover/velodyne_points"), "");
+  EXPECT_EQ(ros2_namespace_for_topic("/*/points", "/7rover/points"), "");  // not a ROS 2 namespace
+  EXPECT_EQ(ros2_namespace_for_topic("/*/*", "/rover/points"), "");        // invalid pattern matches nothing
+  EXPECT_EQ(ros2_namespace_for_topic("/**/x/**/points", "/a/x/b/x/c/points"), "a/x/b/x/c");
 }
 
 }  // namespace

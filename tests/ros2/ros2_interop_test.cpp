@@ -42,15 +42,29 @@ struct Row {
   double cov_xx = 0;
 };
 
-TEST(Ros2Interop, CycloneClientLocalizesATraversalLikeTheNativePath) {
-  const fs::path dir = reloc::test::make_temp_dir("ros2_interop");
+// One run: models and a test traversal, the server with `ros2_args`, the Cyclone client as
+// robot `ns` over `max_scans` scans; the client's answer file parsed.
+struct InteropRun {
+  fs::path dir, backbone, scene;
+  reloc::Sequence seq;
+  std::vector<Row> rows;
+  std::vector<std::string> malformed;
+  int burst_sent = 0, burst_answered = -1, burst_overloaded = -1, burst_dup = -1;
+  std::string server_log;
+};
+
+void run_interop(const std::string& name, const std::vector<std::string>& ros2_args, const std::string& ns,
+                 std::size_t max_scans, InteropRun& r) {
+  r.dir = reloc::test::make_temp_dir(name);
+  const fs::path& dir = r.dir;
   run({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", (dir / "models").string(), "--scene",
        "town", "--seed", "1"}, dir / "init.log", 120);
   run({bin("tools/sim/reloc_sim"), "generate", "--preset", "tiny", "--out", (dir / "data").string(), "--train", "0",
        "--test", "1", "--scans", "8"}, dir / "sim.log", 300);
-  if (HasFatalFailure()) return;
-  const fs::path backbone = dir / "models" / "backbone.safetensors", scene = dir / "models" / "town.safetensors";
-  const reloc::Sequence seq = reloc::load_dataset((dir / "data").string()).sequences.at(0);
+  if (::testing::Test::HasFatalFailure()) return;
+  r.backbone = dir / "models" / "backbone.safetensors";
+  r.scene = dir / "models" / "town.safetensors";
+  r.seq = reloc::load_dataset((dir / "data").string()).sequences.at(0);
   const int domain = reloc::test::test_domain();
 
   // Loopback only on both sides. Fast DDS announces its non-loopback addresses unless told
@@ -69,13 +83,13 @@ TEST(Ros2Interop, CycloneClientLocalizesATraversalLikeTheNativePath) {
   xml.insert(at + udp.size(), "<interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>");
   std::ofstream(dir / "loopback_profiles.xml") << xml;
 
-  Process server({bin("server/reloc_server"), "--backbone", backbone.string(), "--scene-bundle", scene.string(),
-                  "--domain", std::to_string(domain), "--dds-profiles-file", (dir / "loopback_profiles.xml").string(),
-                  "--dds-profile", "udp", "--server-id", "ros2_test", "--max-batch", "1", "--queue", "1",
-                  "--workers", "1",
-                  "--max-points", "300000", "--ros2-robot", "rover=town", "--ros2-low-confidence-poses",
-                  "--log-level", "info"},
-                 (dir / "server.log").string());
+  std::vector<std::string> server_args = {
+      bin("server/reloc_server"), "--backbone", r.backbone.string(), "--scene-bundle", r.scene.string(),
+      "--domain", std::to_string(domain), "--dds-profiles-file", (dir / "loopback_profiles.xml").string(),
+      "--dds-profile", "udp", "--server-id", "ros2_test", "--max-batch", "1", "--queue", "1", "--workers", "1",
+      "--max-points", "300000", "--ros2-low-confidence-poses", "--log-level", "info"};
+  server_args.insert(server_args.end(), ros2_args.begin(), ros2_args.end());
+  Process server(server_args, (dir / "server.log").string());
   ASSERT_TRUE(server.wait_for_log("ready", 90)) << server.log();
 
   // Cyclone on loopback only, unicast discovery of the participants on 127.0.0.1.
@@ -86,47 +100,49 @@ TEST(Ros2Interop, CycloneClientLocalizesATraversalLikeTheNativePath) {
       "</Discovery></Domain></CycloneDDS>";
   setenv("CYCLONEDDS_URI", cyclone_uri.c_str(), 1);
   const fs::path out = dir / "answers.txt";
-  Process client({bin("tests/ros2/cyclone_ros2_client"), std::to_string(domain), "rover", (dir / "data").string(),
-                  seq.name, std::to_string(seq.size()), out.string(), "60"},
+  Process client({bin("tests/ros2/cyclone_ros2_client"), std::to_string(domain), ns, (dir / "data").string(),
+                  r.seq.name, std::to_string(std::min(max_scans, r.seq.size())), out.string(), "60"},
                  (dir / "client.log").string());
   const int rc = client.wait(240);
   unsetenv("CYCLONEDDS_URI");
   ASSERT_EQ(rc, 0) << client.log() << "\n--- server:\n" << server.log();
 
   std::ifstream in(out);
-  std::vector<Row> rows;
-  std::vector<std::string> malformed;
-  int burst_sent = 0, burst_answered = -1, burst_overloaded = -1, burst_dup = -1;
   for (std::string line; std::getline(in, line);) {
     std::istringstream ls(line);
     std::string kind;
     ls >> kind;
     if (kind == "scan") {
-      Row r;
+      Row row;
       std::size_t i;
       double qx, qy, qz, qw;
       std::string inliers;
-      ls >> i >> r.status >> r.level >> r.poses >> r.t.x() >> r.t.y() >> r.t.z() >> qx >> qy >> qz >> qw >> r.frame >>
-          r.sec >> r.nsec >> r.cov_xx >> inliers;
-      ASSERT_EQ(i, rows.size());
-      r.q = Eigen::Quaterniond(qw, qx, qy, qz);
-      rows.push_back(r);
+      ls >> i >> row.status >> row.level >> row.poses >> row.t.x() >> row.t.y() >> row.t.z() >> qx >> qy >> qz >>
+          qw >> row.frame >> row.sec >> row.nsec >> row.cov_xx >> inliers;
+      ASSERT_EQ(i, r.rows.size());
+      row.q = Eigen::Quaterniond(qw, qx, qy, qz);
+      r.rows.push_back(row);
     } else if (kind == "burst") {
       std::string w;
-      ls >> w >> burst_sent >> w >> burst_answered >> w >> burst_overloaded >> w >> burst_dup;
+      ls >> w >> r.burst_sent >> w >> r.burst_answered >> w >> r.burst_overloaded >> w >> r.burst_dup;
     } else if (kind == "malformed") {
-      malformed.push_back(line);
+      r.malformed.push_back(line);
     }
   }
-  ASSERT_EQ(rows.size(), seq.size());
+  server.signal(SIGTERM);
+  EXPECT_EQ(server.wait(30), 0) << server.log();
+  r.server_log = server.log();
+}
 
-  auto loc = reloc::Localizer::open(backbone.string());
-  loc->load_scene(scene.string());
+// Every row against the in-process Localizer: a pose exactly when it solves, equal to it.
+void expect_poses_like_in_process(const InteropRun& run) {
+  auto loc = reloc::Localizer::open(run.backbone.string());
+  loc->load_scene(run.scene.string());
   int compared = 0;
-  for (std::size_t i = 0; i < rows.size(); ++i) {
-    const reloc::PointCloud cloud = seq.scan(i);
+  for (std::size_t i = 0; i < run.rows.size(); ++i) {
+    const reloc::PointCloud cloud = run.seq.scan(i);
     const auto res = loc->localize({reloc::LocalizeQuery{"town", &cloud}}).at(0);
-    const Row& r = rows[i];
+    const Row& r = run.rows[i];
     const bool solved = res.ok && res.solve.valid;
     ASSERT_EQ(r.poses, solved ? 1 : 0) << "scan " << i << " " << r.status << " " << res.error << res.solve.reason;
     if (!solved) continue;
@@ -142,8 +158,19 @@ TEST(Ros2Interop, CycloneClientLocalizesATraversalLikeTheNativePath) {
     ++compared;
   }
   EXPECT_GT(compared, 0) << "no scan solved: nothing compared";
-  std::cout << "compared " << compared << " of " << rows.size() << " poses with the in-process Localizer\n";
+  std::cout << "compared " << compared << " of " << run.rows.size() << " poses with the in-process Localizer\n";
+}
 
+TEST(Ros2Interop, CycloneClientLocalizesATraversalLikeTheNativePath) {
+  InteropRun r;
+  run_interop("ros2_interop", {"--ros2-robot", "rover=town"}, "rover", 1000, r);
+  if (HasFatalFailure()) return;
+  ASSERT_EQ(r.rows.size(), r.seq.size());
+  expect_poses_like_in_process(r);
+  if (HasFatalFailure()) return;
+  const int burst_sent = r.burst_sent, burst_answered = r.burst_answered, burst_overloaded = r.burst_overloaded,
+            burst_dup = r.burst_dup;
+  const std::vector<std::string>& malformed = r.malformed;
   // The burst met the native queue (capacity 1, one worker): overloaded answers at once.
   EXPECT_EQ(burst_sent, 6);
   EXPECT_EQ(burst_dup, 0);
@@ -160,8 +187,19 @@ TEST(Ros2Interop, CycloneClientLocalizesATraversalLikeTheNativePath) {
         << malformed[k];
     EXPECT_NE(malformed[k].find(faults[k].second), std::string::npos) << malformed[k];
   }
-  server.signal(SIGTERM);
-  EXPECT_EQ(server.wait(30), 0) << server.log();
+}
+
+// No robot configured: the server finds the Cyclone robot by its PointCloud2 publication on a
+// topic matching the pattern, and serves it like a configured one.
+TEST(Ros2Interop, DiscoveredRobotIsServedLikeAConfiguredOne) {
+  InteropRun r;
+  run_interop("ros2_discover", {"--ros2-discover", "/fleet/*/points=town"}, "fleet/rover_7", 3, r);
+  if (HasFatalFailure()) return;
+  ASSERT_EQ(r.rows.size(), 3u);
+  expect_poses_like_in_process(r);
+  EXPECT_EQ(r.burst_dup, 0);
+  EXPECT_NE(r.server_log.find("ROS 2 robot 'fleet/rover_7': PointCloud2 on /fleet/rover_7/points"), std::string::npos)
+      << r.server_log;
 }
 
 }  // namespace

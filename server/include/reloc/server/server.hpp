@@ -19,6 +19,14 @@ struct Ros2Robot {
   std::string scene;  // empty: ServerOptions::ros2_default_scene
 };
 
+// Robots found by discovery: a PointCloud2 publication whose ROS 2 topic matches `pattern`
+// ("/*/points": '*' one namespace token, '**' one or more; the last token is literal) is served,
+// its namespace being the topic without its last token.
+struct Ros2Discovery {
+  std::string pattern;
+  std::string scene;  // empty: ServerOptions::ros2_default_scene
+};
+
 struct ServerOptions {
   dds::DdsConfig dds;
   std::string server_id;                  // empty: <hostname>-<pid>
@@ -39,6 +47,8 @@ struct ServerOptions {
   std::size_t duplicate_window = 4096;    // request ids remembered per robot
   // ROS 2 front: PointCloud2 in, PoseWithCovarianceStamped + DiagnosticArray out.
   std::vector<Ros2Robot> ros2_robots;
+  std::vector<Ros2Discovery> ros2_discover;
+  std::size_t ros2_max_robots = 64;       // discovery stops adding robots beyond this many
   std::string ros2_default_scene;         // for robots without one; empty: the only loaded scene
   std::string ros2_map_frame = "map";     // header.frame_id of poses; "{scene}" becomes the scene
   bool ros2_low_confidence_poses = false; // also publish low_confidence poses (diagnostic says so)
