@@ -11,7 +11,7 @@
 
 #include "reloc/common/config.hpp"
 #include "reloc/common/io_error.hpp"
-#include "text_parse.hpp"
+#include "reloc/common/text_parse.hpp"
 
 namespace fs = std::filesystem;
 

@@ -7,7 +7,7 @@
 
 #include "reloc/common/dataset.hpp"
 #include "reloc/common/io_error.hpp"
-#include "text_parse.hpp"
+#include "reloc/common/text_parse.hpp"
 
 namespace fs = std::filesystem;
 

@@ -7,6 +7,7 @@
 
 #include "pcd_header.hpp"
 #include "reloc/common/io_error.hpp"
+#include "reloc/common/text_parse.hpp"
 
 namespace reloc::detail {
 namespace {
@@ -19,12 +20,6 @@ std::vector<std::string> split(const std::string& line) {
   return out;
 }
 
-long to_long(const std::string& s, const std::string& path, long line) {
-  char* end = nullptr;
-  const long v = std::strtol(s.c_str(), &end, 10);
-  if (s.empty() || *end != '\0' || v < 0) throw IoError(path, line, "bad number '" + s + "' in PCD header");
-  return v;
-}
 
 }  // namespace
 
@@ -51,9 +46,9 @@ void validate_pcd_file(const std::string& path, std::size_t max_points) {
     else if (key == "SIZE") sizes = tok;
     else if (key == "TYPE") types = tok;
     else if (key == "COUNT") counts = tok;
-    else if (key == "WIDTH" && tok.size() == 1) width = to_long(tok[0], path, line);
-    else if (key == "HEIGHT" && tok.size() == 1) height = to_long(tok[0], path, line);
-    else if (key == "POINTS" && tok.size() == 1) points = to_long(tok[0], path, line);
+    else if (key == "WIDTH" && tok.size() == 1) width = parse_long(tok[0], path, line, "a PCD header count", 0);
+    else if (key == "HEIGHT" && tok.size() == 1) height = parse_long(tok[0], path, line, "a PCD header count", 0);
+    else if (key == "POINTS" && tok.size() == 1) points = parse_long(tok[0], path, line, "a PCD header count", 0);
     else if (key == "DATA" && tok.size() == 1) {
       data = tok[0];
       break;
@@ -66,7 +61,8 @@ void validate_pcd_file(const std::string& path, std::size_t max_points) {
     throw IoError(path, 0, "PCD header: FIELDS, SIZE, TYPE and COUNT have different lengths");
   long step = 0;
   for (std::size_t i = 0; i < fields.size(); ++i) {
-    const long sz = to_long(sizes[i], path, 0), cnt = to_long(counts[i], path, 0);
+    const long sz = parse_long(sizes[i], path, 0, "a PCD field SIZE", 0),
+               cnt = parse_long(counts[i], path, 0, "a PCD field COUNT", 0);
     if (sz != 1 && sz != 2 && sz != 4 && sz != 8) throw IoError(path, 0, "PCD header: bad SIZE " + sizes[i]);
     if (types[i] != "F" && types[i] != "I" && types[i] != "U") throw IoError(path, 0, "PCD header: bad TYPE " + types[i]);
     // PCL has no 1- or 2-byte float: it would take the field as unknown and mis-size the point.

@@ -7,6 +7,7 @@
 
 #include "ply_header.hpp"
 #include "reloc/common/io_error.hpp"
+#include "reloc/common/text_parse.hpp"
 
 namespace reloc::detail {
 namespace {
@@ -26,12 +27,6 @@ long type_size(const std::string& t) {
   return 0;
 }
 
-long to_count(const std::string& s, const std::string& path, long line) {
-  char* end = nullptr;
-  const long v = std::strtol(s.c_str(), &end, 10);
-  if (s.empty() || *end != '\0' || v < 0) throw IoError(path, line, "bad element count '" + s + "' in PLY header");
-  return v;
-}
 
 }  // namespace
 
@@ -63,7 +58,7 @@ void validate_ply_file(const std::string& path, std::size_t max_points) {
       Element e;
       std::string count;
       ss >> e.name >> count;
-      e.count = to_count(count, path, line);
+      e.count = parse_long(count, path, line, "a PLY element count", 0);
       elements.push_back(e);
     } else if (key == "property") {
       if (elements.empty()) throw IoError(path, line, "PLY header: property before any element");

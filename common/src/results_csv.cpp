@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "reloc/common/io_error.hpp"
+#include "reloc/common/text_parse.hpp"
 
 namespace reloc {
 namespace {
@@ -22,12 +23,6 @@ std::string format_row(const ResultRow& r) {
   return s.str();
 }
 
-double num(const std::string& tok, const std::string& path, long line) {
-  char* end = nullptr;
-  const double v = std::strtod(tok.c_str(), &end);
-  if (tok.empty() || *end != '\0') throw IoError(path, line, "not a number: '" + tok + "'");
-  return v;
-}
 
 }  // namespace
 
@@ -64,23 +59,23 @@ std::vector<ResultRow> read_results_csv(const std::string& path) {
       continue;
     }
     if (line.empty()) continue;
-    std::vector<std::string> tok;
-    std::stringstream ss(line);
-    std::string t;
-    while (std::getline(ss, t, ',')) tok.push_back(t);
+    const std::vector<std::string> tok = split_fields(line);
     if (tok.size() != 15) throw IoError(path, lineno, "expected 15 columns, got " + std::to_string(tok.size()));
+    const auto num = [&](int k, const char* what) { return parse_double(tok[k], path, lineno, what); };
+    const auto count = [&](int k, const char* what) {
+      return static_cast<int>(parse_long(tok[k], path, lineno, what, 0, INT_MAX));
+    };
     ResultRow r;
     r.sequence = tok[0];
-    r.index = static_cast<int>(num(tok[1], path, lineno));
-    r.timestamp = num(tok[2], path, lineno);
+    r.index = count(1, "index");
+    r.timestamp = num(2, "timestamp");
     r.status = tok[3];
-    r.t = {num(tok[4], path, lineno), num(tok[5], path, lineno), num(tok[6], path, lineno)};
-    r.q = Eigen::Quaterniond(num(tok[10], path, lineno), num(tok[7], path, lineno),
-                             num(tok[8], path, lineno), num(tok[9], path, lineno));
-    r.inliers = static_cast<int>(num(tok[11], path, lineno));
-    r.correspondences = static_cast<int>(num(tok[12], path, lineno));
-    r.inlier_ratio = num(tok[13], path, lineno);
-    r.latency_ms = num(tok[14], path, lineno);
+    r.t = {num(4, "x"), num(5, "y"), num(6, "z")};
+    r.q = Eigen::Quaterniond(num(10, "qw"), num(7, "qx"), num(8, "qy"), num(9, "qz"));
+    r.inliers = count(11, "inliers");
+    r.correspondences = count(12, "correspondences");
+    r.inlier_ratio = num(13, "inlier_ratio");
+    r.latency_ms = num(14, "latency_ms");
     rows.push_back(r);
   }
   if (lineno == 0) throw IoError(path, 0, "empty file");

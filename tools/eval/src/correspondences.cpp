@@ -72,8 +72,8 @@ std::vector<CorrespondenceRecord> read_correspondences_csv(const std::string& pa
     r.index = detail::parse_int(f[1], path, ln, "index");
     if (r.index < 0) throw IoError(path, ln, "negative scan index");
     static const char* names[6] = {"cell_x", "cell_y", "cell_z", "pred_x", "pred_y", "pred_z"};
-    for (int k = 0; k < 3; ++k) r.cell[k] = detail::parse_double(f[2 + k], path, ln, names[k]);
-    for (int k = 0; k < 3; ++k) r.pred[k] = detail::parse_double(f[5 + k], path, ln, names[3 + k]);
+    for (int k = 0; k < 3; ++k) r.cell[k] = parse_double(f[2 + k], path, ln, names[k]);
+    for (int k = 0; k < 3; ++k) r.pred[k] = parse_double(f[5 + k], path, ln, names[3 + k]);
     if (!r.cell.allFinite() || !r.pred.allFinite()) throw IoError(path, ln, "non-finite coordinate");
     if (f[8] == "1") r.inlier = true;
     else if (f[8] == "0") r.inlier = false;

@@ -1,48 +1,16 @@
 #pragma once
-// Minimal CSV helpers for our own unquoted formats (names never contain commas: writers reject them).
-#include <cerrno>
-#include <cstdlib>
+// The eval readers parse with the project's one strict parser (reloc/common/text_parse.hpp).
 #include <string>
 #include <vector>
 
-#include "reloc/common/io_error.hpp"
+#include "reloc/common/text_parse.hpp"
 
 namespace reloc::eval::detail {
 
-inline std::vector<std::string> split_csv(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char c : line) {
-    if (c == ',') {
-      out.push_back(cur);
-      cur.clear();
-    } else if (c != '\r') {
-      cur += c;
-    }
-  }
-  out.push_back(cur);
-  return out;
-}
-
-inline double parse_double(const std::string& s, const std::string& file, long line,
-                           const char* what) {
-  const char* b = s.c_str();
-  char* e = nullptr;
-  errno = 0;
-  const double v = std::strtod(b, &e);
-  if (s.empty() || e == b || *e != '\0' || errno == ERANGE)
-    throw IoError(file, line, std::string("bad number for ") + what + ": '" + s + "'");
-  return v;
-}
+inline std::vector<std::string> split_csv(const std::string& line) { return split_fields(line, ','); }
 
 inline int parse_int(const std::string& s, const std::string& file, long line, const char* what) {
-  const char* b = s.c_str();
-  char* e = nullptr;
-  errno = 0;
-  const long v = std::strtol(b, &e, 10);
-  if (s.empty() || e == b || *e != '\0' || errno == ERANGE || v < -2147483647L || v > 2147483647L)
-    throw IoError(file, line, std::string("bad integer for ") + what + ": '" + s + "'");
-  return int(v);
+  return static_cast<int>(parse_long(s, file, line, what, -2147483647L, 2147483647L));
 }
 
 }  // namespace reloc::eval::detail
