@@ -269,7 +269,7 @@ int main(int argc, char** argv) {
 
   // Malformed clouds: each must get one ERROR diagnostic naming its fault.
   struct Bad { const char* name; void (*mutate)(Cloud&); };
-  static char kU[] = "u";
+  static char kU[] = "u", kX[] = "x";
   const Bad bad[] = {
       {"missing_z", [](Cloud& c) { c.fields[3].name = kU; }},
       {"short_data", [](Cloud& c) { c.data.resize(c.data.size() / 2); }},
@@ -277,6 +277,12 @@ int main(int argc, char** argv) {
       {"row_step_too_small", [](Cloud& c) { c.msg.row_step = 4; }},
       {"unsupported_datatype", [](Cloud& c) { c.fields[1].datatype = 42; }},
       {"zero_width", [](Cloud& c) { c.msg.width = 0; }},
+      {"zero_height", [](Cloud& c) { c.msg.height = 0; }},
+      {"count_not_one", [](Cloud& c) { c.fields[1].count = 3; }},
+      {"integer_coordinate", [](Cloud& c) { c.fields[2].datatype = 5; }},  // INT32
+      {"duplicate_field", [](Cloud& c) { c.fields[0].name = kX; }},        // intensity renamed x
+      {"zero_point_step", [](Cloud& c) { c.msg.point_step = 0; }},
+      {"too_many_points", [](Cloud& c) { c.msg.width = 100000000; }},
   };
   int k = 0;
   for (const Bad& b : bad) {

@@ -180,7 +180,10 @@ TEST(Ros2Interop, CycloneClientLocalizesATraversalLikeTheNativePath) {
   const std::vector<std::pair<std::string, std::string>> faults = {
       {"missing_z", "missing field 'z'"}, {"short_data", "row_step * height needs"},
       {"offset_outside_point_step", "outside point_step"}, {"row_step_too_small", "row_step 4 < width * point_step"},
-      {"unsupported_datatype", "unsupported datatype 42"}, {"zero_width", "empty cloud"}};
+      {"unsupported_datatype", "unsupported datatype 42"}, {"zero_width", "empty cloud"},
+      {"zero_height", "empty cloud"}, {"count_not_one", "field 'x' has count 3"},
+      {"integer_coordinate", "must be FLOAT32 or FLOAT64"}, {"duplicate_field", "field 'x' appears twice"},
+      {"zero_point_step", "point_step 0 outside"}, {"too_many_points", "exceeds the limit"}};
   ASSERT_EQ(malformed.size(), faults.size());
   for (std::size_t k = 0; k < faults.size(); ++k) {
     EXPECT_NE(malformed[k].find("malformed " + faults[k].first + " bad_input 2 1 0 bad_input: "), std::string::npos)
