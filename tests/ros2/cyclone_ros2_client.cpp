@@ -9,7 +9,8 @@
 // Writes one line per answer to --out; exits 0 when every cloud got exactly one diagnostic and
 // every published pose matched a cloud once, else 1 (reasons on stderr).
 //
-// usage: cyclone_ros2_client DOMAIN NS DATASET_ROOT SEQUENCE MAX_SCANS OUT_FILE TIMEOUT_S
+// usage: cyclone_ros2_client DOMAIN NS DATASET_ROOT SEQUENCE MAX_SCANS OUT_FILE TIMEOUT_S [driver|packed]
+// (the cloud layout, default driver); scan lines end with the round trip and the server's total ms.
 #include <dds/dds.h>
 
 #include <chrono>
@@ -87,13 +88,35 @@ void take_all(dds_entity_t pose_reader, dds_entity_t diag_reader, const std::str
 
 // The cloud as a driver lays it out: intensity@0, x@4, y@8, z@12 float32, 16 bytes padding
 // (point_step 32), organized in 2 rows of ceil(n/2) (the odd one out a NaN point), row padding 8.
+// `packed`: x@0 y@4 z@8 intensity@12, point_step 16, one row (as few bytes as the native path
+// sends). The field list keeps the order intensity, x, y, z either way.
 struct Cloud {
   std::vector<sensor_msgs_msg_dds__PointField_> fields;
   std::vector<uint8_t> data;
   sensor_msgs_msg_dds__PointCloud2_ msg{};
 };
 
+bool g_packed = false;
+
+void make_packed_cloud(const reloc::PointCloud& pc, Cloud& c) {
+  static char kI[] = "intensity", kX[] = "x", kY[] = "y", kZ[] = "z";
+  c.fields = {{kI, 12, 7, 1}, {kX, 0, 7, 1}, {kY, 4, 7, 1}, {kZ, 8, 7, 1}};
+  const uint32_t step = 16, width = static_cast<uint32_t>(pc.size());
+  c.data.resize(static_cast<std::size_t>(width) * step);
+  for (uint32_t k = 0; k < width; ++k) {
+    const float v[4] = {pc.xyz[k].x(), pc.xyz[k].y(), pc.xyz[k].z(), pc.intensity.empty() ? 0.f : pc.intensity[k]};
+    std::memcpy(c.data.data() + static_cast<std::size_t>(k) * step, v, sizeof(v));
+  }
+  c.msg.height = 1;
+  c.msg.width = width;
+  c.msg.point_step = step;
+  c.msg.row_step = width * step;
+  c.msg.is_bigendian = false;
+  c.msg.is_dense = true;
+}
+
 void make_cloud(const reloc::PointCloud& pc, Cloud& c) {
+  if (g_packed) return make_packed_cloud(pc, c);
   static char kI[] = "intensity", kX[] = "x", kY[] = "y", kZ[] = "z";
   c.fields = {{kI, 0, 7, 1}, {kX, 4, 7, 1}, {kY, 8, 7, 1}, {kZ, 12, 7, 1}};
   const uint32_t step = 32, width = static_cast<uint32_t>((pc.size() + 1) / 2), row = width * step + 8;
@@ -140,10 +163,12 @@ bool wait_until(double timeout_s, const std::function<bool()>& done) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 8) {
-    std::fprintf(stderr, "usage: %s DOMAIN NS DATASET_ROOT SEQUENCE MAX_SCANS OUT_FILE TIMEOUT_S\n", argv[0]);
+  if (argc != 8 && !(argc == 9 && (std::strcmp(argv[8], "driver") == 0 || std::strcmp(argv[8], "packed") == 0))) {
+    std::fprintf(stderr, "usage: %s DOMAIN NS DATASET_ROOT SEQUENCE MAX_SCANS OUT_FILE TIMEOUT_S [driver|packed]\n",
+                 argv[0]);
     return 2;
   }
+  g_packed = argc == 9 && std::strcmp(argv[8], "packed") == 0;
   const dds_domainid_t domain = static_cast<dds_domainid_t>(std::atoi(argv[1]));
   const std::string ns = argv[2];
   const double timeout_s = std::atof(argv[7]);
@@ -224,11 +249,12 @@ int main(int argc, char** argv) {
     if (a->poses != (published ? 1 : 0)) { std::fprintf(stderr, "scan %zu: %d poses (published=%d)\n", i, a->poses, published); ++failures; }
     const auto& p = a->pose.pose.pose;
     char line[1024];
-    std::snprintf(line, sizeof(line), "scan %zu %s %d %d %.9f %.9f %.9f %.12f %.12f %.12f %.12f %s %d %u %.9g %s %.3f\n", i,
+    std::snprintf(line, sizeof(line), "scan %zu %s %d %d %.9f %.9f %.9f %.12f %.12f %.12f %.12f %s %d %u %.9g %s %.3f %s\n", i,
                   a->status.empty() ? "none" : a->status.c_str(), a->level, a->poses, p.position.x, p.position.y,
                   p.position.z, p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w,
                   a->frame.empty() ? "-" : a->frame.c_str(), a->pose.header.stamp.sec, a->pose.header.stamp.nanosec,
-                  a->pose.pose.covariance[0], a->values["num_inliers"].c_str(), last_rtt_ms);
+                  a->pose.pose.covariance[0], a->values["num_inliers"].c_str(), last_rtt_ms,
+                  a->values["total_ms"].empty() ? "nan" : a->values["total_ms"].c_str());
     out << line;
   }
 
