@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -66,7 +67,7 @@ std::string make_inputs(const std::string& name) {
 
 }  // namespace
 
-TEST(Run, WritesTablesCsvAndPictures) {
+TEST(Run, WritesTablesAndTheDataOfThePictures) {
   const auto root = make_inputs("run");
   EvalOptions opt;
   opt.dataset_root = root + "/data";
@@ -74,12 +75,14 @@ TEST(Run, WritesTablesCsvAndPictures) {
   ASSERT_EQ(opt.methods.size(), 2u);  // full.corr.csv is not a method
   EXPECT_EQ(opt.methods[0].name, "baseline");
   opt.out_dir = root + "/out";
-  opt.plot.width = 400;
-  opt.plot.height = 300;
   const EvalOutput out = run_eval(opt);
-  for (const char* f : {"table.md", "metrics.csv", "per_class.csv", "traj_full_s.png",
-                        "errors_full_s.png", "traj_baseline_s.png", "per_class.png"})
+  for (const char* f : {"table.md", "metrics.csv", "per_class.csv", "queries.csv", "ground_truth.csv"})
     EXPECT_TRUE(fs::exists(root + "/out/" + f)) << f;
+  EXPECT_EQ(out.files.size(), 5u);
+  // Both methods' 10 queries, and the 10 GT positions of "s".
+  auto line_count = [](const std::string& text) { return std::count(text.begin(), text.end(), '\n'); };
+  EXPECT_EQ(line_count(slurp(root + "/out/queries.csv")), 1 + 2 * 10);
+  EXPECT_EQ(line_count(slurp(root + "/out/ground_truth.csv")), 1 + 10);
   const std::string md = slurp(root + "/out/table.md");
   EXPECT_EQ(md, out.table_markdown);
   EXPECT_NE(md.find("| baseline | 2.10 m / **0.20**° | 2.10 m / **0.20**° |"), std::string::npos) << md;
@@ -117,11 +120,12 @@ TEST(Run, CommandLinePrintsTheTableAndFailsCleanly) {
   ASSERT_TRUE(fs::exists(exe)) << exe;
   const auto root = make_inputs("cli");
   const std::string cmd = exe + " --dataset " + root + "/data --method 'ReLoc full=" + root +
-                          "/results/full.csv' --out " + root + "/out --no-plots > " + root +
+                          "/results/full.csv' --out " + root + "/out > " + root +
                           "/stdout.txt 2> " + root + "/stderr.txt";
   EXPECT_EQ(std::system(cmd.c_str()), 0) << slurp(root + "/stderr.txt");
   EXPECT_NE(slurp(root + "/stdout.txt").find("| ReLoc full | 0.10 m / 0.20° |"), std::string::npos);
-  EXPECT_FALSE(fs::exists(root + "/out/traj_reloc_full_s.png"));
+  EXPECT_TRUE(fs::exists(root + "/out/queries.csv"));
+  EXPECT_FALSE(fs::exists(root + "/out/traj_reloc_full_s.png"));  // pictures: tools/plot/reloc-plot
   const std::string bad = exe + " --dataset " + root + "/data --method x=" + root +
                           "/missing.csv --out " + root + "/out2 2> " + root + "/err2.txt";
   EXPECT_NE(std::system(bad.c_str()), 0);

@@ -1,4 +1,4 @@
-// reloc_eval: pose-error tables, CSV and pictures of one or more methods' results CSVs against a
+// reloc_eval: pose-error tables and CSV (the data of the pictures) of one or more methods' results CSVs against a
 // dataset's ground truth. See tools/eval/README.md.
 #include <spdlog/spdlog.h>
 
@@ -9,7 +9,7 @@
 #include "reloc/eval/run.hpp"
 
 int main(int argc, char** argv) {
-  CLI::App app{"reloc_eval: localization accuracy tables and plots (paper Tables 1-2, 4; Fig. 6/7)"};
+  CLI::App app{"reloc_eval: localization accuracy tables and plot data (paper Tables 1-2, 4; Fig. 6/7)"};
   reloc::eval::EvalOptions opt;
   std::vector<std::string> method_args, corr_args;
   std::string results_dir, log_level;
@@ -21,22 +21,12 @@ int main(int argc, char** argv) {
   app.add_option("--out", opt.out_dir, "output directory")->required();
   app.add_option("--voxel-size", opt.voxel_size, "voxel size of the model (m)")->capture_default_str();
   app.add_option("--stride", opt.stride, "output stride of the backbone")->capture_default_str();
-  app.add_option("--vmax", opt.plot.vmax, "heat-map cap for position errors (m)")->capture_default_str();
-  app.add_option("--width", opt.plot.width, "picture width (px)")->capture_default_str();
-  app.add_option("--height", opt.plot.height, "picture height (px)")->capture_default_str();
-  app.add_flag("--svg", opt.plot.svg, "also write SVG pictures (with titles and legends)");
-  bool no_plots = false;
-  app.add_flag("--no-plots", no_plots, "tables and CSV only");
   app.add_flag("--with-low-confidence", opt.with_low_confidence,
                "one more row per method scoring its low_confidence poses too");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error");
   CLI11_PARSE(app, argc, argv);
   reloc::setup_logging(log_level, "reloc_eval");
-  opt.plots = !no_plots;
   try {
-    if (opt.plot.width < 200 || opt.plot.height < 150 || opt.plot.width > 8000 || opt.plot.height > 8000)
-      throw std::invalid_argument("--width/--height must be within 200x150 .. 8000x8000");
-    if (!(opt.plot.vmax > 0)) throw std::invalid_argument("--vmax must be > 0");
     if (!results_dir.empty()) opt.methods = reloc::eval::methods_from_dir(results_dir);
     for (const auto& a : method_args) opt.methods.push_back(reloc::eval::parse_method_arg(a));
     for (const auto& a : corr_args) {

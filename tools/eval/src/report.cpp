@@ -228,4 +228,38 @@ void write_per_class_csv(const std::string& path, const std::vector<std::string>
   if (!f) throw std::runtime_error(path + ": write failed");
 }
 
+void write_queries_csv(const std::string& path, const std::vector<MethodEval>& methods) {
+  std::ofstream f(path);
+  if (!f) throw std::runtime_error(path + ": cannot open for writing");
+  f << "method,sequence,index,status,failed,t_err_m,r_err_deg,gt_x_m,gt_y_m,gt_z_m,est_x_m,est_y_m,est_z_m,"
+       "latency_ms\n";
+  for (const auto& m : methods)
+    for (const auto& seq : m.queries)
+      for (const auto& q : seq) {
+        f << csv_field(m.method) << ',' << csv_field(q.sequence) << ',' << q.index << ','
+          << csv_field(q.status) << ',' << (q.failed ? 1 : 0) << ',' << csv_num(q.t_err) << ','
+          << csv_num(q.r_err);
+        for (int k = 0; k < 3; ++k) f << ',' << csv_num(q.gt_position[k]);
+        for (int k = 0; k < 3; ++k) f << ',' << csv_num(q.est_position[k]);
+        f << ',' << csv_num(q.latency_ms) << '\n';
+      }
+  if (!f) throw std::runtime_error(path + ": write failed");
+}
+
+void write_ground_truth_csv(const std::string& path, const Dataset& dataset,
+                            const std::vector<std::string>& sequences) {
+  std::ofstream f(path);
+  if (!f) throw std::runtime_error(path + ": cannot open for writing");
+  f << "sequence,index,x_m,y_m,z_m\n";
+  for (const auto& name : sequences) {
+    const Sequence& s = dataset.sequence(name);
+    for (std::size_t i = 0; i < s.poses.size(); ++i) {
+      const Eigen::Vector3d t = s.poses[i].translation();
+      f << csv_field(name) << ',' << i << ',' << csv_num(t.x()) << ',' << csv_num(t.y()) << ','
+        << csv_num(t.z()) << '\n';
+    }
+  }
+  if (!f) throw std::runtime_error(path + ": write failed");
+}
+
 }  // namespace reloc::eval

@@ -115,23 +115,11 @@ EvalOutput run_eval(const EvalOptions& opt) {
     write_per_class_csv((dir / "per_class.csv").string(), class_methods, class_stats);
     put(dir / "per_class.csv");
   }
-  if (opt.plots) {
-    for (const auto& m : out.methods)
-      for (std::size_t i = 0; i < m.sequences.size(); ++i) {
-        const std::string& seq = m.sequences[i].sequence;
-        const std::string stem = slug(m.method) + "_" + slug(seq);
-        const fs::path traj = dir / ("traj_" + stem + ".png");
-        const fs::path err = dir / ("errors_" + stem + ".png");
-        plot_trajectory(traj.string(), m.method + " - " + seq, m.queries[i], ds.sequence(seq), opt.plot);
-        plot_errors_over_time(err.string(), m.method + " - " + seq, m.queries[i], opt.plot);
-        put(traj), put(err);
-      }
-    if (!class_methods.empty()) {
-      const fs::path p = dir / "per_class.png";
-      plot_per_class(p.string(), class_methods, class_stats, opt.plot);
-      put(p);
-    }
-  }
+  // The pictures are drawn from these by tools/plot/reloc_plot.py (`reloc-plot eval OUT`).
+  write_queries_csv((dir / "queries.csv").string(), out.methods);
+  put(dir / "queries.csv");
+  write_ground_truth_csv((dir / "ground_truth.csv").string(), ds, sequence_columns(out.methods));
+  put(dir / "ground_truth.csv");
   return out;
 }
 

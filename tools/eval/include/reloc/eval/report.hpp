@@ -31,5 +31,11 @@ void write_metrics_csv(const std::string& path, const std::vector<MethodEval>& m
 // One row per (method, class).
 void write_per_class_csv(const std::string& path, const std::vector<std::string>& methods,
                          const std::vector<std::vector<ClassStats>>& stats);
+// One row per (method, query): status, errors, GT and estimated position, latency; what the
+// trajectory and error-CDF pictures are drawn from (tools/plot/reloc_plot.py).
+void write_queries_csv(const std::string& path, const std::vector<MethodEval>& methods);
+// The GT position of every scan of the given sequences (the whole trajectory, answered or not).
+void write_ground_truth_csv(const std::string& path, const Dataset& dataset,
+                            const std::vector<std::string>& sequences);
 
 }  // namespace reloc::eval

@@ -1,10 +1,10 @@
 #pragma once
-// The whole `reloc_eval` run as a function (the CLI and the bench driver call it).
+// The whole `reloc_eval` run as a function (the CLI and the bench driver call it): tables and
+// CSV only; pictures come from tools/plot/reloc_plot.py.
 #include <string>
 #include <vector>
 
 #include "reloc/eval/metrics.hpp"
-#include "reloc/eval/plots.hpp"
 
 namespace reloc::eval {
 
@@ -25,8 +25,6 @@ struct EvalOptions {
   std::string out_dir;
   float voxel_size = 0.25f;
   int stride = 8;
-  bool plots = true;
-  PlotOptions plot;
   // One more row per method, "NAME (incl. low_confidence)", scoring the poses the server flagged
   // as low confidence too: what the thresholds cost and what they protect against.
   bool with_low_confidence = false;
