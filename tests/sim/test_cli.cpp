@@ -1,5 +1,5 @@
 // The reloc_sim executable: help, bad flags (clear message + non-zero exit), unwritable output,
-// preview output, and a killed run that must not leave a manifest.
+// the preview JSON, and a killed run that must not leave a manifest.
 #include <gtest/gtest.h>
 
 #include <array>
@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "sim_test_util.hpp"
@@ -92,16 +93,43 @@ TEST_F(SimCli, GeneratesAndPreviews) {
   ASSERT_EQ(rc, 0) << out;
   EXPECT_TRUE(fs::exists(fs::path(dir) / "ds" / "dataset.json"));
   EXPECT_TRUE(fs::exists(fs::path(dir) / "ds" / "test_00" / "velodyne" / "000002.bin"));
+  std::tie(rc, out) = run("preview --preset tiny --scans 5 --out " + dir + "/w.json");
+  ASSERT_EQ(rc, 0) << out;
+  const nlohmann::json w = nlohmann::json::parse(std::ifstream(dir + "/w.json"));
+  EXPECT_EQ(w.at("format"), "reloc_sim preview");
+  EXPECT_EQ(w.at("version"), 1);
+  EXPECT_EQ(w.at("title"), "preset tiny, seed 1");
+  EXPECT_LT(w.at("bounds_m").at("x_min").get<double>(), w.at("bounds_m").at("x_max").get<double>());
+  EXPECT_FALSE(w.at("roads").empty());
+  int buildings = 0;
+  for (const auto& f : w.at("footprints")) {
+    buildings += f.at("class") == "building";
+    EXPECT_TRUE(f.contains("polygon") != f.contains("circle")) << f.dump();
+    if (f.contains("polygon")) EXPECT_EQ(f.at("polygon").size(), 4u);
+    if (f.contains("circle")) EXPECT_GT(f.at("circle").at(2).get<double>(), 0.0);
+  }
+  EXPECT_GT(buildings, 0);
+  ASSERT_EQ(w.at("traversals").size(), 3u);  // tiny: 2 train + 1 test
+  EXPECT_EQ(w.at("traversals")[0].at("name"), "train_00");
+  EXPECT_EQ(w.at("traversals")[0].at("role"), "train");
+  EXPECT_EQ(w.at("traversals")[2].at("role"), "test");
+  EXPECT_EQ(w.at("traversals")[0].at("xy_m").size(), 5u);  // one position per scan
+  EXPECT_GT(w.at("traversals")[0].at("length_m").get<double>(), 0.0);
+  EXPECT_FALSE(w.contains("scan"));
+  std::tie(rc, out) = run("preview --preset tiny --scan train_00:2 --out " + dir + "/w2.json");
+  ASSERT_EQ(rc, 0) << out;
+  const nlohmann::json ws = nlohmann::json::parse(std::ifstream(dir + "/w2.json"));
+  const auto& scan = ws.at("scan");
+  EXPECT_EQ(scan.at("name"), "train_00:2");
+  EXPECT_GT(scan.at("x_m").size(), 1000u);
+  EXPECT_EQ(scan.at("x_m").size(), scan.at("y_m").size());
+  EXPECT_EQ(scan.at("x_m").size(), scan.at("class").size());
+  // The pictures are no longer drawn here: an image path is refused with a pointer to the plotter.
   std::tie(rc, out) = run("preview --preset tiny --out " + dir + "/w.svg");
-  ASSERT_EQ(rc, 0) << out;
-  std::ifstream svg(dir + "/w.svg");
-  std::string head(5, ' ');
-  svg.read(head.data(), 5);
-  EXPECT_EQ(head, "<svg ");
-  std::tie(rc, out) = run("preview --preset tiny --scan train_00:2 --out " + dir + "/w.png");
-  ASSERT_EQ(rc, 0) << out;
-  EXPECT_GT(fs::file_size(dir + "/w.png"), 1000u);
-  std::tie(rc, out) = run("preview --preset tiny --scan nope:2 --out " + dir + "/x.png");
+  EXPECT_EQ(rc, 2);
+  EXPECT_NE(out.find("reloc-plot world"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir + "/w.svg"));
+  std::tie(rc, out) = run("preview --preset tiny --scan nope:2 --out " + dir + "/x.json");
   EXPECT_NE(rc, 0);
   fs::remove_all(dir);
 }
@@ -113,9 +141,9 @@ TEST_F(SimCli, SitePresetGeneratesAndPreviews) {
   EXPECT_TRUE(fs::exists(fs::path(dir) / "ds" / "dataset.json"));
   EXPECT_TRUE(fs::exists(fs::path(dir) / "ds" / "test_01" / "velodyne" / "000002.bin"));
   EXPECT_TRUE(fs::exists(fs::path(dir) / "ds" / "test_01" / "labels" / "000002.label"));
-  std::tie(rc, out) = run("preview --preset site --scan test_01:2 --out " + dir + "/s.png");
+  std::tie(rc, out) = run("preview --preset site --scan test_01:2 --out " + dir + "/s.json");
   ASSERT_EQ(rc, 0) << out;
-  EXPECT_GT(fs::file_size(dir + "/s.png"), 1000u);
+  EXPECT_FALSE(nlohmann::json::parse(std::ifstream(dir + "/s.json")).at("scan").at("class").empty());
   // Flags that do not fit the sensor are refused, with a message.
   std::tie(rc, out) = run("generate --preset site --beams 16 --out " + dir + "/x");
   EXPECT_NE(rc, 0);

@@ -1,9 +1,9 @@
 # reloc_sim: world / sensor / trajectory library (linked by tests and benchmarks) + the CLI.
 add_library(reloc_sim_lib STATIC
   world.cpp world_gen.cpp site_gen.cpp gen_objects.cpp raycast.cpp lidar.cpp traversal.cpp walk.cpp
-  generate.cpp preview.cpp raster.cpp)
+  generate.cpp preview.cpp)
 target_include_directories(reloc_sim_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(reloc_sim_lib PUBLIC reloc_common PRIVATE PNG::PNG)
+target_link_libraries(reloc_sim_lib PUBLIC reloc_common)
 if(RELOC_WITH_OPENMP)
   target_link_libraries(reloc_sim_lib PUBLIC OpenMP::OpenMP_CXX)
 endif()

@@ -60,10 +60,19 @@ uint64_t scan_key(uint64_t seed, int drive_index, int scan);
 // that a rosette's prisms start each drive at other angles.
 double sensor_time(uint64_t seed, const Drive& drive, std::size_t k);
 
-// Top-down picture of the world with every traversal drawn (train blue, test red, dashed);
-// SVG, or PNG when the path ends in ".png". With a scan and its pose, the scan's points are
-// drawn on top (coloured by class) and the view zooms to them.
-void write_preview(const Plan& plan, const std::string& path, const Scan* scan = nullptr,
-                   const Pose* scan_pose = nullptr);
+// One simulated scan to include in the preview: its points, world <- lidar pose and a name
+// ("SEQUENCE:INDEX").
+struct PreviewScan {
+  const Scan& scan;
+  const Pose& pose;
+  std::string name;
+};
+
+// The top view of the world as JSON (format "reloc_sim preview", version 1): bounds, roads, the
+// footprint of every static primitive (class, height, polygon or circle), every traversal's
+// positions, and optionally one scan's points in the world frame with their classes.
+// tools/plot/reloc-plot `world` draws it. Throws std::runtime_error when it cannot write.
+void write_preview(const Plan& plan, const std::string& path, const std::string& title,
+                   const PreviewScan* scan = nullptr);
 
 }  // namespace reloc::sim

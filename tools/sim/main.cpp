@@ -1,5 +1,6 @@
 // reloc_sim: the synthetic LiDAR world. `generate` writes a native-layout dataset, `preview`
-// draws the world and its traversals as SVG. Exit codes: 0 ok, 1 runtime failure, 2 bad flags.
+// writes the world's top-view geometry and traversals as JSON (drawn by tools/plot/reloc-plot world).
+// Exit codes: 0 ok, 1 runtime failure, 2 bad flags.
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
@@ -133,11 +134,12 @@ int main(int argc, char** argv) {
   g->add_option("--out,-o", gen.out, "output directory")->required();
   g->add_option("--threads", gen.threads, "OpenMP threads (0 = all cores)");
   g->add_flag("--no-progress", gen.no_progress, "no progress bar");
-  CLI::App* p = app.add_subcommand("preview", "write a top-down SVG of the world and traversals");
+  CLI::App* p = app.add_subcommand(
+      "preview", "write the world's top view and traversals as JSON (picture: tools/plot/reloc-plot world)");
   add_common(p, pre, &pre_opts);
-  p->add_option("--out,-o", pre.out, "output file: .svg, or .png")->required();
+  p->add_option("--out,-o", pre.out, "output file (.json)")->required();
   std::string show_scan;
-  p->add_option("--scan", show_scan, "also simulate and draw one scan, as SEQUENCE:INDEX (e.g. train_00:5)");
+  p->add_option("--scan", show_scan, "also simulate one scan and include its points, as SEQUENCE:INDEX (e.g. train_00:5)");
 
   try {
     app.parse(argc, argv);
@@ -150,6 +152,9 @@ int main(int argc, char** argv) {
   try {
     cfg = to_config(f, g->parsed() ? gen_opts : pre_opts);
     if (f.threads < 0) throw std::invalid_argument("--threads must be >= 0");
+    const bool json_out = cfg.out.size() >= 5 && cfg.out.compare(cfg.out.size() - 5, 5, ".json") == 0;
+    if (p->parsed() && !json_out)
+      throw std::invalid_argument("preview --out must name a .json file (draw it with tools/plot/reloc-plot world)");
   } catch (const std::exception& e) {
     std::fprintf(stderr, "reloc_sim: error: %s\n", e.what());
     return 2;
@@ -166,8 +171,9 @@ int main(int argc, char** argv) {
                    m["sequences"].size(), m["points_per_scan_mean"].get<long>(), s);
     } else {
       const auto plan = reloc::sim::make_plan(cfg);
+      const std::string title = "preset " + cfg.preset + ", seed " + std::to_string(cfg.seed);
       if (show_scan.empty()) {
-        reloc::sim::write_preview(plan, cfg.out);
+        reloc::sim::write_preview(plan, cfg.out, title);
       } else {
         const auto colon = show_scan.rfind(':');
         const std::string seq = show_scan.substr(0, colon);
@@ -187,7 +193,8 @@ int main(int argc, char** argv) {
         const auto scan = reloc::sim::simulate_scan(caster, cfg.sensor, drive->poses[ku], drive->group_on, &dyn,
                                                     reloc::sim::scan_key(cfg.seed, drive->spec.index, static_cast<int>(k)),
                                                     reloc::sim::sensor_time(cfg.seed, *drive, ku));
-        reloc::sim::write_preview(plan, cfg.out, &scan, &drive->poses[ku]);
+        const reloc::sim::PreviewScan shown{scan, drive->poses[ku], show_scan};
+        reloc::sim::write_preview(plan, cfg.out, title, &shown);
         spdlog::info("scan {}: {} points", show_scan, scan.cloud.size());
       }
       spdlog::info("wrote {} ({} primitives, {} buildings, {} traversals)", cfg.out,
