@@ -13,7 +13,7 @@ add_library(reloc_trainer_lib STATIC
   src/stage2.cpp)
 target_include_directories(reloc_trainer_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(reloc_trainer_lib PUBLIC reloc_common PRIVATE reloc_models reloc_plot)
+target_link_libraries(reloc_trainer_lib PUBLIC reloc_common PRIVATE reloc_models)
 reloc_set_warnings(reloc_trainer_lib)
 
 set(_app_srcs app/main.cpp app/run_command.cpp)

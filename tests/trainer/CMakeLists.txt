@@ -5,6 +5,9 @@ reloc_add_gtest(test_trainer_config SOURCES test_job_config.cpp LIBS reloc_train
 # The auto scene geometry rule (torch-free, synthetic scans).
 reloc_add_gtest(test_trainer_geometry SOURCES test_scene_geometry.cpp LIBS reloc_trainer_lib LABELS fast TIMEOUT 60)
 target_include_directories(test_trainer_geometry PRIVATE ${PROJECT_SOURCE_DIR}/trainer/src)
+# The per-step training log the training-curve picture is drawn from (torch-free).
+reloc_add_gtest(test_trainer_log SOURCES test_train_log.cpp LIBS reloc_trainer_lib LABELS fast TIMEOUT 30)
+target_include_directories(test_trainer_log PRIVATE ${PROJECT_SOURCE_DIR}/trainer/src)
 # Runs the reloc_trainer executable (resume after SIGKILL, bad jobs).
 reloc_add_gtest(test_trainer_cli SOURCES test_trainer_cli.cpp LIBS reloc_trainer_lib LABELS "slow" TIMEOUT 400)
 add_dependencies(test_trainer_cli reloc_trainer)

@@ -57,8 +57,7 @@ TEST(TrainerTiny, StagesLearnAndBundleLocalizes) {
   const trainer::JobResult r = trainer::run_job(c);
   ASSERT_TRUE(std::filesystem::exists(r.backbone_path));
   ASSERT_TRUE(std::filesystem::exists(r.scene_path));
-  for (const char* f : {"stage0_log.csv", "stage1_log.csv", "stage2_log.csv", "stage1_loss.png",
-                        "stage2_loss.png", "checkpoints/stage2.pt", "job.json"})
+  for (const char* f : {"stage0_log.csv", "stage1_log.csv", "stage2_log.csv", "checkpoints/stage2.pt", "job.json"})
     EXPECT_TRUE(std::filesystem::exists(out + "/" + f)) << f;
 
   // Learning, as recorded by the trainer on the training data.

@@ -184,7 +184,6 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
     }
     rep.end_epoch();
     log.flush();
-    log.plot((fs::path(c.out) / "stage0_loss").string(), "stage 0 (backbone) L1 loss");
     save_checkpoint(ckpt, *net, opt, sched, epoch, fp);
     run_probe(epoch);
   }

@@ -216,7 +216,6 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
     }
     rep.end_epoch();
     log.flush();
-    log.plot((fs::path(c.out) / "stage1_loss").string(), "stage 1 (global head) loss");
     save_checkpoint(ckpt, *scene, opt, sched, epoch, fp);
   }
   out.metrics["final"] = evaluate();

@@ -253,7 +253,6 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
     }
     rep.end_epoch();
     log.flush();
-    log.plot((fs::path(c.out) / "stage2_loss").string(), "stage 2 (LFE + regressor) L1 loss");
     save_checkpoint(ckpt, *scene, opt, sched, epoch, fp);
   }
   out.metrics["final"] = evaluate();

@@ -1,14 +1,9 @@
 #include "train_log.hpp"
 
-#include <algorithm>
-#include <cmath>
 #include <cstdlib>
 #include <iomanip>
-#include <map>
 #include <sstream>
 #include <stdexcept>
-
-#include "reloc/plot/plot.hpp"
 
 namespace reloc::trainer {
 
@@ -31,6 +26,7 @@ TrainLog::TrainLog(const std::string& csv_path, std::vector<std::string> columns
       rows_.back().v.push_back(vals.back());
     }
   }
+  // The training-curve picture is drawn from this file: tools/plot/reloc-plot training FILE.
   out_.open(path_, std::ios::trunc);
   if (!out_) throw std::runtime_error(path_ + ": cannot write the training log");
   out_ << "epoch,step";
@@ -69,37 +65,6 @@ std::vector<double> TrainLog::last_epoch_means() const {
   }
   for (double& v : m) v /= n;
   return m;
-}
-
-void TrainLog::plot(const std::string& base, const std::string& title) const {
-  if (rows_.empty()) return;
-  std::vector<double> x, y;
-  std::map<int, std::pair<double, int>> per_epoch;
-  long max_step = 1;
-  for (const Row& r : rows_) max_step = std::max(max_step, r.step + 1);
-  for (const Row& r : rows_) {
-    // x = fractional epoch, so the per-step and per-epoch curves share an axis.
-    x.push_back((r.epoch - 1) + static_cast<double>(r.step) / max_step);
-    y.push_back(std::isfinite(r.v[0]) ? r.v[0] : NAN);
-    auto& e = per_epoch[r.epoch];
-    e.first += r.v[0];
-    e.second += 1;
-  }
-  std::vector<double> ex, ey;
-  for (const auto& [e, s] : per_epoch) {
-    ex.push_back(e);
-    ey.push_back(s.first / s.second);
-  }
-  plot::Chart c;
-  c.title = title;
-  c.x_label = "epoch";
-  c.y_label = columns_[0];
-  c.series.push_back(plot::line_series(x, y, plot::palette(0), "per step", 1.0));
-  auto s = plot::line_series(ex, ey, plot::palette(1), "epoch mean", 2.0);
-  s.style = plot::SeriesStyle::kLineDots;
-  c.series.push_back(s);
-  plot::save_chart_png(base + ".png", c, 800, 500);
-  plot::save_chart_svg(base + ".svg", c, 800, 500);
 }
 
 }  // namespace reloc::trainer

@@ -1,7 +1,7 @@
 #pragma once
 // The training log of one stage: a CSV row per optimisation step (epoch, step, loss components,
-// lr, elapsed time) and a loss-curve PNG (+ SVG with labels) redrawn at the end of every epoch.
-// Torch-free.
+// learning rate, elapsed time). The loss and learning-rate curves are drawn from it by
+// tools/plot/reloc-plot training. Torch-free.
 #include <fstream>
 #include <string>
 #include <vector>
@@ -15,8 +15,6 @@ class TrainLog {
   TrainLog(const std::string& csv_path, std::vector<std::string> columns, int resume_epoch);
   void add(int epoch, long step, const std::vector<double>& values, double lr, double seconds);
   void flush();
-  // Writes <base>.png and <base>.svg: per-step total loss and per-epoch means.
-  void plot(const std::string& base, const std::string& title) const;
   // Mean of each column over the rows of the last epoch logged.
   std::vector<double> last_epoch_means() const;
 
