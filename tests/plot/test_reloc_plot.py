@@ -319,3 +319,49 @@ def test_preview_written_by_reloc_sim_is_drawn(tmp_path):
         fig = rp.world_figure(rp.read_json(str(preview)))
         check_labelled(fig)
         matplotlib.pyplot.close(fig)
+
+
+def quaternion_xyzw(r):
+    """Rotation matrix -> quaternion, from its largest diagonal term (stable at any angle)."""
+    t = r[0][0] + r[1][1] + r[2][2]
+    if t > max(r[0][0], r[1][1], r[2][2]):
+        w = math.sqrt(1 + t) / 2
+        return ((r[2][1] - r[1][2]) / (4 * w), (r[0][2] - r[2][0]) / (4 * w), (r[1][0] - r[0][1]) / (4 * w), w)
+    i = max(range(3), key=lambda k: r[k][k])
+    j, k = (i + 1) % 3, (i + 2) % 3
+    v = [0.0, 0.0, 0.0]
+    v[i] = math.sqrt(1 + r[i][i] - r[j][j] - r[k][k]) / 2
+    v[j] = (r[j][i] + r[i][j]) / (4 * v[i])
+    v[k] = (r[k][i] + r[i][k]) / (4 * v[i])
+    return (v[0], v[1], v[2], (r[k][j] - r[j][k]) / (4 * v[i]))
+
+
+def test_reloc_eval_output_is_drawn(tmp_path, capsys):
+    """The files reloc_eval writes are the files reloc-plot reads (no format drift)."""
+    build = Path(os.environ.get("RELOC_BUILD_DIR", ROOT / "build"))
+    sim, ev = build / "tools/sim/reloc_sim", build / "tools/eval/reloc_eval"
+    if not (sim.exists() and ev.exists()):
+        pytest.skip(f"reloc_sim / reloc_eval not built under {build}")
+    data = tmp_path / "data"
+    subprocess.run([sim, "generate", "--preset", "tiny", "--scans", "6", "--train", "0", "--test", "1",
+                    "--no-progress", "--out", data], check=True, capture_output=True, timeout=120)
+    poses = [[float(v) for v in line.split()] for line in (data / "test_00/poses.txt").read_text().splitlines()]
+    rows = ["sequence,index,timestamp,status,x,y,z,qx,qy,qz,qw,inliers,correspondences,inlier_ratio,latency_ms"]
+    for i, p in enumerate(poses):  # 0.5 m * i off along x with the GT rotation; scan 2 timed out
+        if i == 2:
+            rows.append(f"test_00,{i},0,timeout,nan,nan,nan,nan,nan,nan,nan,0,0,0,100")
+            continue
+        q = quaternion_xyzw([[p[0], p[1], p[2]], [p[4], p[5], p[6]], [p[8], p[9], p[10]]])
+        rows.append(f"test_00,{i},0,ok,{p[3] + 0.5 * i},{p[7]},{p[11]},{q[0]},{q[1]},{q[2]},{q[3]},50,100,0.5,20")
+    (tmp_path / "full.csv").write_text("\n".join(rows) + "\n")
+    out = tmp_path / "eval"
+    subprocess.run([ev, "--dataset", data, "--method", f"ReLoc full={tmp_path / 'full.csv'}", "--out", out],
+                   check=True, capture_output=True, timeout=120)
+    rc, printed, err = run_here(capsys, "eval", out)
+    assert rc == 0, err
+    assert is_png(out / "traj_reloc_full_test_00.png") and is_png(out / "cdf_test_00.png")
+    queries = rp.read_queries(str(out / "queries.csv"))
+    assert [q["failed"] for q in queries] == [False, False, True, False, False, False]
+    assert [round(q["t_err_m"], 3) for q in queries if not q["failed"]] == [0.0, 0.5, 1.5, 2.0, 2.5]
+    assert rp.read_ground_truth(str(out / "ground_truth.csv"))["test_00"][0] == pytest.approx([p[3] for p in poses],
+                                                                                             abs=1e-3)
