@@ -220,7 +220,8 @@ def training_figure(rows, path, title=None, loss_label=None):
     epoch = [number(r, "epoch", path) for r in rows]
     step = [number(r, "step", path) for r in rows]
     steps_per_epoch = max(step) + 1
-    x = [(e - 1) + s / steps_per_epoch for e, s in zip(epoch, step)]  # fractional epoch
+    # Epochs completed after each step, so the last step of epoch e and the epoch's mean share x = e.
+    x = [(e - 1) + (s + 1) / steps_per_epoch for e, s in zip(epoch, step)]
     stage, default_loss = STAGES.get(os.path.basename(path).split("_")[0], ("training", "loss (a.u.)"))
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 7), sharex=True, layout="constrained")
     top.plot(x, [number(r, losses[0], path) for r in rows], linewidth=0.8, alpha=0.6,
