@@ -363,5 +363,5 @@ def test_reloc_eval_output_is_drawn(tmp_path, capsys):
     queries = rp.read_queries(str(out / "queries.csv"))
     assert [q["failed"] for q in queries] == [False, False, True, False, False, False]
     assert [round(q["t_err_m"], 3) for q in queries if not q["failed"]] == [0.0, 0.5, 1.5, 2.0, 2.5]
-    assert rp.read_ground_truth(str(out / "ground_truth.csv"))["test_00"][0] == pytest.approx([p[3] for p in poses],
-                                                                                             abs=1e-3)
+    gt_x = rp.read_ground_truth(str(out / "ground_truth.csv"))["test_00"][0]
+    assert gt_x == pytest.approx([p[3] for p in poses], abs=1e-3)

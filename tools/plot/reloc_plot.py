@@ -23,7 +23,7 @@ try:
     import matplotlib
     matplotlib.use("Agg")  # files only, never a display
     import matplotlib.pyplot as plt
-    from matplotlib.collections import LineCollection, PolyCollection
+    from matplotlib.collections import PolyCollection
     from matplotlib.colors import Normalize
     from matplotlib.patches import Patch
     HAVE_MATPLOTLIB = True
@@ -232,7 +232,8 @@ def training_figure(rows, path, title=None, loss_label=None):
             means.setdefault(e, []).append(number(r, name, path))
         top.plot(list(means), [sum(v) / len(v) for v in means.values()], marker="o",
                  linestyle="-" if i == 0 else "--", label=f"{name}, epoch mean")
-    top.set(title=f"{title or stage}: loss", xlabel="training progress (epochs)", ylabel=loss_label or default_loss)
+    top.set(title=f"{title or stage}: loss", xlabel="training progress (epochs)",
+            ylabel=loss_label or default_loss)
     top.grid(alpha=0.3)
     top.legend(fontsize="small")
     bottom.plot(x, [number(r, "lr", path) for r in rows], color="tab:green", label="learning rate per step")
