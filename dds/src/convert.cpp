@@ -82,6 +82,13 @@ std::optional<ValidationError> validate_scan_request(
     const msg::ScanRequest& req, const ScanLimits& limits,
     const std::function<std::optional<float>(const std::string&)>& scene_voxel_size) {
   auto bad = [](std::string m) { return ValidationError{msg::STATUS_BAD_INPUT, std::move(m)}; };
+  // Strings first: the server keeps robot ids and copies the others into logs and replies.
+  if (req.robot_id().size() > limits.max_robot_id)
+    return bad("robot id of " + std::to_string(req.robot_id().size()) + " characters (max " +
+               std::to_string(limits.max_robot_id) + ")");
+  if (req.frame_id().size() > limits.max_frame_id)
+    return bad("frame_id of " + std::to_string(req.frame_id().size()) + " characters (max " +
+               std::to_string(limits.max_frame_id) + ")");
   if (req.scene().empty()) return bad("empty scene name");
   if (req.scene().size() > limits.max_scene_name)
     return bad("scene name of " + std::to_string(req.scene().size()) + " characters (max " +
@@ -158,6 +165,13 @@ void result_to_reply(const LocalizeResult& r, msg::PoseReply& reply) {
 LocalizeResult reply_to_result(const msg::PoseReply& reply) {
   LocalizeResult r;
   r.ok = reply.status() == msg::STATUS_OK;
+  switch (reply.status()) {
+    case msg::STATUS_OK: r.status = LocalizeStatus::kOk; break;
+    case msg::STATUS_LOW_CONFIDENCE: r.status = LocalizeStatus::kNoPose; break;  // no pose accepted
+    case msg::STATUS_BAD_INPUT: r.status = LocalizeStatus::kBadInput; break;
+    case msg::STATUS_UNKNOWN_SCENE: r.status = LocalizeStatus::kUnknownScene; break;
+    default: r.status = LocalizeStatus::kInternal; break;  // overloaded, duplicate, internal: no result
+  }
   if (!r.ok) r.error = std::string(status_name(reply.status())) + ": " + reply.message();
   const auto& p = reply.position();
   const auto& o = reply.orientation();

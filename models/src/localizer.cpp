@@ -168,11 +168,13 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
     w.query = q;
     w.scene = find(batch[q].scene);
     if (!w.scene) {
+      r.status = LocalizeStatus::kUnknownScene;
       r.error = "unknown scene '" + batch[q].scene + "'";
       continue;
     }
     r.model_version = w.scene->info.version;
     if (!batch[q].cloud) {
+      r.status = LocalizeStatus::kBadInput;
       r.error = "no point cloud";
       continue;
     }
@@ -184,6 +186,7 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
     w.lidar = pool_mean(w.cells, w.grid.mean);
     r.timings.voxelize_ms = ms_since(t0);
     if (static_cast<int>(w.cells.coords.size()) < kMinCells) {
+      r.status = LocalizeStatus::kBadInput;
       r.error = "too few voxels: " + std::to_string(r.num_voxels) + " voxels in " +
                 std::to_string(w.cells.coords.size()) + " stride-8 cells (need " + std::to_string(kMinCells) + ")";
       continue;
@@ -207,7 +210,10 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
     feats = f.feats;
     off = f.offsets();
   } catch (const std::exception& e) {
-    for (const Work& w : work) results[w.query].error = std::string("backbone: ") + e.what();
+    for (const Work& w : work) {
+      results[w.query].status = LocalizeStatus::kInternal;
+      results[w.query].error = std::string("backbone: ") + e.what();
+    }
     return results;
   }
   const double backbone_ms = ms_since(t0);
@@ -256,7 +262,10 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
       xyz = net.regress(g, loc, capped ? ko : so, cell_xyz).to(torch::kCPU).contiguous();
       pt.regressor_ms = ms_since(t);
     } catch (const std::exception& e) {
-      for (const Work* w : items) results[w->query].error = std::string("scene model: ") + e.what();
+      for (const Work* w : items) {
+        results[w->query].status = LocalizeStatus::kInternal;
+        results[w->query].error = std::string("scene model: ") + e.what();
+      }
       continue;
     }
     const models::Offsets& po = capped ? ko : so;
@@ -273,10 +282,11 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
   // Correspondences and the solver, per scan.
   for (const Work& w : work) {
     LocalizeResult& r = results[w.query];
-    if (!pred[static_cast<std::size_t>(w.batch_row)].defined()) continue;
+    if (!pred[static_cast<std::size_t>(w.batch_row)].defined()) continue;  // its head failed (above)
     const torch::Tensor& p = pred[static_cast<std::size_t>(w.batch_row)];
     const std::size_t expect = w.rows.empty() ? w.cells.coords.size() : w.rows.size();
     if (p.size(0) != static_cast<int64_t>(expect)) {
+      r.status = LocalizeStatus::kInternal;
       r.error = "internal: backbone produced " + std::to_string(p.size(0)) + " cells, expected " +
                 std::to_string(expect);
       continue;
@@ -297,6 +307,7 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
                                                   : solve_ransac(src, dst, w.scene->ransac);
     r.timings.solver_ms = ms_since(t);
     r.ok = r.solve.valid;
+    r.status = r.ok ? LocalizeStatus::kOk : LocalizeStatus::kNoPose;
     if (!r.ok) r.error = "solver: " + r.solve.reason;
     if (keep) {
       r.corr_lidar = lidar;
@@ -309,6 +320,17 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
 }
 
 }  // namespace
+
+const char* localize_status_name(LocalizeStatus status) {
+  switch (status) {
+    case LocalizeStatus::kOk: return "ok";
+    case LocalizeStatus::kNoPose: return "no_pose";
+    case LocalizeStatus::kBadInput: return "bad_input";
+    case LocalizeStatus::kUnknownScene: return "unknown_scene";
+    case LocalizeStatus::kInternal: return "internal";
+  }
+  return "unknown";
+}
 
 std::unique_ptr<Localizer> Localizer::open(const std::string& backbone_path, const LocalizerOptions& options) {
   return std::make_unique<LocalizerImpl>(backbone_path, options);

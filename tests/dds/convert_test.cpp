@@ -97,6 +97,14 @@ TEST(DdsValidate, EachBadInputHasItsStatusAndMessage) {
   r.scene(std::string(500, 'x'));
   expect(r, msg::STATUS_BAD_INPUT, "scene name");
   r = good_request();
+  r.robot_id(std::string(lim.max_robot_id, 'r'));
+  EXPECT_FALSE(reloc::dds::validate_scan_request(r, lim, scenes).has_value()) << "at the limit";
+  r.robot_id(std::string(lim.max_robot_id + 1, 'r'));
+  expect(r, msg::STATUS_BAD_INPUT, "robot id of 129 characters (max 128)");
+  r = good_request();
+  r.frame_id(std::string(1 << 16, 'f'));
+  expect(r, msg::STATUS_BAD_INPUT, "frame_id of 65536 characters (max 256)");
+  r = good_request();
   r.points().clear();
   r.num_points(0);
   expect(r, msg::STATUS_BAD_INPUT, "empty scan");
@@ -158,6 +166,14 @@ TEST(DdsConvert, ResultReplyRoundTrip) {
   EXPECT_FLOAT_EQ(static_cast<float>(back.timings.backbone_ms), 12.5f);
   EXPECT_EQ(back.model_version, "v3");
   EXPECT_STREQ(reloc::dds::status_name(msg::STATUS_LOW_CONFIDENCE), "low_confidence");
+  EXPECT_EQ(back.status, LocalizeStatus::kOk);
+  rep.status(msg::STATUS_LOW_CONFIDENCE);
+  EXPECT_EQ(reloc::dds::reply_to_result(rep).status, LocalizeStatus::kNoPose);
+  rep.status(msg::STATUS_BAD_INPUT);
+  EXPECT_EQ(reloc::dds::reply_to_result(rep).status, LocalizeStatus::kBadInput);
+  rep.status(msg::STATUS_INTERNAL);
+  EXPECT_EQ(reloc::dds::reply_to_result(rep).status, LocalizeStatus::kInternal);
+  EXPECT_FALSE(reloc::dds::reply_to_result(rep).ok);
 }
 
 TEST(DdsConfig, ProfileSelection) {

@@ -73,6 +73,7 @@ TEST_F(Fixture, EndToEndFillsResultAndTimings) {
               r.timings.lfe_ms, r.timings.regressor_ms, r.timings.solver_ms, r.timings.total_ms);
   // An untrained model may or may not give a valid pose; either way the result is self-consistent.
   EXPECT_EQ(r.ok, r.solve.valid);
+  EXPECT_EQ(r.status, r.ok ? LocalizeStatus::kOk : LocalizeStatus::kNoPose) << localize_status_name(r.status);
   if (!r.ok) {
     EXPECT_FALSE(r.error.empty());
   }
@@ -144,7 +145,13 @@ TEST_F(Fixture, BadInputGivesAnErrorNotACrash) {
     EXPECT_FALSE(res[i].error.empty()) << i;
   }
   EXPECT_NE(res[2].error.find("unknown scene"), std::string::npos) << res[2].error;
+  // The status says whose fault it is, so a server need not guess from the counts.
+  for (int i : {0, 1, 3, 4})
+    EXPECT_EQ(res[i].status, LocalizeStatus::kBadInput) << i << ": " << localize_status_name(res[i].status);
+  EXPECT_EQ(res[2].status, LocalizeStatus::kUnknownScene) << localize_status_name(res[2].status);
   EXPECT_GT(res[5].num_correspondences, 0);  // the good query in the same batch still ran
+  EXPECT_TRUE(res[5].status == LocalizeStatus::kOk || res[5].status == LocalizeStatus::kNoPose)
+      << localize_status_name(res[5].status);
   EXPECT_TRUE(loc->localize({}).empty());
 }
 

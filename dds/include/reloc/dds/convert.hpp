@@ -33,6 +33,8 @@ struct ScanLimits {
   uint32_t max_points = 2'000'000;
   float max_abs_coordinate = 1e4f;  // metres; beyond is a unit or corruption error
   uint32_t max_scene_name = 128;
+  uint32_t max_robot_id = 128;      // characters; the server remembers robot ids (duplicates, fair share)
+  uint32_t max_frame_id = 256;
   float voxel_tolerance = 1e-4f;    // |declared - model| allowed for voxelized requests
 };
 
@@ -51,7 +53,8 @@ std::optional<ValidationError> validate_scan_request(
 // Fills the pose/counts/timings fields of `reply` from a Localizer result. Status is left to the
 // caller (confidence thresholds are a server policy).
 void result_to_reply(const LocalizeResult& result, msg::PoseReply& reply);
-// The inverse, for clients and tests: ok is true for STATUS_OK only.
+// The inverse, for clients and tests: ok is true for STATUS_OK only (status kOk; low_confidence is
+// kNoPose, statuses without a localization result are kInternal).
 LocalizeResult reply_to_result(const msg::PoseReply& reply);
 
 }  // namespace reloc::dds

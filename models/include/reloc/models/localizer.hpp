@@ -57,8 +57,19 @@ struct LocalizeQuery {
   const PointCloud* cloud = nullptr;  // LiDAR frame, raw or already voxelized
 };
 
+// What became of one query: callers map it to their own statuses instead of guessing from counts.
+enum class LocalizeStatus {
+  kOk,            // the solver found a pose (its confidence is the caller's policy)
+  kNoPose,        // the pipeline ran, the solver found no pose (see error)
+  kBadInput,      // the scan cannot be localized (no cloud, too few voxels)
+  kUnknownScene,  // no scene of that name is loaded
+  kInternal,      // the pipeline failed (backbone, scene model, inconsistent shapes): not the scan's fault
+};
+const char* localize_status_name(LocalizeStatus status);
+
 struct LocalizeResult {
-  bool ok = false;             // false: see error (unknown scene, too few voxels, ...)
+  LocalizeStatus status = LocalizeStatus::kInternal;  // set on every path; the default is never a success
+  bool ok = false;             // status == kOk; false: see error
   std::string error;
   SolverResult solve;          // pose, inliers, covariance
   int num_points = 0, num_voxels = 0, num_correspondences = 0;
