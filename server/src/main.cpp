@@ -33,6 +33,11 @@ int main(int argc, char** argv) {
       ->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--max-batch", opt.max_batch, "requests that arrived together localized in one pass")
       ->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--max-robots", opt.max_robots,
+                 "robots whose request ids are remembered (duplicates); the least recently seen is forgotten")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--duplicate-window", opt.duplicate_window, "request ids remembered per robot")
+      ->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--max-points", opt.limits.max_points, "reject scans with more points")->capture_default_str();
   app.add_option("--min-points", opt.limits.min_points, "reject scans with fewer points")->capture_default_str();
   app.add_option("--max-coordinate", opt.limits.max_abs_coordinate,

@@ -7,6 +7,7 @@
 
 #include "reloc/common/sha256.hpp"
 #include "reloc/models/bundle.hpp"
+#include "reloc/server/versions.hpp"
 #include "server_impl.hpp"
 
 namespace reloc::server {
@@ -74,6 +75,17 @@ bool Server::Impl::try_load(const std::string& path, const std::string& reason, 
     if (m.kind != "scene") throw std::runtime_error("kind '" + m.kind + "', expected 'scene'");
     if (event && !event->expect_scene.empty() && m.scene != event->expect_scene)
       throw std::runtime_error("bundle is scene '" + m.scene + "', event named '" + event->expect_scene + "'");
+    if (event && !event->expect_version.empty()) {
+      if (m.version != event->expect_version)
+        throw std::runtime_error("bundle is version '" + m.version + "', event announced '" +
+                                 event->expect_version + "'");
+      // A network event may only move a scene forward; an operator rolls back with a rescan.
+      if (localizer->has_scene(m.scene)) {
+        const std::string serving = localizer->scene_info(m.scene).version;
+        if (compare_versions(m.version, serving) <= 0)
+          throw std::runtime_error("version '" + m.version + "' is not newer than the served '" + serving + "'");
+      }
+    }
     const std::string why = backbone_problem(m, path, event);
     if (!why.empty()) throw std::runtime_error(why);
     SceneInfo info = localizer->load_scene(path);
@@ -104,12 +116,18 @@ int Server::Impl::load_initial(std::size_t& found) {
   return ok;
 }
 
-void Server::Impl::enqueue_reload(ReloadJob job) {
+bool Server::Impl::enqueue_reload(ReloadJob job) {
   {
     std::lock_guard<std::mutex> lock(reload_mutex);
+    // One rescan waiting covers every later request for one (so a SIGHUP is never refused);
+    // network events beyond the bound are.
+    if (job.rescan && std::any_of(reload_jobs.begin(), reload_jobs.end(), [](const ReloadJob& j) { return j.rescan; }))
+      return true;
+    if (!job.rescan && reload_jobs.size() >= kMaxReloadJobs) return false;
     reload_jobs.push_back(std::move(job));
   }
   reload_cv.notify_all();
+  return true;
 }
 
 void Server::Impl::reloader_loop() {
@@ -197,7 +215,9 @@ void Server::Impl::on_model_ready(const msg::ModelReady& ev) {
   job.expect_version = ev.version();
   job.backbone_path = ev.backbone_path();
   job.reason = "model-ready " + ev.version();
-  enqueue_reload(std::move(job));
+  if (!enqueue_reload(std::move(job)))
+    note_failure("bundle " + ev.path() + " rejected (model-ready " + ev.version() + "): " +
+                 std::to_string(kMaxReloadJobs) + " reloads already waiting; the previous model keeps serving");
 }
 
 }  // namespace reloc::server

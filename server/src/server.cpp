@@ -27,23 +27,9 @@ void set_stamp(msg::Time& t) {
 }
 }  // namespace
 
-bool DuplicateFilter::seen(const std::string& robot, uint64_t id) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  // A fleet far beyond this is a bug or an attack; forgetting is safer than growing forever.
-  if (robots_.size() > 4096 && !robots_.count(robot)) robots_.clear();
-  Ids& ids = robots_[robot];
-  if (!ids.set.insert(id).second) return true;
-  ids.order.push_back(id);
-  if (ids.order.size() > per_robot_) {
-    ids.set.erase(ids.order.front());
-    ids.order.pop_front();
-  }
-  return false;
-}
-
 Server::Impl::Impl(ServerOptions o, std::shared_ptr<Localizer> l)
     : opt(std::move(o)), localizer(std::move(l)), queue(opt.queue_capacity),
-      duplicates(opt.duplicate_window) {}
+      duplicates(opt.max_robots, opt.duplicate_window) {}
 Server::Impl::~Impl() = default;
 
 Server::Server(ServerOptions options, std::shared_ptr<Localizer> localizer) {
@@ -67,6 +53,7 @@ Server::Server(ServerOptions options, std::shared_ptr<Localizer> localizer) {
 
 Server::~Server() { stop(); }
 const std::string& Server::server_id() const { return impl_->opt.server_id; }
+uint64_t Server::replies_with(msg::ReplyStatus status) const { return impl_->stats.count(status); }
 
 void Server::start() {
   Impl& s = *impl_;
@@ -174,8 +161,16 @@ void Server::Impl::on_data_available(fdds::DataReader* reader) {
     return;
   }
   msg::ScanRequest req;
-  while (reader->take_next_sample(&req, &info) == ReturnCode_t::RETCODE_OK)
-    if (info.valid_data) intake(req);
+  while (reader->take_next_sample(&req, &info) == ReturnCode_t::RETCODE_OK) {
+    if (!info.valid_data) continue;
+    try {
+      intake(req);
+    } catch (const std::exception& e) {  // e.g. bad_alloc: this request is lost, the reader lives on
+      spdlog::error("request {}/{} dropped at intake: {}", req.robot_id(), req.request_id(), e.what());
+      stats.record(msg::STATUS_INTERNAL, 0);
+      req = msg::ScanRequest();
+    }
+  }
 }
 
 // Runs on the DDS receive thread: only cheap checks here; compute happens in the workers.
@@ -193,23 +188,51 @@ void Server::Impl::intake(msg::ScanRequest& req, bool from_ros2) {
     reply_now(req, msg::STATUS_OVERLOADED, "server shutting down", received);
     return;
   }
+  // Validation first: only requests that passed it (robot id length included) are remembered.
+  if (auto err = dds::validate_scan_request(req, opt.limits,
+                                            [this](const std::string& s) { return scene_voxel(s); })) {
+    spdlog::debug("request {}/{} rejected: {}", req.robot_id().substr(0, opt.limits.max_robot_id),
+                  req.request_id(), err->message);
+    reply_now(req, err->status, err->message, received);
+    return;
+  }
   if (duplicates.seen(req.robot_id(), req.request_id())) {
     reply_now(req, msg::STATUS_DUPLICATE,
               "request id " + std::to_string(req.request_id()) + " already received", received);
     return;
   }
-  if (auto err = dds::validate_scan_request(req, opt.limits,
-                                            [this](const std::string& s) { return scene_voxel(s); })) {
-    spdlog::debug("request {}/{} rejected: {}", req.robot_id(), req.request_id(), err->message);
-    reply_now(req, err->status, err->message, received);
-    return;
-  }
   Job job{std::move(req), received};
-  if (!queue.try_push(job)) {
-    reply_now(job.request, msg::STATUS_OVERLOADED,
-              "queue full (" + std::to_string(queue.capacity()) + " requests)", received);
-  }
   req = msg::ScanRequest();  // moved-from: reset for the next take
+  enqueue(job);
+}
+
+void Server::Impl::enqueue(Job& job) {
+  const std::string robot = job.request.robot_id();
+  auto pushed = queue.try_push(robot, job);
+  const std::string cap = std::to_string(queue.capacity());
+  switch (pushed.outcome) {
+    case FairQueue<Job>::PushResult::kQueued:
+      if (pushed.displaced)
+        reply_now(pushed.displaced->request, msg::STATUS_OVERLOADED,
+                  "queue full (" + cap + " requests): this robot held more than its fair share, room was "
+                  "made for another robot", pushed.displaced->received);
+      return;
+    case FairQueue<Job>::PushResult::kOverShare:
+      reply_now(job.request, msg::STATUS_OVERLOADED,
+                pushed.share >= queue.capacity()
+                    ? "queue full (" + cap + " requests)"
+                    : "over fair share: " + std::to_string(pushed.held) + " requests of this robot queued, its "
+                      "share of the " + cap + "-request queue is " + std::to_string(pushed.share),
+                job.received);
+      return;
+    case FairQueue<Job>::PushResult::kFull:
+      reply_now(job.request, msg::STATUS_OVERLOADED, "queue full (" + cap + " requests, no robot over its share)",
+                job.received);
+      return;
+    case FairQueue<Job>::PushResult::kClosed:
+      reply_now(job.request, msg::STATUS_OVERLOADED, "server shutting down", job.received);
+      return;
+  }
 }
 
 void Server::Impl::reply_now(const msg::ScanRequest& req, msg::ReplyStatus status,
@@ -244,61 +267,115 @@ void Server::Impl::worker_loop() {
       if (queue.closed()) return;
       continue;
     }
-    process(batch);
+    // Whatever escapes process() (an allocation failure while answering) must not end the
+    // worker: what is left of the batch is answered internal.
+    try {
+      process(batch);
+    } catch (const std::exception& e) {
+      for (Job& job : batch)
+        if (!job.answered) answer_internal(job, std::string("server fault: ") + e.what());
+    } catch (...) {
+      for (Job& job : batch)
+        if (!job.answered) answer_internal(job, "server fault: unknown exception");
+    }
+  }
+}
+
+void Server::Impl::answer_internal(Job& job, const std::string& why) noexcept {
+  job.answered = true;
+  try {
+    spdlog::error("request {}/{}: {}", job.request.robot_id(), job.request.request_id(), why);
+    reply_now(job.request, msg::STATUS_INTERNAL, why, job.received);
+  } catch (...) {
+    // The reply could not be built or written either: the robot times out, the count stays right.
+    stats.record(msg::STATUS_INTERNAL, ms_since(job.received));
   }
 }
 
 void Server::Impl::process(std::vector<Job>& batch) {
   const auto start = Clock::now();
-  std::vector<PointCloud> clouds(batch.size());
-  std::vector<LocalizeQuery> queries(batch.size());
-  for (std::size_t i = 0; i < batch.size(); ++i) {
-    clouds[i] = dds::scan_request_to_cloud(batch[i].request);
-    queries[i].scene = batch[i].request.scene();
-    queries[i].cloud = &clouds[i];
+  std::vector<PointCloud> clouds;
+  clouds.reserve(batch.size());  // queries point into it
+  std::vector<LocalizeQuery> queries;
+  std::vector<Job*> jobs;
+  for (Job& job : batch) {
+    try {
+      clouds.push_back(dds::scan_request_to_cloud(job.request));
+    } catch (const std::exception& e) {
+      answer_internal(job, std::string("scan conversion failed: ") + e.what());
+      continue;
+    }
+    queries.push_back(LocalizeQuery{job.request.scene(), &clouds.back()});
+    jobs.push_back(&job);
   }
+  if (jobs.empty()) return;
   std::vector<LocalizeResult> results;
   std::string failure;
   try {
     results = localizer->localize(queries);
-    if (results.size() != batch.size()) failure = "localizer returned a wrong result count";
+    if (results.size() != jobs.size())
+      failure = "localizer returned " + std::to_string(results.size()) + " results for " +
+                std::to_string(jobs.size()) + " queries";
   } catch (const std::exception& e) {
     failure = e.what();
+  } catch (...) {
+    failure = "unknown exception";
   }
-  for (std::size_t i = 0; i < batch.size(); ++i) {
-    const msg::ScanRequest& req = batch[i].request;
-    if (!failure.empty()) {
-      spdlog::error("batch of {} failed: {}", batch.size(), failure);
-      reply_now(req, msg::STATUS_INTERNAL, "localization failed: " + failure, batch[i].received);
-      continue;
+  if (!failure.empty()) {
+    for (Job* job : jobs) answer_internal(*job, "localization failed: " + failure);
+    return;
+  }
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    try {
+      msg::PoseReply rep = reply_for(*jobs[i], results[i], start);
+      send_reply(rep, jobs[i]->received);
+      jobs[i]->answered = true;
+    } catch (const std::exception& e) {
+      answer_internal(*jobs[i], std::string("reply failed: ") + e.what());
     }
-    const LocalizeResult& r = results[i];
-    msg::PoseReply rep;
-    rep.robot_id(req.robot_id());
-    rep.request_id(req.request_id());
-    rep.stamp(req.stamp());
-    dds::result_to_reply(r, rep);
-    if (rep.scene().empty()) rep.scene(req.scene());
-    rep.timings().queue_ms(
-        static_cast<float>(std::chrono::duration<double, std::milli>(start - batch[i].received).count()));
-    // The Localizer reports ok=false both for its own input checks (nothing reached the solver)
-    // and for a solver that found no pose; only the first is the robot's bad input.
-    if (!r.ok && r.num_correspondences == 0) {
-      rep.status(msg::STATUS_BAD_INPUT);  // e.g. too few voxels
-      rep.message(r.error);
-    } else if (!r.solve.valid) {
+  }
+}
+
+msg::PoseReply Server::Impl::reply_for(const Job& job, const LocalizeResult& r, Clock::time_point start) const {
+  const msg::ScanRequest& req = job.request;
+  msg::PoseReply rep;
+  rep.robot_id(req.robot_id());
+  rep.request_id(req.request_id());
+  rep.stamp(req.stamp());
+  dds::result_to_reply(r, rep);
+  if (rep.scene().empty()) rep.scene(req.scene());
+  rep.timings().queue_ms(
+      static_cast<float>(std::chrono::duration<double, std::milli>(start - job.received).count()));
+  switch (r.status) {
+    case LocalizeStatus::kOk:
+      if (r.solve.num_inliers < opt.min_inliers || r.solve.inlier_ratio < opt.min_inlier_ratio) {
+        rep.status(msg::STATUS_LOW_CONFIDENCE);
+        rep.message(std::to_string(r.solve.num_inliers) + " inliers, ratio " +
+                    std::to_string(r.solve.inlier_ratio) + " (thresholds " +
+                    std::to_string(opt.min_inliers) + ", " + std::to_string(opt.min_inlier_ratio) + ")");
+      } else {
+        rep.status(msg::STATUS_OK);
+      }
+      break;
+    case LocalizeStatus::kNoPose:
       rep.status(msg::STATUS_LOW_CONFIDENCE);
       rep.message(kNoPoseMessage + r.solve.reason);
-    } else if (r.solve.num_inliers < opt.min_inliers || r.solve.inlier_ratio < opt.min_inlier_ratio) {
-      rep.status(msg::STATUS_LOW_CONFIDENCE);
-      rep.message(std::to_string(r.solve.num_inliers) + " inliers, ratio " +
-                  std::to_string(r.solve.inlier_ratio) + " (thresholds " +
-                  std::to_string(opt.min_inliers) + ", " + std::to_string(opt.min_inlier_ratio) + ")");
-    } else {
-      rep.status(msg::STATUS_OK);
-    }
-    send_reply(rep, batch[i].received);
+      break;
+    case LocalizeStatus::kBadInput:  // e.g. too few voxels
+      rep.status(msg::STATUS_BAD_INPUT);
+      rep.message(r.error);
+      break;
+    case LocalizeStatus::kUnknownScene:  // validated as loaded; cannot happen while scenes only swap
+      rep.status(msg::STATUS_UNKNOWN_SCENE);
+      rep.message(r.error);
+      break;
+    case LocalizeStatus::kInternal:  // the pipeline failed, not the scan
+      spdlog::error("request {}/{}: localization failed: {}", req.robot_id(), req.request_id(), r.error);
+      rep.status(msg::STATUS_INTERNAL);
+      rep.message("localization failed: " + r.error);
+      break;
   }
+  return rep;
 }
 
 void Server::Impl::heartbeat_loop() {

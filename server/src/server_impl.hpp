@@ -10,9 +10,9 @@
 #include <map>
 #include <mutex>
 #include <thread>
-#include <unordered_set>
 
 #include "reloc/models/bundle.hpp"
+#include "reloc/server/duplicate_filter.hpp"
 #include "reloc/server/server.hpp"
 #include "reloc/server/stats.hpp"
 #include "reloc/server/work_queue.hpp"
@@ -23,33 +23,21 @@ namespace fdds = eprosima::fastdds::dds;
 using Clock = std::chrono::steady_clock;
 // Message prefix of low_confidence replies whose solver found no pose at all (vs. a weak one).
 inline constexpr const char* kNoPoseMessage = "no pose: ";
+// Reload jobs waiting for the reloader thread; ModelReady events beyond are refused (counted).
+inline constexpr std::size_t kMaxReloadJobs = 16;
 
 struct Job {
   msg::ScanRequest request;
   Clock::time_point received;
-};
-
-// Request ids seen per robot (bounded), for STATUS_DUPLICATE.
-class DuplicateFilter {
- public:
-  explicit DuplicateFilter(std::size_t per_robot) : per_robot_(per_robot) {}
-  // true if (robot, id) was seen before; records it otherwise.
-  bool seen(const std::string& robot, uint64_t id);
-
- private:
-  struct Ids {
-    std::unordered_set<uint64_t> set;
-    std::deque<uint64_t> order;
-  };
-  std::mutex mutex_;
-  std::size_t per_robot_;
-  std::map<std::string, Ids> robots_;
+  bool answered = false;  // a reply went out (a worker fault answers the others internal)
 };
 
 struct ReloadJob {
   std::string path;
   std::string expect_scene;    // non-empty for ModelReady: the bundle must be this scene
-  std::string expect_version;  // non-empty for ModelReady
+  // Non-empty for ModelReady: the bundle's manifest must carry this version, and it must be newer
+  // than the version of that scene being served (no rollback over the network).
+  std::string expect_version;
   std::string backbone_path;   // as the event announced it: checked only for bundles without a hash
   std::string reason;
   bool rescan = false;         // rescan the directory and the listed bundles instead
@@ -67,7 +55,7 @@ struct Server::Impl : fdds::DataReaderListener {
   fdds::DataReader* model_ready_reader = nullptr;
   std::unique_ptr<Ros2Front> ros2;  // when ROS 2 robots are configured
 
-  BoundedQueue<Job> queue;
+  FairQueue<Job> queue;
   DuplicateFilter duplicates;
   ServerStats stats;
   std::vector<std::thread> workers;
@@ -99,8 +87,12 @@ struct Server::Impl : fdds::DataReaderListener {
                  Clock::time_point received, bool native_only = false);
   // native_only: on the PoseReply topic even for a "ros2:" robot id (a native impostor's).
   void send_reply(msg::PoseReply& reply, Clock::time_point received, bool native_only = false);
+  void enqueue(Job& job);  // fair share of the queue per robot
   void worker_loop();
   void process(std::vector<Job>& batch);
+  msg::PoseReply reply_for(const Job& job, const LocalizeResult& result, Clock::time_point start) const;
+  // A request whose processing threw: answered internal, counted even when that reply fails too.
+  void answer_internal(Job& job, const std::string& why) noexcept;
   void heartbeat_loop();
   void publish_status();
   std::optional<float> scene_voxel(const std::string& scene) const;
@@ -109,7 +101,7 @@ struct Server::Impl : fdds::DataReaderListener {
   int load_initial(std::size_t& found);  // bundles loaded; `found`: bundles tried
   void warm_up();
   void reloader_loop();
-  void enqueue_reload(ReloadJob job);
+  bool enqueue_reload(ReloadJob job);  // false when kMaxReloadJobs are waiting
   void run_reload(const ReloadJob& job);
   void rescan();
   // Checks the bundle (a scene; the event's scene name; trained against this backbone), then

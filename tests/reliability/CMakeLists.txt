@@ -14,7 +14,10 @@ if(TARGET reloc_server AND TARGET reloc_client_lib)
   endif()
   reloc_add_gtest(reliability_security_test SOURCES security_test.cpp
     LIBS reloc_client_lib LABELS slow TIMEOUT 600)
-  foreach(t reliability_bad_input_test reliability_fault_test reliability_security_test)
+  # In-process server: a throwing localization is answered internal, a flooding robot overloaded.
+  reloc_add_gtest(reliability_worker_test SOURCES worker_test.cpp
+    LIBS reloc_server_lib reloc_client_lib LABELS slow TIMEOUT 300)
+  foreach(t reliability_bad_input_test reliability_fault_test reliability_security_test reliability_worker_test)
     # The tests run these executables from RELOC_BUILD_DIR.
     add_dependencies(${t} reloc_server reloc_model)
   endforeach()

@@ -5,6 +5,7 @@
 #include <TrainingPubSubTypes.h>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
+#include <condition_variable>
 #include <map>
 #include <mutex>
 
@@ -100,7 +101,7 @@ inline long rss_kib(pid_t pid) {
 }
 
 // A robot on raw DDS entities: requests go out exactly as built (ids included); replies for
-// this robot are collected per request id.
+// this robot are collected per request id. Ids from kProbeIds up are sync()'s probes.
 class RawRobot : public eprosima::fastdds::dds::DataReaderListener {
  public:
   RawRobot(dds::DdsConfig cfg, const std::string& robot) : robot_(robot), part_(cfg, "raw/" + robot) {
@@ -123,34 +124,75 @@ class RawRobot : public eprosima::fastdds::dds::DataReaderListener {
     }
     return false;
   }
+  static constexpr uint64_t kProbeIds = uint64_t{1} << 62;  // up to kProbeIds + 2^32
+  static bool is_probe(uint64_t id) { return id >= kProbeIds && id - kProbeIds < (uint64_t{1} << 32); }
+  // Matched both ways: discovery is not symmetric (this reader can know the server's reply writer
+  // before that writer knows this reader, and a reply written then is lost), so matched statuses
+  // alone do not prove a reply can arrive. A reply does: probes (empty scans, answered bad_input
+  // at once and never remembered as request ids) go out until one is answered.
+  bool sync(double timeout_s) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    if (!wait_matched(timeout_s)) return false;
+    for (uint64_t id = kProbeIds; std::chrono::steady_clock::now() < end; ++id) {
+      msg::ScanRequest probe;
+      probe.scene("town");
+      probe.request_id(id);
+      write(probe);
+      std::unique_lock<std::mutex> lock(mutex_);
+      if (cv_.wait_for(lock, std::chrono::milliseconds(250), [&] { return probes_answered_ > 0; })) return true;
+    }
+    return false;
+  }
   bool write(msg::ScanRequest req) {
     req.robot_id(robot_);
     return writer_->write(&req);
   }
   // Waits until `count` replies for `id` arrived (then a short grace for extra ones).
   std::vector<msg::PoseReply> replies(uint64_t id, std::size_t count, double timeout_s) {
-    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-    while (std::chrono::steady_clock::now() < end) {
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        if (got_[id].size() >= count) break;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    std::lock_guard<std::mutex> lock(mutex_);
+    std::unique_lock<std::mutex> lock(mutex_);
+    cv_.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] { return got_[id].size() >= count; });
+    // Grace for a reply too many (exactly-once checks); not a synchronization.
+    cv_.wait_for(lock, std::chrono::milliseconds(50), [&] { return got_[id].size() > count; });
     return got_[id];
   }
-  std::size_t foreign() const { return foreign_; }
+  // Waits until `count` replies (probes not counted) arrived in all; false on timeout.
+  bool wait_received(std::size_t count, double timeout_s) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    return cv_.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] { return received_ >= count; });
+  }
+  std::size_t received() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return received_;
+  }
+  // Replies per status, probes not counted.
+  std::map<msg::ReplyStatus, std::size_t> statuses() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return statuses_;
+  }
+  // Replies for other robots that reached this reader.
+  std::size_t foreign() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return foreign_;
+  }
 
   void on_data_available(eprosima::fastdds::dds::DataReader* r) override {
     msg::PoseReply rep;
     eprosima::fastdds::dds::SampleInfo info;
     while (r->take_next_sample(&rep, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (rep.robot_id() != robot_) { ++foreign_; continue; }
-      got_[rep.request_id()].push_back(rep);
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (rep.robot_id() != robot_) {
+          ++foreign_;
+        } else if (is_probe(rep.request_id())) {
+          ++probes_answered_;
+        } else {
+          ++received_;
+          ++statuses_[rep.status()];
+          got_[rep.request_id()].push_back(rep);
+        }
+      }
+      cv_.notify_all();
     }
   }
 
@@ -159,9 +201,11 @@ class RawRobot : public eprosima::fastdds::dds::DataReaderListener {
   dds::Participant part_;
   eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
-  std::mutex mutex_;
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
   std::map<uint64_t, std::vector<msg::PoseReply>> got_;
-  std::size_t foreign_ = 0;
+  std::map<msg::ReplyStatus, std::size_t> statuses_;
+  std::size_t foreign_ = 0, received_ = 0, probes_answered_ = 0;
 };
 
 }  // namespace reloc::test

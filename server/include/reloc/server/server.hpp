@@ -1,6 +1,7 @@
 #pragma once
 // The localization service: ScanRequest in, exactly one PoseReply out per request (keyed by
-// robot_id), a bounded queue with immediate overloaded replies, a worker pool that localizes
+// robot_id), a bounded queue with a fair share per robot and immediate overloaded replies (a
+// flooding robot is refused, the others keep being served), a worker pool that localizes
 // requests that arrived together in one Localizer::localize call, a 1 s ServerStatus heartbeat,
 // and hot reload of scene bundles (ModelReady events, SIGHUP rescans) with atomic swaps.
 #include <memory>
@@ -36,7 +37,8 @@ struct ServerOptions {
   int min_inliers = 20;                   // below: STATUS_LOW_CONFIDENCE
   double min_inlier_ratio = 0.1;
   double heartbeat_s = 1.0;
-  std::size_t duplicate_window = 4096;    // request ids remembered per robot
+  std::size_t duplicate_window = 1024;    // request ids remembered per robot (for duplicates)
+  std::size_t max_robots = 1024;          // robots remembered; the least recently seen is forgotten
   // ROS 2 front: PointCloud2 in, PoseWithCovarianceStamped + DiagnosticArray out.
   std::vector<Ros2Robot> ros2_robots;
   std::string ros2_default_scene;         // for robots without one; empty: the only loaded scene
@@ -64,6 +66,8 @@ class Server {
   // Rescan scenes_dir and the listed bundles in the background (SIGHUP).
   void request_rescan();
   const std::string& server_id() const;
+  // Replies sent with this status since start (internal ones counted even when unsendable).
+  uint64_t replies_with(msg::ReplyStatus status) const;
 
  private:
   struct Impl;
