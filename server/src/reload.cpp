@@ -23,7 +23,7 @@ std::pair<long long, uintmax_t> file_stamp(const std::string& path) {
 }
 }  // namespace
 
-std::vector<std::string> find_scene_bundles(const std::string& dir) {
+std::vector<std::string> find_scene_bundles(const std::string& dir, std::vector<UnreadableBundle>* unreadable) {
   std::vector<std::string> out;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
@@ -32,6 +32,7 @@ std::vector<std::string> find_scene_bundles(const std::string& dir) {
       if (models::read_manifest(e.path().string()).kind == "scene") out.push_back(e.path().string());
     } catch (const std::exception& ex) {
       spdlog::warn("skipping {}: {}", e.path().string(), ex.what());
+      if (unreadable) unreadable->push_back({e.path().string(), ex.what()});
     }
   }
   if (ec) spdlog::error("cannot list scenes directory {}: {}", dir, ec.message());
@@ -105,8 +106,11 @@ bool Server::Impl::try_load(const std::string& path, const std::string& reason, 
 int Server::Impl::load_initial(std::size_t& found) {
   std::vector<std::string> paths = opt.scene_bundles;
   if (!opt.scenes_dir.empty()) {
-    auto bundles = find_scene_bundles(opt.scenes_dir);
+    std::vector<UnreadableBundle> unreadable;
+    auto bundles = find_scene_bundles(opt.scenes_dir, &unreadable);
     paths.insert(paths.end(), bundles.begin(), bundles.end());
+    // Warned about above; a rescan counts them only once they change.
+    for (const auto& u : unreadable) attempted[u.path] = file_stamp(u.path);
   }
   found = paths.size();
   int ok = 0;
@@ -184,11 +188,21 @@ std::string Server::Impl::confine_to_model_root(const std::string& path, std::st
 
 void Server::Impl::rescan() {
   std::vector<std::string> paths = opt.scene_bundles;
-  if (!opt.scenes_dir.empty()) {
-    auto found = find_scene_bundles(opt.scenes_dir);
-    paths.insert(paths.end(), found.begin(), found.end());
-  }
   int changed = 0;
+  if (!opt.scenes_dir.empty()) {
+    std::vector<UnreadableBundle> unreadable;
+    auto found = find_scene_bundles(opt.scenes_dir, &unreadable);
+    paths.insert(paths.end(), found.begin(), found.end());
+    // A new or changed file whose manifest cannot be read (truncated, not a bundle) is a failed
+    // load like any other: counted, so an operator sees the SIGHUP did not take.
+    for (const auto& u : unreadable) {
+      auto it = attempted.find(u.path);
+      if (it != attempted.end() && it->second == file_stamp(u.path)) continue;
+      ++changed;
+      attempted[u.path] = file_stamp(u.path);
+      note_failure("bundle " + u.path + " rejected (rescan): " + u.error + "; the previous model keeps serving");
+    }
+  }
   for (const auto& p : paths) {
     auto it = attempted.find(p);
     if (it != attempted.end() && it->second == file_stamp(p)) continue;  // unchanged since tried

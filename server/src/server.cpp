@@ -166,7 +166,8 @@ void Server::Impl::on_data_available(fdds::DataReader* reader) {
     try {
       intake(req);
     } catch (const std::exception& e) {  // e.g. bad_alloc: this request is lost, the reader lives on
-      spdlog::error("request {}/{} dropped at intake: {}", req.robot_id(), req.request_id(), e.what());
+      spdlog::error("request {}/{} dropped at intake: {}", req.robot_id().substr(0, opt.limits.max_robot_id),
+                    req.request_id(), e.what());
       stats.record(msg::STATUS_INTERNAL, 0);
       req = msg::ScanRequest();
     }

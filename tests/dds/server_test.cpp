@@ -174,20 +174,39 @@ TEST(ServerProcess, TwoRobotsReplayExactlyOnceAndBadInputs) {
       if (pm.current_count > 0 && sm.current_count > 0) break;
       std::this_thread::sleep_for(20ms);
     }
-    std::this_thread::sleep_for(300ms);
+    // Matched both ways is proven by a reply: probes (empty scans, answered bad_input and not
+    // remembered as ids) until one comes back.
+    auto take = [&](reloc::msg::PoseReply& rep) {
+      eprosima::fastdds::dds::SampleInfo info;
+      return reader->take_next_sample(&rep, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK &&
+             info.valid_data;
+    };
+    bool synced = false;
+    for (uint64_t probe = 1000; !synced && std::chrono::steady_clock::now() - t0 < 20s; ++probe) {
+      reloc::msg::ScanRequest p;
+      p.robot_id("robot_dup");
+      p.scene("town");
+      p.request_id(probe);
+      writer->write(&p);
+      const auto sent = std::chrono::steady_clock::now();
+      reloc::msg::PoseReply rep;
+      while (!synced && std::chrono::steady_clock::now() - sent < 250ms)
+        if (take(rep)) synced = true;
+        else std::this_thread::sleep_for(5ms);
+    }
+    ASSERT_TRUE(synced) << "no reply to a probe";
     writer->write(&dup);
     writer->write(&dup);
     std::vector<ReplyStatus> got;
-    while (got.size() < 2 && std::chrono::steady_clock::now() - t0 < 30s) {
+    while (got.size() < 2 && std::chrono::steady_clock::now() - t0 < 50s) {
       reloc::msg::PoseReply rep;
-      eprosima::fastdds::dds::SampleInfo info;
-      if (reader->take_next_sample(&rep, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK &&
-          info.valid_data) {
-        EXPECT_EQ(rep.request_id(), 77u);
-        got.push_back(rep.status());
-      } else {
+      if (!take(rep)) {
         std::this_thread::sleep_for(20ms);
+        continue;
       }
+      if (rep.request_id() >= 1000) continue;  // a late probe's reply
+      EXPECT_EQ(rep.request_id(), 77u);
+      got.push_back(rep.status());
     }
     ASSERT_EQ(got.size(), 2u);
     EXPECT_EQ(std::count(got.begin(), got.end(), reloc::msg::STATUS_DUPLICATE), 1);
@@ -304,25 +323,34 @@ TEST(ServerProcess, ModelSwapUnderLoadFailsNoRequest) {
   // By value: a reference into the temporary Dataset would dangle (garbage scan paths).
   const reloc::Sequence seq = reloc::load_dataset(w.data.string()).sequences.at(0);
   std::atomic<bool> stop{false};
+  std::atomic<int> answered_v1{0}, answered_v2{0};
   std::vector<reloc::client::ClientResult> results;
   std::thread load([&] {
     std::size_t i = 0;
     std::deque<std::future<reloc::client::ClientResult>> flight;
+    auto collect = [&](reloc::client::ClientResult r) {
+      if (r.result.model_version == "random-seed-1") ++answered_v1;
+      if (r.result.model_version == "random-seed-2") ++answered_v2;
+      results.push_back(std::move(r));
+    };
     while (!stop) {
       flight.push_back(c.localize(seq.scan(i++ % seq.size()), "town"));
       if (flight.size() >= 3) {
-        results.push_back(flight.front().get());
+        collect(flight.front().get());
         flight.pop_front();
       }
     }
-    for (auto& f : flight) results.push_back(f.get());
+    for (auto& f : flight) collect(f.get());
   });
-  std::this_thread::sleep_for(1500ms);
+  // Conditions, not sleeps: a few answers by the old model, the swap, a few by the new one.
+  auto wait_until = [](const std::function<bool()>& done, std::chrono::seconds limit) {
+    const auto t = std::chrono::steady_clock::now();
+    while (!done() && std::chrono::steady_clock::now() - t < limit) std::this_thread::sleep_for(20ms);
+  };
+  wait_until([&] { return answered_v1 >= 3; }, 60s);
   publish_model_ready(domain, "town", "random-seed-2", w.scene_v2.string(), w.backbone.string());
-  const auto t0 = std::chrono::steady_clock::now();
-  while (scene_version(c) != "random-seed-2" && std::chrono::steady_clock::now() - t0 < 30s)
-    std::this_thread::sleep_for(50ms);
-  std::this_thread::sleep_for(1500ms);
+  wait_until([&] { return scene_version(c) == "random-seed-2"; }, 30s);
+  wait_until([&] { return answered_v2 >= 3; }, 60s);
   stop = true;
   load.join();
   EXPECT_EQ(scene_version(c), "random-seed-2") << server->log();
@@ -369,6 +397,12 @@ TEST(ServerProcess, CorruptBundleKeepsTheOldModelServing) {
   fs::resize_file(scenes / "town_v2.safetensors", fs::file_size(w.scene_v2) / 2);
   server->signal(SIGHUP);
   EXPECT_TRUE(server->wait_for_log("rescan:", 20)) << server->log();
+  const auto t1 = std::chrono::steady_clock::now();
+  while (failures() < 2 && std::chrono::steady_clock::now() - t1 < 20s) std::this_thread::sleep_for(50ms);
+  ASSERT_EQ(failures(), 2u) << "the truncated bundle's rejection is counted\n" << server->log();
+  EXPECT_NE(c.latest_status()->last_reload_error().find("town_v2"), std::string::npos)
+      << c.latest_status()->last_reload_error();
+  EXPECT_EQ(scene_version(c), "random-seed-1");
   auto req = request_from(reloc::load_dataset(w.data.string()).sequences[0].scan(1), "town", 0.25f);
   auto r = c.send(req).get();
   ASSERT_TRUE(r.replied);

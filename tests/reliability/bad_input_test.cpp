@@ -74,6 +74,7 @@ std::vector<Case> hostile_cases() {
   { auto r = vox; r.voxel_size(nan); add("NaN voxel size", r, msg::STATUS_BAD_INPUT, "voxel_size"); }
   { auto r = vox; r.voxel_size(0.f); add("voxel layout, size 0", r, msg::STATUS_BAD_INPUT, "voxel_size"); }
   { auto r = raw; r.voxel_size(0.25f); add("raw layout with a voxel size", r, msg::STATUS_BAD_INPUT, "must declare voxel_size 0"); }
+  { auto r = raw; r.frame_id(std::string(1 << 20, 'f')); add("1 MB frame_id", r, msg::STATUS_BAD_INPUT, "frame_id of 1048576 characters (max 256)"); }
   return v;
 }
 
@@ -88,8 +89,7 @@ TEST(BadInput, EveryHostileRequestGetsItsStatusAndTheServerKeepsServing) {
   reloc::dds::DdsConfig cfg;
   cfg.domain = domain;
   RawRobot robot(cfg, "robot_hostile");
-  ASSERT_TRUE(robot.wait_matched(30));
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // reader side fully matched too
+  ASSERT_TRUE(robot.sync(30));
 
   uint64_t id = 1;
   const msg::ScanRequest good = good_request(0.25f);
@@ -145,7 +145,6 @@ TEST(BadInput, EveryHostileRequestGetsItsStatusAndTheServerKeepsServing) {
     msg::ScanRequest r = good;
     r.request_id(old);
     ASSERT_TRUE(robot.write(r));
-    std::this_thread::sleep_for(std::chrono::milliseconds(200));
     auto rep = robot.replies(old, 2, 30);
     ASSERT_EQ(rep.size(), 2u) << "replayed id " << old;
     EXPECT_EQ(rep[1].status(), msg::STATUS_DUPLICATE) << rep[1].message();
@@ -161,7 +160,26 @@ TEST(BadInput, EveryHostileRequestGetsItsStatusAndTheServerKeepsServing) {
     EXPECT_TRUE(answered(rep[0].status())) << rep[0].message();
   }
   send_good("duplicates");
-  EXPECT_EQ(robot.foreign(), 0u);
+  EXPECT_EQ(robot.foreign(), 0u);  // before another robot's replies (below) reach this reader
+  // A robot id beyond the limit: refused by name before the server remembers it anywhere.
+  {
+    RawRobot long_id(cfg, std::string(129, 'r'));
+    ASSERT_TRUE(long_id.wait_matched(30));
+    msg::ScanRequest r = good;
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    std::vector<msg::PoseReply> rep;
+    // No probe works for this robot (probes are refused the same way): re-send new ids until one
+    // is answered, so a reply lost to discovery order cannot fail the check.
+    for (uint64_t k = 1; rep.empty() && std::chrono::steady_clock::now() < end; ++k) {
+      r.request_id(k);
+      ASSERT_TRUE(long_id.write(r));
+      rep = long_id.replies(k, 1, 0.5);
+    }
+    ASSERT_EQ(rep.size(), 1u) << "no reply for a 129-character robot id";
+    EXPECT_EQ(rep[0].status(), msg::STATUS_BAD_INPUT) << rep[0].message();
+    EXPECT_NE(rep[0].message().find("robot id of 129 characters (max 128)"), std::string::npos) << rep[0].message();
+    EXPECT_EQ(long_id.foreign(), 0u);
+  }
   // The cap+1 case carries 3.6 MB; a few of those buffered may stay, unbounded growth may not.
   const long growth_mib = (rss_max - rss0) / 1024;
   RecordProperty("rss_start_kib", std::to_string(rss0));
@@ -174,8 +192,8 @@ TEST(BadInput, EveryHostileRequestGetsItsStatusAndTheServerKeepsServing) {
 }
 
 // 10 M points actually on the wire (120 MB): the DDS layer has to take the sample in before the
-// server can look at it, so this measures what such a request costs. It must be rejected, the
-// server must survive it and keep serving.
+// server can look at it, so this measures what such a request costs. It must be answered
+// bad_input within a deadline, and the server must survive it and keep serving.
 TEST(BadInput, TenMillionActualPointsAreRejectedAndTheServerSurvives) {
   const int domain = test_domain();
   const fs::path dir = make_temp_dir("bad_input_10m");
@@ -185,25 +203,24 @@ TEST(BadInput, TenMillionActualPointsAreRejectedAndTheServerSurvives) {
   reloc::dds::DdsConfig cfg;
   cfg.domain = domain;
   RawRobot robot(cfg, "robot_huge");
-  ASSERT_TRUE(robot.wait_matched(30));
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_TRUE(robot.sync(30));
   const long rss0 = rss_kib(server.pid());
   msg::ScanRequest r = good_request(0.f);
   r.points().assign(30'000'000, 1.f);
   r.num_points(10'000'000);
   r.request_id(1);
-  const bool written = robot.write(r);
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_TRUE(robot.write(r));
   r.points().clear();
   r.points().shrink_to_fit();
-  std::vector<msg::PoseReply> rep;
-  if (written) rep = robot.replies(1, 1, 60);
+  const std::vector<msg::PoseReply> rep = robot.replies(1, 1, 60);
+  const double reply_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const long rss1 = rss_kib(server.pid());
-  std::printf("10M-point request: written %d, replies %zu, server RSS %ld -> %ld KiB\n", written,
-              rep.size(), rss0, rss1);
-  if (!rep.empty()) {
-    EXPECT_EQ(rep[0].status(), msg::STATUS_BAD_INPUT);
-    EXPECT_NE(rep[0].message().find("too many points"), std::string::npos) << rep[0].message();
-  }
+  std::printf("10M-point request: replies %zu after %.1f s, server RSS %ld -> %ld KiB\n", rep.size(), reply_s,
+              rss0, rss1);
+  ASSERT_EQ(rep.size(), 1u) << "no reply within 60 s\n" << server.log();
+  EXPECT_EQ(rep[0].status(), msg::STATUS_BAD_INPUT) << reloc::dds::status_name(rep[0].status());
+  EXPECT_NE(rep[0].message().find("too many points: 10000000"), std::string::npos) << rep[0].message();
   // Whatever DDS did with it, the server is alive and answers the next good request.
   msg::ScanRequest g = good_request(0.25f);
   g.request_id(2);

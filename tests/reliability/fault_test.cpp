@@ -1,7 +1,8 @@
 // Server faults. The server SIGKILLed mid-stream and restarted: the client (not restarted) reports
 // the requests that were in flight as timed out, every request resolves exactly once, and requests
 // succeed again within 2 s of the new server being ready. A truncated model file announced by
-// ModelReady is rejected at load while the previous model keeps answering every request.
+// ModelReady is rejected at load while the previous model keeps answering every request; so is a
+// ModelReady that would roll a scene back or whose bundle is not the version it announces.
 // (Trainer faults: trainer_fault_test.cpp.)
 #include <gtest/gtest.h>
 
@@ -166,6 +167,60 @@ TEST(Faults, TruncatedBundleRejectedWhileThePreviousModelServes) {
     EXPECT_TRUE(r.code == msg::STATUS_OK || r.code == msg::STATUS_LOW_CONFIDENCE) << r.status << ": " << r.message;
     EXPECT_EQ(r.result.model_version, "random-seed-1");
   }
+  server.signal(SIGTERM);
+  EXPECT_EQ(server.wait(30), 0) << server.log();
+}
+
+// ModelReady only moves a scene forward: an event for an older (or the same) version than the one
+// served is refused, and so is a bundle whose manifest is not the version the event announced.
+TEST(Faults, ModelReadyRollbackAndVersionMismatchAreRefused) {
+  const int domain = test_domain();
+  const fs::path dir = make_temp_dir("fault_version");
+  Process init({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", (dir / "v2").string(),
+                "--scene", "town", "--seed", "2"},
+               (dir / "init.log").string());
+  ASSERT_EQ(init.wait(120), 0) << init.log();
+  fs::create_directories(dir / "v1");
+  fs::copy_file(bundles().scene, dir / "v1" / "town.safetensors");
+
+  Process server(server_args(domain, {"--model-root", dir.string()}), (dir / "server.log").string());
+  ASSERT_TRUE(server.wait_for_log("ready", 90)) << server.log();
+  client::ClientOptions o;
+  o.dds.domain = domain;
+  o.robot_id = "robot_version";
+  o.timeout_s = 30;
+  client::Client c(o);
+  ASSERT_TRUE(c.wait_for_scene("town", 30));
+  auto version = [&] {
+    auto s = c.latest_status();
+    return s && s->scenes().size() == 1 ? s->scenes()[0].version() : std::string();
+  };
+  auto failures = [&] { auto s = c.latest_status(); return s ? s->reload_failures() : 0ull; };
+  auto wait_for = [&](const std::function<bool()>& done) {
+    const auto end = Clock::now() + std::chrono::seconds(30);
+    while (!done() && Clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    return done();
+  };
+  const std::string backbone = bundles().backbone.string();
+
+  publish_model_ready(domain, "town", "random-seed-2", (dir / "v2" / "town.safetensors").string(), backbone);
+  ASSERT_TRUE(wait_for([&] { return version() == "random-seed-2"; })) << server.log();
+  // Rollback: the seed-1 bundle, announced as what it is.
+  publish_model_ready(domain, "town", "random-seed-1", (dir / "v1" / "town.safetensors").string(), backbone);
+  ASSERT_TRUE(wait_for([&] { return failures() == 1; })) << server.log();
+  EXPECT_NE(c.latest_status()->last_reload_error().find("'random-seed-1' is not newer than the served 'random-seed-2'"),
+            std::string::npos) << c.latest_status()->last_reload_error();
+  // The same old bundle announced as a newer version: its manifest says otherwise.
+  publish_model_ready(domain, "town", "random-seed-3", (dir / "v1" / "town.safetensors").string(), backbone);
+  ASSERT_TRUE(wait_for([&] { return failures() == 2; })) << server.log();
+  EXPECT_NE(c.latest_status()->last_reload_error().find("bundle is version 'random-seed-1', event announced 'random-seed-3'"),
+            std::string::npos) << c.latest_status()->last_reload_error();
+  EXPECT_EQ(version(), "random-seed-2");
+  EXPECT_EQ(c.latest_status()->reloads_total(), 1u);
+  auto r = c.localize(synthetic_scan(4000), "town").get();
+  ASSERT_TRUE(r.replied) << r.status;
+  EXPECT_EQ(r.result.model_version, "random-seed-2");
+  EXPECT_NE(server.log().find("not newer than the served"), std::string::npos) << "refusals are logged";
   server.signal(SIGTERM);
   EXPECT_EQ(server.wait(30), 0) << server.log();
 }

@@ -1,6 +1,7 @@
 // DDS Security end to end with the PKI scripts/make-pki writes: an authenticated robot localizes;
 // participants without a fleet certificate discover and receive nothing; a robot cannot open a
-// training-job writer; a loopback capture of a secure exchange holds none of its plaintext.
+// training-job writer; a loopback capture of a secure exchange holds none of its plaintext (root
+// only: without it the binary exits 77, which ctest reports as skipped).
 #include <TrainingPubSubTypes.h>
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
@@ -86,39 +87,55 @@ class LoopbackCapture {
       std::vector<char> buf(1 << 17);
       while (!stop_) {
         const ssize_t n = ::recv(fd_, buf.data(), buf.size(), 0);
-        if (n > 0 && bytes_.size() < (256u << 20)) bytes_.insert(bytes_.end(), buf.data(), buf.data() + n);
+        if (n > 0) append(buf.data(), n);
       }
     });
   }
   ~LoopbackCapture() { finish(); }
   bool ok() const { return fd_ >= 0; }
+  // Everything captured so far: a frame is queued here as it crosses loopback, before the
+  // receiving socket sees it, so once a reply has arrived its frames are in, read or not.
   const std::string& finish() {
     stop_ = true;
     if (thread_.joinable()) thread_.join();
-    if (fd_ >= 0) ::close(fd_);
+    if (fd_ >= 0) {
+      std::vector<char> buf(1 << 17);
+      ssize_t n;
+      while ((n = ::recv(fd_, buf.data(), buf.size(), MSG_DONTWAIT)) > 0) append(buf.data(), n);
+      ::close(fd_);
+    }
     fd_ = -1;
     return bytes_;
   }
 
  private:
+  void append(const char* data, ssize_t n) {
+    if (bytes_.size() < (256u << 20)) bytes_.append(data, static_cast<std::size_t>(n));
+  }
   int fd_ = -1;
   std::atomic<bool> stop_{false};
   std::thread thread_;
   std::string bytes_;
 };
 
-// Localizes once with a marker in frame_id; returns the reply's position bytes (or empty).
+// Localizes with a marker in frame_id, scan after scan until a reply carries a position that is
+// not all zeros (no pose gives exact zeros, and 24 zero bytes are everywhere on a wire); returns
+// that position's bytes, empty when none did. Deterministic: the same model gives the same one.
 std::string localize_with_marker(client::Client& c, const std::string& marker) {
-  msg::ScanRequest r;
-  r.scene("town");
-  r.frame_id(marker);
-  reloc::dds::fill_scan_points(synthetic_scan(), 0.25f, false, r);
-  auto res = c.send(r).get();
-  EXPECT_TRUE(res.replied) << res.status << " " << res.message;
-  if (!res.replied) return {};
-  const Eigen::Vector3d t = res.result.solve.pose.translation();
-  double pos[3] = {t.x(), t.y(), t.z()};
-  return std::string(reinterpret_cast<const char*>(pos), sizeof(pos));
+  for (unsigned seed = 7; seed < 17; ++seed) {
+    msg::ScanRequest r;
+    r.scene("town");
+    r.frame_id(marker);
+    reloc::dds::fill_scan_points(synthetic_scan(20000, seed), 0.25f, false, r);
+    auto res = c.send(r).get();
+    EXPECT_TRUE(res.replied) << res.status << " " << res.message;
+    if (!res.replied) return {};
+    const Eigen::Vector3d t = res.result.solve.pose.translation();
+    if (t.isZero(0)) continue;
+    double pos[3] = {t.x(), t.y(), t.z()};
+    return std::string(reinterpret_cast<const char*>(pos), sizeof(pos));
+  }
+  return {};
 }
 
 }  // namespace
@@ -144,10 +161,13 @@ TEST(Security, AuthenticatedRobotLocalizesAndIntrudersSeeNothing) {
   client::Client outsider(client_opts(plain, "robot1", 3));
   client::Client rogue(client_opts(secure(domain, pki().rogue, "robot2"), "robot1", 3));
   RawRobot eavesdropper(plain, "robot1");  // reads every pose reply it can get
+  std::vector<uint64_t> answered_ids;
   for (int i = 0; i < 3; ++i) {
     auto again = robot.localize(synthetic_scan(2000 + 5000 * i, static_cast<unsigned>(i)), "town").get();
     EXPECT_TRUE(again.replied) << again.status;
+    if (again.replied) answered_ids.push_back(again.request_id);
   }
+  ASSERT_EQ(answered_ids.size(), 3u);
   EXPECT_FALSE(outsider.wait_for_scene("town", 2));
   EXPECT_FALSE(rogue.wait_for_scene("town", 2));
   EXPECT_FALSE(outsider.wait_for_server(0.5));
@@ -157,7 +177,10 @@ TEST(Security, AuthenticatedRobotLocalizesAndIntrudersSeeNothing) {
   reloc::dds::fill_scan_points(synthetic_scan(), 0.f, false, probe);
   EXPECT_EQ(outsider.send(probe).get().status, "timeout");
   EXPECT_EQ(rogue.send(probe).get().status, "timeout");
-  EXPECT_TRUE(eavesdropper.replies(1, 1, 0.5).empty());
+  // The replies robot1 did get, by their ids: none reached the eavesdropper, nor anything else.
+  for (uint64_t id : answered_ids) EXPECT_TRUE(eavesdropper.replies(id, 1, 0.2).empty()) << "reply " << id;
+  EXPECT_EQ(eavesdropper.received(), 0u);
+  EXPECT_EQ(eavesdropper.foreign(), 0u);
   EXPECT_FALSE(eavesdropper.wait_matched(0.5));
   server.signal(SIGTERM);
   EXPECT_EQ(server.wait(30), 0) << server.log();
@@ -212,7 +235,6 @@ TEST(Security, LoopbackCaptureHoldsNoPlaintext) {
     LoopbackCapture cap;
     if (!cap.ok()) return std::make_tuple(false, std::string(), std::string());
     std::string pos = localize_with_marker(robot, marker);
-    std::this_thread::sleep_for(std::chrono::milliseconds(300));
     std::string bytes = cap.finish();
     server.signal(SIGTERM);
     server.wait(30);
@@ -221,20 +243,24 @@ TEST(Security, LoopbackCaptureHoldsNoPlaintext) {
   // Control: without security the marker and the pose are on the wire (the capture works).
   auto [ok_plain, plain, pos_plain] = run(false, make_temp_dir("sec_cap_plain"), test_domain(1));
   if (!ok_plain) GTEST_SKIP() << "AF_PACKET capture needs root / CAP_NET_RAW";
-  ASSERT_FALSE(pos_plain.empty());
-  // A pose of exact zeros (no solution) is no marker: 24 zero bytes are everywhere.
-  auto zero = [](const std::string& s) { return s.find_first_not_of('\0') == std::string::npos; };
+  ASSERT_FALSE(pos_plain.empty()) << "no scan gave a pose that is not all zeros";
   EXPECT_NE(plain.find(marker), std::string::npos) << plain.size() << " bytes captured";
-  if (!zero(pos_plain)) {
-    EXPECT_NE(plain.find(pos_plain), std::string::npos) << "the plaintext pose should be visible";
-  }
+  EXPECT_NE(plain.find(pos_plain), std::string::npos) << "the plaintext pose should be visible";
   auto [ok_sec, sec, pos_sec] = run(true, make_temp_dir("sec_cap"), test_domain(2));
   ASSERT_TRUE(ok_sec);
-  ASSERT_FALSE(pos_sec.empty());
+  ASSERT_FALSE(pos_sec.empty()) << "no scan gave a pose that is not all zeros";
+  EXPECT_EQ(pos_sec, pos_plain) << "same model, same scans: the same pose";
   EXPECT_GT(sec.size(), 10000u) << "the secure exchange should have crossed loopback";
   EXPECT_EQ(sec.find(marker), std::string::npos) << "request plaintext on the wire";
-  if (!zero(pos_sec)) {
-    EXPECT_EQ(sec.find(pos_sec), std::string::npos) << "pose plaintext on the wire";
-  }
+  EXPECT_EQ(sec.find(pos_sec), std::string::npos) << "pose plaintext on the wire";
   EXPECT_EQ(sec.find("reloc/pose_reply"), std::string::npos) << "topic names leak via discovery";
+}
+
+// Skipped tests (the capture without root) exit 77, which ctest's SKIP_RETURN_CODE reports as
+// skipped instead of counting a pass; failures keep their exit code.
+int main(int argc, char** argv) {
+  ::testing::InitGoogleTest(&argc, argv);
+  const int rc = RUN_ALL_TESTS();
+  if (rc == 0 && ::testing::UnitTest::GetInstance()->skipped_test_count() > 0) return 77;
+  return rc;
 }

@@ -75,8 +75,12 @@ class Server {
   std::unique_ptr<Impl> impl_;
 };
 
+struct UnreadableBundle {
+  std::string path, error;
+};
 // Scene bundles found in a directory: regular *.safetensors files whose manifest kind is
-// "scene" (backbones and unreadable files are skipped, the latter logged), sorted by path.
-std::vector<std::string> find_scene_bundles(const std::string& dir);
+// "scene" (backbones and unreadable files are skipped, the latter logged and, when `unreadable`
+// is given, listed there), sorted by path.
+std::vector<std::string> find_scene_bundles(const std::string& dir, std::vector<UnreadableBundle>* unreadable = nullptr);
 
 }  // namespace reloc::server
