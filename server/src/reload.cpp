@@ -81,10 +81,15 @@ bool Server::Impl::try_load(const std::string& path, const std::string& reason, 
         throw std::runtime_error("bundle is version '" + m.version + "', event announced '" +
                                  event->expect_version + "'");
       // A network event may only move a scene forward; an operator rolls back with a rescan.
+      // Versions of different forms have no order: the event is trusted then (and logged).
       if (localizer->has_scene(m.scene)) {
         const std::string serving = localizer->scene_info(m.scene).version;
-        if (compare_versions(m.version, serving) <= 0)
+        const std::optional<int> order = compare_versions(m.version, serving);
+        if (order && *order <= 0)
           throw std::runtime_error("version '" + m.version + "' is not newer than the served '" + serving + "'");
+        if (!order)
+          spdlog::info("{}: versions '{}' and the served '{}' have different forms: not ordered", path,
+                       m.version, serving);
       }
     }
     const std::string why = backbone_problem(m, path, event);

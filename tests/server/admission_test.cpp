@@ -1,5 +1,5 @@
 // What decides whether a request or a model gets in: the duplicate filter's bounds (ids per
-// robot, robots by recency) and the natural order of model versions (no rollback by ModelReady).
+// robot, robots by recency) and the order of model versions (no rollback by ModelReady).
 #include <gtest/gtest.h>
 
 #include "reloc/server/duplicate_filter.hpp"
@@ -44,14 +44,20 @@ TEST(DuplicateFilter, AFloodOfMadeUpRobotsStaysBounded) {
   EXPECT_TRUE(f.seen("real", 7));
 }
 
-TEST(Versions, NaturalOrder) {
-  EXPECT_LT(compare_versions("random-seed-9", "random-seed-10"), 0);
-  EXPECT_GT(compare_versions("random-seed-10", "random-seed-9"), 0);
+TEST(Versions, SameFormComparesNumberByNumber) {
+  EXPECT_EQ(compare_versions("random-seed-9", "random-seed-10"), -1);
+  EXPECT_EQ(compare_versions("random-seed-10", "random-seed-9"), 1);
   EXPECT_EQ(compare_versions("random-seed-2", "random-seed-2"), 0);
   EXPECT_EQ(compare_versions("v007", "v7"), 0);
-  EXPECT_LT(compare_versions("20261218T225600Z", "20261218T225601Z"), 0);
-  EXPECT_LT(compare_versions("20261218T235959Z", "20261219T000000Z"), 0);
-  EXPECT_LT(compare_versions("v1", "v1.1"), 0);
-  EXPECT_LT(compare_versions("", "v1"), 0);
-  EXPECT_LT(compare_versions("a", "b"), 0);
+  EXPECT_EQ(compare_versions("20261218T225600Z", "20261218T225601Z"), -1);
+  EXPECT_EQ(compare_versions("20261218T235959Z", "20261219T000000Z"), -1);
+  EXPECT_EQ(compare_versions("v2.0", "v1.9"), 1) << "the first number that differs decides";
+}
+
+TEST(Versions, DifferentFormsHaveNoOrder) {
+  EXPECT_FALSE(compare_versions("random-seed-1", "20261218T225600Z").has_value());
+  EXPECT_FALSE(compare_versions("v1", "v1.1").has_value());
+  EXPECT_FALSE(compare_versions("", "v1").has_value());
+  EXPECT_FALSE(compare_versions("a", "b").has_value());
+  EXPECT_FALSE(compare_versions("1a", "a1").has_value());
 }
