@@ -76,7 +76,8 @@ bool Server::Impl::try_load(const std::string& path, const std::string& reason, 
     if (m.kind != "scene") throw std::runtime_error("kind '" + m.kind + "', expected 'scene'");
     if (event && !event->expect_scene.empty() && m.scene != event->expect_scene)
       throw std::runtime_error("bundle is scene '" + m.scene + "', event named '" + event->expect_scene + "'");
-    if (event && !event->expect_version.empty()) {
+    if (event) {  // a ModelReady
+      if (event->expect_version.empty()) throw std::runtime_error("the event announced no version");
       if (m.version != event->expect_version)
         throw std::runtime_error("bundle is version '" + m.version + "', event announced '" +
                                  event->expect_version + "'");

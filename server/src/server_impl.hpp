@@ -35,8 +35,8 @@ struct Job {
 struct ReloadJob {
   std::string path;
   std::string expect_scene;    // non-empty for ModelReady: the bundle must be this scene
-  // Non-empty for ModelReady: the bundle's manifest must carry this version, and it must be newer
-  // than the version of that scene being served (no rollback over the network).
+  // For ModelReady: the bundle's manifest must carry this version (none announced: refused), and
+  // it must be newer than the version of that scene being served (no rollback over the network).
   std::string expect_version;
   std::string backbone_path;   // as the event announced it: checked only for bundles without a hash
   std::string reason;

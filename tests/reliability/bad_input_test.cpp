@@ -159,6 +159,22 @@ TEST(BadInput, EveryHostileRequestGetsItsStatusAndTheServerKeepsServing) {
     ASSERT_EQ(rep.size(), 1u);
     EXPECT_TRUE(answered(rep[0].status())) << rep[0].message();
   }
+  // Only validated requests are remembered: a refused request's id is free for its corrected retry.
+  {
+    msg::ScanRequest r = good;
+    r.scene("");
+    r.request_id(id);
+    ASSERT_TRUE(robot.write(r));
+    auto refused = robot.replies(id, 1, 60);
+    ASSERT_EQ(refused.size(), 1u);
+    EXPECT_EQ(refused[0].status(), msg::STATUS_BAD_INPUT) << refused[0].message();
+    r.scene("town");
+    ASSERT_TRUE(robot.write(r));
+    auto retried = robot.replies(id++, 2, 60);
+    ASSERT_EQ(retried.size(), 2u);
+    EXPECT_TRUE(answered(retried[1].status())) << reloc::dds::status_name(retried[1].status()) << " "
+                                               << retried[1].message();
+  }
   send_good("duplicates");
   EXPECT_EQ(robot.foreign(), 0u);  // before another robot's replies (below) reach this reader
   // A robot id beyond the limit: refused by name before the server remembers it anywhere.

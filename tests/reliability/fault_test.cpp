@@ -215,6 +215,11 @@ TEST(Faults, ModelReadyRollbackAndVersionMismatchAreRefused) {
   ASSERT_TRUE(wait_for([&] { return failures() == 2; })) << server.log();
   EXPECT_NE(c.latest_status()->last_reload_error().find("bundle is version 'random-seed-1', event announced 'random-seed-3'"),
             std::string::npos) << c.latest_status()->last_reload_error();
+  // No version announced: nothing to check the manifest against.
+  publish_model_ready(domain, "town", "", (dir / "v2" / "town.safetensors").string(), backbone);
+  ASSERT_TRUE(wait_for([&] { return failures() == 3; })) << server.log();
+  EXPECT_NE(c.latest_status()->last_reload_error().find("the event announced no version"), std::string::npos)
+      << c.latest_status()->last_reload_error();
   EXPECT_EQ(version(), "random-seed-2");
   EXPECT_EQ(c.latest_status()->reloads_total(), 1u);
   auto r = c.localize(synthetic_scan(4000), "town").get();
