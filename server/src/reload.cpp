@@ -7,6 +7,7 @@
 
 #include "reloc/common/sha256.hpp"
 #include "reloc/models/bundle.hpp"
+#include "reloc/server/versions.hpp"
 #include "server_impl.hpp"
 
 namespace reloc::server {
@@ -22,7 +23,7 @@ std::pair<long long, uintmax_t> file_stamp(const std::string& path) {
 }
 }  // namespace
 
-std::vector<std::string> find_scene_bundles(const std::string& dir) {
+std::vector<std::string> find_scene_bundles(const std::string& dir, std::vector<UnreadableBundle>* unreadable) {
   std::vector<std::string> out;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
@@ -31,6 +32,7 @@ std::vector<std::string> find_scene_bundles(const std::string& dir) {
       if (models::read_manifest(e.path().string()).kind == "scene") out.push_back(e.path().string());
     } catch (const std::exception& ex) {
       spdlog::warn("skipping {}: {}", e.path().string(), ex.what());
+      if (unreadable) unreadable->push_back({e.path().string(), ex.what()});
     }
   }
   if (ec) spdlog::error("cannot list scenes directory {}: {}", dir, ec.message());
@@ -74,6 +76,23 @@ bool Server::Impl::try_load(const std::string& path, const std::string& reason, 
     if (m.kind != "scene") throw std::runtime_error("kind '" + m.kind + "', expected 'scene'");
     if (event && !event->expect_scene.empty() && m.scene != event->expect_scene)
       throw std::runtime_error("bundle is scene '" + m.scene + "', event named '" + event->expect_scene + "'");
+    if (event) {  // a ModelReady
+      if (event->expect_version.empty()) throw std::runtime_error("the event announced no version");
+      if (m.version != event->expect_version)
+        throw std::runtime_error("bundle is version '" + m.version + "', event announced '" +
+                                 event->expect_version + "'");
+      // A network event may only move a scene forward; an operator rolls back with a rescan.
+      // Versions of different forms have no order: the event is trusted then (and logged).
+      if (localizer->has_scene(m.scene)) {
+        const std::string serving = localizer->scene_info(m.scene).version;
+        const std::optional<int> order = compare_versions(m.version, serving);
+        if (order && *order <= 0)
+          throw std::runtime_error("version '" + m.version + "' is not newer than the served '" + serving + "'");
+        if (!order)
+          spdlog::info("{}: versions '{}' and the served '{}' have different forms: not ordered", path,
+                       m.version, serving);
+      }
+    }
     const std::string why = backbone_problem(m, path, event);
     if (!why.empty()) throw std::runtime_error(why);
     SceneInfo info = localizer->load_scene(path);
@@ -93,8 +112,11 @@ bool Server::Impl::try_load(const std::string& path, const std::string& reason, 
 int Server::Impl::load_initial(std::size_t& found) {
   std::vector<std::string> paths = opt.scene_bundles;
   if (!opt.scenes_dir.empty()) {
-    auto bundles = find_scene_bundles(opt.scenes_dir);
+    std::vector<UnreadableBundle> unreadable;
+    auto bundles = find_scene_bundles(opt.scenes_dir, &unreadable);
     paths.insert(paths.end(), bundles.begin(), bundles.end());
+    // Warned about above; a rescan counts them only once they change.
+    for (const auto& u : unreadable) attempted[u.path] = file_stamp(u.path);
   }
   found = paths.size();
   int ok = 0;
@@ -104,12 +126,18 @@ int Server::Impl::load_initial(std::size_t& found) {
   return ok;
 }
 
-void Server::Impl::enqueue_reload(ReloadJob job) {
+bool Server::Impl::enqueue_reload(ReloadJob job) {
   {
     std::lock_guard<std::mutex> lock(reload_mutex);
+    // One rescan waiting covers every later request for one (so a SIGHUP is never refused);
+    // network events beyond the bound are.
+    if (job.rescan && std::any_of(reload_jobs.begin(), reload_jobs.end(), [](const ReloadJob& j) { return j.rescan; }))
+      return true;
+    if (!job.rescan && reload_jobs.size() >= kMaxReloadJobs) return false;
     reload_jobs.push_back(std::move(job));
   }
   reload_cv.notify_all();
+  return true;
 }
 
 void Server::Impl::reloader_loop() {
@@ -166,11 +194,21 @@ std::string Server::Impl::confine_to_model_root(const std::string& path, std::st
 
 void Server::Impl::rescan() {
   std::vector<std::string> paths = opt.scene_bundles;
-  if (!opt.scenes_dir.empty()) {
-    auto found = find_scene_bundles(opt.scenes_dir);
-    paths.insert(paths.end(), found.begin(), found.end());
-  }
   int changed = 0;
+  if (!opt.scenes_dir.empty()) {
+    std::vector<UnreadableBundle> unreadable;
+    auto found = find_scene_bundles(opt.scenes_dir, &unreadable);
+    paths.insert(paths.end(), found.begin(), found.end());
+    // A new or changed file whose manifest cannot be read (truncated, not a bundle) is a failed
+    // load like any other: counted, so an operator sees the SIGHUP did not take.
+    for (const auto& u : unreadable) {
+      auto it = attempted.find(u.path);
+      if (it != attempted.end() && it->second == file_stamp(u.path)) continue;
+      ++changed;
+      attempted[u.path] = file_stamp(u.path);
+      note_failure("bundle " + u.path + " rejected (rescan): " + u.error + "; the previous model keeps serving");
+    }
+  }
   for (const auto& p : paths) {
     auto it = attempted.find(p);
     if (it != attempted.end() && it->second == file_stamp(p)) continue;  // unchanged since tried
@@ -197,7 +235,9 @@ void Server::Impl::on_model_ready(const msg::ModelReady& ev) {
   job.expect_version = ev.version();
   job.backbone_path = ev.backbone_path();
   job.reason = "model-ready " + ev.version();
-  enqueue_reload(std::move(job));
+  if (!enqueue_reload(std::move(job)))
+    note_failure("bundle " + ev.path() + " rejected (model-ready " + ev.version() + "): " +
+                 std::to_string(kMaxReloadJobs) + " reloads already waiting; the previous model keeps serving");
 }
 
 }  // namespace reloc::server
