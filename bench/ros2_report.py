@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
 """bench/ros2's report: the native path and the ROS 2 front on the same scans, as markdown on stdout,
-and a picture of the round trips (bench/results/img/ros2-rtt.png)."""
+and a picture of the round trips (bench/results/img/ros2-rtt.png, drawn by tools/plot/reloc-plot)."""
 import argparse
 import datetime
 import math
 import os
 import platform
 import statistics
+import subprocess
 
 
 def quat_to_matrix(qx, qy, qz, qw):
@@ -60,14 +61,14 @@ def read_ros2(path):
         t = tuple(float(v) for v in f[5:8])
         q = [float(v) for v in f[8:12]]
         has = poses == 1 and status == "ok"
-        rows[i] = (status, t if has else None, quat_to_matrix(*q) if has else None, float(f[17]),
-                   float(f[18]) if len(f) > 18 else float("nan"))
+        phases = [float(v) for v in f[18:23]] + [float("nan")] * (23 - len(f))  # total queue voxelize network solver
+        rows[i] = (status, t if has else None, quat_to_matrix(*q) if has else None, float(f[17]), *phases)
     return rows
 
 
 def errors(rows, gt):
     out = []
-    for i, (_, t, r, _) in rows.items():
+    for i, (_, t, r, *_) in rows.items():
         if t is None:
             out.append(None)
             continue
@@ -88,6 +89,7 @@ def main():
     ap.add_argument("--native-voxelized", help="the native client's default run (voxelized before sending)")
     ap.add_argument("--ros2-packed", help="the Cyclone client with 16-byte packed points")
     ap.add_argument("--picture", default="bench/results/img/ros2-rtt.png")
+    ap.add_argument("--data", help="the picture's CSV (default: next to the picture, .csv)")
     a = ap.parse_args()
     gt = read_kitti_poses(a.poses)
     paths = {"native, raw points (Fast DDS, ScanRequest)": read_native(a.native),
@@ -127,37 +129,33 @@ def main():
         dt = max((math.dist(nat[i][1], ros[i][1]) for i in both), default=float("nan"))
         dr = max((angle_deg(nat[i][2], ros[i][2]) for i in both), default=float("nan"))
         differ = sum(1 for i in nat if i in ros and (nat[i][1] is None) != (ros[i][1] is None))
-        server = [r[4] for r in ros.values() if math.isfinite(r[4])]
+        def phase(k):
+            v = [r[k] for r in ros.values() if math.isfinite(r[k])]
+            return statistics.median(v) if v else float("nan")
         print(f"\n{name}: {len(both)} scans solved on both paths, largest pose difference to the native one "
               f"{1000 * dt:.4f} mm / {dr:.5f}°; {differ} scan(s) with a pose on one path only; "
               f"{sum(1 for i in nat if i not in ros)} native scan(s) without a ROS 2 answer. It adds "
               f"{med[name] - med[names[0]]:+.2f} ms to the native median round trip on the same raw points "
-              f"(goal <= 2 ms); the server's own time per scan (diagnostic total_ms) has median "
-              f"{statistics.median(server) if server else float('nan'):.2f} ms.")
+              f"(goal <= 2 ms). The server's own medians (its diagnostics): total {phase(4):.2f} ms from taking "
+              f"the cloud to the answer, of which queue {phase(5):.2f}, voxelize {phase(6):.2f}, network "
+              f"{phase(7):.2f}, solver {phase(8):.2f} ms.")
     vox = [n for n in names if n.startswith("native, voxelized")]
     if vox:
         print(f"\nThe native client's default voxelizes before sending (less to send and to voxelize on the server): "
               f"{med[vox[0]]:.2f} ms median.")
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        fig, ax = plt.subplots(figsize=(8, 4))
-        for name, rows in paths.items():
-            idx = sorted(rows)
-            ax.plot(idx, [rows[i][3] for i in idx], marker=".", label=f"{name} (median {med[name]:.1f} ms)")
-        ax.set_title(f"Round trip per scan, {a.sequence}: native path vs ROS 2 front")
-        ax.set_xlabel("scan index")
-        ax.set_ylabel("round trip (ms)")
-        ax.legend()
-        ax.grid(alpha=0.3)
-        os.makedirs(os.path.dirname(a.picture), exist_ok=True)
-        fig.tight_layout()
-        fig.savefig(a.picture, dpi=110)
-        print(f"\nPicture: `{a.picture}`.")
-    except ImportError:
-        print("\n(no picture: python3-matplotlib is not installed)")
-
+    # The data as CSV, the picture from the project's one plotting module (tools/plot/reloc-plot).
+    data = os.path.splitext(a.picture)[0] + ".csv" if a.data is None else a.data
+    os.makedirs(os.path.dirname(data) or ".", exist_ok=True)
+    with open(data, "w") as f:
+        f.write("scan," + ",".join(f"{n} (ms)".replace(",", ";") for n in names) + "\n")
+        for i in sorted(nat):
+            f.write(f"{i}," + ",".join(f"{paths[n][i][3]:.3f}" if i in paths[n] else "nan" for n in names) + "\n")
+    r = subprocess.run(["tools/plot/reloc-plot", "series", data, "--x", "scan", "--out", a.picture,
+                        "--title", f"Round trip per scan, {a.sequence}: native path vs ROS 2 front",
+                        "--xlabel", "scan (index)", "--ylabel", "round trip (ms)"],
+                       capture_output=True, text=True)
+    print(f"\nPicture: `{a.picture}` (data `{data}`)." if r.returncode == 0 else
+          f"\n(no picture: {r.stderr.strip()})")
 
 if __name__ == "__main__":
     main()

@@ -346,7 +346,12 @@ bool Ros2Front::answer(const msg::PoseReply& rep) {
                       {"num_inliers", std::to_string(rep.num_inliers())},
                       {"inlier_ratio", fmt_num(rep.inlier_ratio())},
                       {"mean_residual_m", fmt_num(rep.mean_residual())},
-                      {"total_ms", fmt_num(rep.timings().total_ms())}});
+                      {"total_ms", fmt_num(rep.timings().total_ms())},
+                     {"queue_ms", fmt_num(rep.timings().queue_ms())},
+                     {"voxelize_ms", fmt_num(rep.timings().voxelize_ms())},
+                     {"network_ms", fmt_num(rep.timings().backbone_ms() + rep.timings().global_ms() +
+                                            rep.timings().lfe_ms() + rep.timings().regressor_ms())},
+                     {"solver_ms", fmt_num(rep.timings().solver_ms())}});
   return true;
 }
 

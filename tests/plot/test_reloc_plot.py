@@ -365,3 +365,18 @@ def test_reloc_eval_output_is_drawn(tmp_path, capsys):
     assert [round(q["t_err_m"], 3) for q in queries if not q["failed"]] == [0.0, 0.5, 1.5, 2.0, 2.5]
     gt_x = rp.read_ground_truth(str(out / "ground_truth.csv"))["test_00"][0]
     assert gt_x == pytest.approx([p[3] for p in poses], abs=1e-3)
+
+
+def test_series_draws_one_labelled_line_per_column(tmp_path):
+    csv_path = tmp_path / "rtt.csv"
+    csv_path.write_text("scan,native (ms),ros2 (ms)\n0,40.5,48.1\n1,41.0,47.9\n2,39.8,nan\n")
+    rows = rp.read_table(str(csv_path), ["scan"])
+    fig = rp.series_figure(rows, str(csv_path), "scan", "Round trip per scan", "scan (index)", "round trip (ms)")
+    check_labelled(fig)
+    ax = plot_axes(fig)[0]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["native (ms)", "ros2 (ms)"]
+    assert len(ax.get_lines()) == 2
+    with pytest.raises(rp.PlotInputError, match="needs its unit"):
+        rp.series_figure(rows, str(csv_path), "scan", "t", "scan", "round trip (ms)")
+    with pytest.raises(rp.PlotInputError, match="missing column"):
+        rp.read_table(str(csv_path), ["index"])

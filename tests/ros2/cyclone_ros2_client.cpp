@@ -10,7 +10,8 @@
 // every published pose matched a cloud once, else 1 (reasons on stderr).
 //
 // usage: cyclone_ros2_client DOMAIN NS DATASET_ROOT SEQUENCE MAX_SCANS OUT_FILE TIMEOUT_S [driver|packed]
-// (the cloud layout, default driver); scan lines end with the round trip and the server's total ms.
+// (the cloud layout, default driver); scan lines end with the round trip and the server's total, queue,
+// voxelize, network and solver ms.
 #include <dds/dds.h>
 
 #include <chrono>
@@ -151,11 +152,17 @@ void bind(Cloud& c, int32_t sec, uint32_t nsec, char* frame) {
   c.msg.data._release = false;
 }
 
+// Blocks on a waitset (the answer readers' data, status changes) between checks of `done`: no
+// polling, so a client on a 2-core host takes no CPU from the server's network while it waits.
+dds_entity_t g_waitset = 0;
+
 bool wait_until(double timeout_s, const std::function<bool()>& done) {
   const auto end = Clock::now() + std::chrono::duration<double>(timeout_s);
   while (Clock::now() < end) {
     if (done()) return true;
-    std::this_thread::sleep_for(std::chrono::microseconds(200));  // fine enough to time a round trip
+    const auto left = std::chrono::duration_cast<std::chrono::nanoseconds>(end - Clock::now()).count();
+    // Wake on data, else every 50 ms for conditions no reader signals (matching).
+    dds_waitset_wait(g_waitset, nullptr, 0, std::min<int64_t>(std::max<int64_t>(left, 0), DDS_MSECS(50)));
   }
   return done();
 }
@@ -193,6 +200,9 @@ int main(int argc, char** argv) {
   const dds_entity_t w_rel = dds_create_writer(pp, t_pts, deflt, nullptr);
   const dds_entity_t r_pose = dds_create_reader(pp, t_pose, deflt, nullptr);
   const dds_entity_t r_diag = dds_create_reader(pp, t_diag, deflt, nullptr);
+  g_waitset = dds_create_waitset(pp);
+  for (const dds_entity_t r : {r_pose, r_diag})
+    dds_waitset_attach(g_waitset, dds_create_readcondition(r, DDS_ANY_STATE), r);
   dds_delete_qos(sensor);
   dds_delete_qos(deflt);
   if (t_pts < 0 || t_pose < 0 || t_diag < 0 || w_pts < 0 || w_rel < 0 || r_pose < 0 || r_diag < 0) {
@@ -248,13 +258,14 @@ int main(int argc, char** argv) {
     if (a->diagnostics != 1) { std::fprintf(stderr, "scan %zu: %d diagnostics\n", i, a->diagnostics); ++failures; }
     if (a->poses != (published ? 1 : 0)) { std::fprintf(stderr, "scan %zu: %d poses (published=%d)\n", i, a->poses, published); ++failures; }
     const auto& p = a->pose.pose.pose;
+    const auto ms = [&](const char* key) { return a->values[key].empty() ? "nan" : a->values[key].c_str(); };
     char line[1024];
-    std::snprintf(line, sizeof(line), "scan %zu %s %d %d %.9f %.9f %.9f %.12f %.12f %.12f %.12f %s %d %u %.9g %s %.3f %s\n", i,
+    std::snprintf(line, sizeof(line), "scan %zu %s %d %d %.9f %.9f %.9f %.12f %.12f %.12f %.12f %s %d %u %.9g %s %.3f %s %s %s %s %s\n", i,
                   a->status.empty() ? "none" : a->status.c_str(), a->level, a->poses, p.position.x, p.position.y,
                   p.position.z, p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w,
                   a->frame.empty() ? "-" : a->frame.c_str(), a->pose.header.stamp.sec, a->pose.header.stamp.nanosec,
                   a->pose.pose.covariance[0], a->values["num_inliers"].c_str(), last_rtt_ms,
-                  a->values["total_ms"].empty() ? "nan" : a->values["total_ms"].c_str());
+                  ms("total_ms"), ms("queue_ms"), ms("voxelize_ms"), ms("network_ms"), ms("solver_ms"));
     out << line;
   }
 

@@ -7,6 +7,7 @@
   eval       all of the above for a reloc_eval --out directory
   training   loss and learning rate per epoch         (reloc_trainer: stageN_log.csv)
   world      top view of a simulated world            (reloc_sim preview --out world.json)
+  series     one line per column against an x column  (any CSV: bench/ros2's round trips)
 
 Every figure has a title, axis labels with units and a legend or colorbar. Output format from the
 file name (.png, .svg, .pdf). Exit codes: 0 ok, 2 bad input (with a message), 3 no matplotlib.
@@ -17,6 +18,7 @@ import csv
 import json
 import math
 import os
+import re
 import sys
 
 try:
@@ -317,6 +319,27 @@ def world_figure(doc):
     return fig
 
 
+def series_figure(rows, path, x, title, xlabel, ylabel):
+    """Every column but x as a line labelled by its header; x and y labels must carry a unit."""
+    for name, label in (("--xlabel", xlabel), ("--ylabel", ylabel)):
+        if not re.search(r"\([^)]+\)|\[[^\]]+\]", label):
+            raise PlotInputError(f"{name} '{label}' needs its unit in () or []")
+    columns = [c for c in rows[0] if c not in (x, "_line")]
+    if not columns:
+        raise PlotInputError(f"{path}: no column to draw besides {x}")
+    fig, ax = plt.subplots(figsize=(8, 4))
+    xs = [number(r, x, path) for r in rows]
+    for c in columns:
+        ax.plot(xs, [number(r, c, path) for r in rows], marker=".", linewidth=1, label=c)
+    ax.set_title(title)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    return fig
+
+
 # ---------------------------------------------------------------- the command line
 
 def save(fig, path):
@@ -381,6 +404,11 @@ def cmd_world(a):
     save(fig, a.out)
 
 
+def cmd_series(a):
+    rows = read_table(a.csv, [a.x])
+    save(series_figure(rows, a.csv, a.x, a.title, a.xlabel, a.ylabel), a.out)
+
+
 def parser():
     p = argparse.ArgumentParser(prog="reloc-plot", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -420,6 +448,14 @@ def parser():
     c.add_argument("preview", metavar="PREVIEW_JSON", help="reloc_sim preview --out FILE.json")
     c.add_argument("--out", required=True)
     c.set_defaults(func=cmd_world)
+    c = sub.add_parser("series", help="one line per column of a CSV against its x column")
+    c.add_argument("csv", metavar="CSV")
+    c.add_argument("--x", required=True, help="the x column")
+    c.add_argument("--title", required=True)
+    c.add_argument("--xlabel", required=True, help="with its unit, e.g. 'scan (index)'")
+    c.add_argument("--ylabel", required=True, help="with its unit, e.g. 'round trip (ms)'")
+    c.add_argument("--out", required=True)
+    c.set_defaults(func=cmd_series)
     return p
 
 
