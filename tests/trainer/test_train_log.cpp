@@ -68,3 +68,15 @@ TEST(TrainLog, ResumeKeepsTheFinishedEpochsAndDropsThePartialOne) {
   EXPECT_EQ(lines[2], "1,1,3,0.001,2");
   EXPECT_EQ(lines[3], "2,0,2.5,0.0005,3.5");
 }
+
+TEST(TrainLog, ResumeDropsRowsThatAreNotAllNumbers) {
+  const std::string path = temp_csv("c.csv");
+  std::ofstream(path) << "epoch,step,loss,lr,time_s\n1,0,4,0.001,1\n1,1,3x,0.001,2\n1,2,3,0.001\n";
+  {
+    reloc::trainer::TrainLog log(path, {"loss"}, 1);
+    log.flush();
+  }
+  const auto lines = read_lines(path);
+  ASSERT_EQ(lines.size(), 2u);  // "3x" and the short row are gone, not read as 3 and padded
+  EXPECT_EQ(lines[1], "1,0,4,0.001,1");
+}

@@ -1,9 +1,10 @@
 #include "train_log.hpp"
 
-#include <cstdlib>
 #include <iomanip>
 #include <sstream>
 #include <stdexcept>
+
+#include "reloc/common/text_parse.hpp"
 
 namespace reloc::trainer {
 
@@ -14,12 +15,16 @@ TrainLog::TrainLog(const std::string& csv_path, std::vector<std::string> columns
     std::ifstream in(path_);
     std::string line;
     std::getline(in, line);  // header
-    while (std::getline(in, line)) {
-      std::stringstream ss(line);
-      std::string cell;
+    for (long lineno = 2; std::getline(in, line); ++lineno) {
+      const std::vector<std::string> cells = split_fields(line);
+      if (cells.size() != columns_.size() + 4) continue;
       std::vector<double> vals;
-      while (std::getline(ss, cell, ',')) vals.push_back(std::strtod(cell.c_str(), nullptr));
-      if (vals.size() != columns_.size() + 4 || static_cast<int>(vals[0]) > resume_epoch) continue;
+      try {
+        for (const std::string& cell : cells) vals.push_back(parse_double(cell, path_, lineno, "a log value"));
+      } catch (const IoError&) {
+        continue;  // a row cut short by the interruption
+      }
+      if (static_cast<int>(vals[0]) > resume_epoch) continue;
       rows_.push_back({static_cast<int>(vals[0]), static_cast<long>(vals[1]),
                        std::vector<double>(vals.begin() + 2, vals.end() - 2)});
       rows_.back().v.push_back(vals[vals.size() - 2]);
