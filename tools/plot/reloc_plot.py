@@ -409,53 +409,51 @@ def cmd_series(a):
     save(series_figure(rows, a.csv, a.x, a.title, a.xlabel, a.ylabel), a.out)
 
 
+def arg(*names, **options):
+    return names, options
+
+
+OUT = arg("--out", required=True, help="picture file (.png, .svg, .pdf)")
+# Each command: name, help, handler, its arguments.
+COMMANDS = [
+    ("traj", "trajectory coloured by position error", cmd_traj, [
+        arg("--queries", required=True, help="reloc_eval's queries.csv"),
+        arg("--ground-truth", required=True, help="reloc_eval's ground_truth.csv"),
+        arg("--method", required=True), arg("--sequence", required=True),
+        arg("--vmax", type=float, default=VMAX_DEFAULT_M, help="colour cap (m), default %(default)s"), OUT]),
+    ("cdf", "translation and rotation error CDFs, one curve per method", cmd_cdf, [
+        arg("--queries", required=True, help="reloc_eval's queries.csv"),
+        arg("--sequence", help="only this sequence (default: all)"),
+        arg("--t-max", type=float, default=VMAX_DEFAULT_M, help="x range of translation (m)"),
+        arg("--r-max", type=float, default=10.0, help="x range of rotation (deg)"), OUT]),
+    ("per-class", "median error and inlier ratio per point class", cmd_per_class, [
+        arg("per_class", metavar="PER_CLASS_CSV", help="reloc_eval's per_class.csv"), OUT]),
+    ("eval", "every picture of a reloc_eval --out directory", cmd_eval, [
+        arg("dir", metavar="EVAL_DIR"), arg("--out-dir", help="where the pictures go (default: EVAL_DIR)"),
+        arg("--vmax", type=float, default=VMAX_DEFAULT_M, help="position-error cap (m)")]),
+    ("training", "loss and learning rate per epoch", cmd_training, [
+        arg("log", metavar="STAGE_LOG_CSV", help="reloc_trainer's stageN_log.csv"),
+        arg("--title", help="default: the stage, from the file name"),
+        arg("--loss-label", help="y label of the loss, with its unit (default: by stage)"), OUT]),
+    ("world", "top view of a simulated world and its traversals", cmd_world, [
+        arg("preview", metavar="PREVIEW_JSON", help="reloc_sim preview --out FILE.json"), OUT]),
+    ("series", "one line per column of a CSV against its x column", cmd_series, [
+        arg("csv", metavar="CSV"), arg("--x", required=True, help="the x column"), arg("--title", required=True),
+        arg("--xlabel", required=True, help="with its unit, e.g. 'scan (index)'"),
+        arg("--ylabel", required=True, help="with its unit, e.g. 'round trip (ms)'"), OUT]),
+]
+
+
 def parser():
     p = argparse.ArgumentParser(prog="reloc-plot", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog=__doc__.split("\n\n", 1)[1])
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    c = sub.add_parser("traj", help="trajectory coloured by position error")
-    c.add_argument("--queries", required=True, help="reloc_eval's queries.csv")
-    c.add_argument("--ground-truth", required=True, help="reloc_eval's ground_truth.csv")
-    c.add_argument("--method", required=True)
-    c.add_argument("--sequence", required=True)
-    c.add_argument("--vmax", type=float, default=VMAX_DEFAULT_M, help="colour cap (m), default %(default)s")
-    c.add_argument("--out", required=True, help="picture file (.png, .svg, .pdf)")
-    c.set_defaults(func=cmd_traj)
-    c = sub.add_parser("cdf", help="translation and rotation error CDFs, one curve per method")
-    c.add_argument("--queries", required=True, help="reloc_eval's queries.csv")
-    c.add_argument("--sequence", help="only this sequence (default: all)")
-    c.add_argument("--t-max", type=float, default=VMAX_DEFAULT_M, help="x range of translation (m)")
-    c.add_argument("--r-max", type=float, default=10.0, help="x range of rotation (deg)")
-    c.add_argument("--out", required=True)
-    c.set_defaults(func=cmd_cdf)
-    c = sub.add_parser("per-class", help="median error and inlier ratio per point class")
-    c.add_argument("per_class", metavar="PER_CLASS_CSV", help="reloc_eval's per_class.csv")
-    c.add_argument("--out", required=True)
-    c.set_defaults(func=cmd_per_class)
-    c = sub.add_parser("eval", help="every picture of a reloc_eval --out directory")
-    c.add_argument("dir", metavar="EVAL_DIR")
-    c.add_argument("--out-dir", help="where the pictures go (default: EVAL_DIR)")
-    c.add_argument("--vmax", type=float, default=VMAX_DEFAULT_M, help="position-error cap (m)")
-    c.set_defaults(func=cmd_eval)
-    c = sub.add_parser("training", help="loss and learning rate per epoch")
-    c.add_argument("log", metavar="STAGE_LOG_CSV", help="reloc_trainer's stageN_log.csv")
-    c.add_argument("--title", help="default: the stage, from the file name")
-    c.add_argument("--loss-label", help="y label of the loss, with its unit (default: by stage)")
-    c.add_argument("--out", required=True)
-    c.set_defaults(func=cmd_training)
-    c = sub.add_parser("world", help="top view of a simulated world and its traversals")
-    c.add_argument("preview", metavar="PREVIEW_JSON", help="reloc_sim preview --out FILE.json")
-    c.add_argument("--out", required=True)
-    c.set_defaults(func=cmd_world)
-    c = sub.add_parser("series", help="one line per column of a CSV against its x column")
-    c.add_argument("csv", metavar="CSV")
-    c.add_argument("--x", required=True, help="the x column")
-    c.add_argument("--title", required=True)
-    c.add_argument("--xlabel", required=True, help="with its unit, e.g. 'scan (index)'")
-    c.add_argument("--ylabel", required=True, help="with its unit, e.g. 'round trip (ms)'")
-    c.add_argument("--out", required=True)
-    c.set_defaults(func=cmd_series)
+    for name, help_text, func, args in COMMANDS:
+        c = sub.add_parser(name, help=help_text)
+        for names, options in args:
+            c.add_argument(*names, **options)
+        c.set_defaults(func=func)
     return p
 
 
