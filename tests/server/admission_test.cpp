@@ -37,7 +37,7 @@ TEST(DuplicateFilter, AFloodOfMadeUpRobotsStaysBounded) {
   DuplicateFilter f(100, 4);
   f.seen("real", 7);
   for (int i = 0; i < 10000; ++i) {
-    f.seen("fake" + std::to_string(i), 1);
+    f.seen("flooder" + std::to_string(i), 1);
     if (i % 50 == 0) f.seen("real", 8);  // an active robot keeps its place
   }
   EXPECT_EQ(f.robots(), 100u);
