@@ -1,6 +1,8 @@
-# reloc_eval_lib: metrics, tables, per-class join, plot data (CSV); reloc_eval: the CLI.
+# reloc_eval_lib: metrics, tables, per-class join, plot data (CSV), confidence-gate calibration;
+# reloc_eval: the CLI.
 add_library(reloc_eval_lib STATIC
   src/correspondences.cpp
+  src/gate.cpp
   src/metrics.cpp
   src/per_class.cpp
   src/report.cpp

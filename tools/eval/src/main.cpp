@@ -3,29 +3,133 @@
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
+#include <ctime>
+#include <fstream>
 #include <iostream>
 
 #include "reloc/common/log.hpp"
+#include "reloc/eval/gate.hpp"
 #include "reloc/eval/run.hpp"
+
+namespace {
+
+struct GateArgs {
+  std::string dataset, results, out, markdown, title = "Confidence gate";
+  double target = 0.99;
+  reloc::eval::GateCriterion criterion;
+  bool loo = false;
+};
+
+std::string utc_now() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char b[32];
+  std::strftime(b, sizeof b, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return b;
+}
+
+void write_text(const std::string& path, const std::string& text) {
+  std::ofstream f(path);
+  if (!f || !(f << text)) throw std::runtime_error(path + ": cannot write");
+}
+
+// `reloc_eval calibrate-gate`: exit 0 with a gate, 3 when no gate reaches the target (JSON still
+// written), 1 on bad input.
+int calibrate_gate_command(const GateArgs& a) {
+  using namespace reloc::eval;
+  const reloc::Dataset ds = reloc::load_dataset(a.dataset);
+  const auto rows = reloc::read_results_csv(a.results);
+  if (rows.empty()) throw std::runtime_error(a.results + ": no result rows");
+  const auto samples = gate_samples(rows, ds, a.criterion, a.results);
+  for (const auto& seq : ds.sequences)
+    for (const auto& s : samples)
+      if (s.sequence == seq.name && seq.role == "train") {
+        spdlog::warn("sequence {} is a training sequence: a gate calibrated on it is optimistic", seq.name);
+        break;
+      }
+  GateReportInput in;
+  in.dataset = a.dataset;
+  in.results = a.results;
+  in.criterion = a.criterion;
+  in.date = utc_now();
+  in.fit = calibrate_gate(samples, a.target);
+  LeaveOneOut loo;
+  if (a.loo) {
+    loo = leave_one_sequence_out(samples, a.target);
+    in.loo = &loo;
+  }
+  const nlohmann::json j = gate_report_json(in);
+  const std::string text = j.dump(2) + "\n";
+  if (a.out.empty() || a.out == "-") std::cout << text;
+  else write_text(a.out, text);
+  if (!a.markdown.empty()) write_text(a.markdown, gate_report_markdown(in, a.title));
+  if (!in.fit.reachable) {
+    spdlog::error("{}", j["message"].get<std::string>());
+    return 3;
+  }
+  spdlog::info("gate min_inliers {} min_inlier_ratio {}: precision {:.4f}, coverage {:.4f} ({} / {} queries)",
+               in.fit.gate.min_inliers, in.fit.gate.min_inlier_ratio, in.fit.counts.precision(),
+               in.fit.counts.coverage(), in.fit.counts.passed, in.fit.counts.queries);
+  if (a.loo)
+    spdlog::info("held out (leave one sequence out), pooled: precision {:.4f}, coverage {:.4f}",
+                 loo.pooled.precision(), loo.pooled.coverage());
+  return 0;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"reloc_eval: localization accuracy tables and plot data (paper Tables 1-2, 4; Fig. 6/7)"};
   reloc::eval::EvalOptions opt;
   std::vector<std::string> method_args, corr_args;
   std::string results_dir, log_level;
-  app.add_option("--dataset", opt.dataset_root, "dataset root (dataset.json)")->required();
+  // The tables are the default command (no subcommand); --dataset/--out are checked below.
+  app.add_option("--dataset", opt.dataset_root, "dataset root (dataset.json)");
   app.add_option("--method", method_args, "NAME=RESULTS.csv (repeatable)");
   app.add_option("--results-dir", results_dir, "every *.csv in DIR is a method named by its stem");
   app.add_option("--correspondences", corr_args,
                  "NAME=CORR.csv per-correspondence records (default: <results stem>.corr.csv)");
-  app.add_option("--out", opt.out_dir, "output directory")->required();
+  app.add_option("--out", opt.out_dir, "output directory");
   app.add_option("--voxel-size", opt.voxel_size, "voxel size of the model (m)")->capture_default_str();
   app.add_option("--stride", opt.stride, "output stride of the backbone")->capture_default_str();
   app.add_flag("--with-low-confidence", opt.with_low_confidence,
                "one more row per method scoring its low_confidence poses too");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error");
+  GateArgs gate;
+  auto* cal = app.add_subcommand(
+      "calibrate-gate",
+      "choose the server's confidence gate (min_inliers, min_inlier_ratio): most queries answered ok with "
+      "precision >= target; JSON out (exit 3: no gate reaches the target)");
+  cal->add_option("--dataset", gate.dataset, "dataset root (dataset.json)")->required();
+  cal->add_option("--results", gate.results, "one method's results CSV")->required();
+  cal->add_option("--target", gate.target, "precision target: passed poses within the criterion")
+      ->capture_default_str()->check(CLI::Range(1e-6, 1.0));
+  cal->add_option("--max-t", gate.criterion.t_m, "success criterion: translation error (m)")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  cal->add_option("--max-r", gate.criterion.r_deg, "success criterion: rotation error (deg)")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  cal->add_flag("--leave-one-out", gate.loo,
+                "also the held-out estimate: each sequence gated by the thresholds fitted on the others");
+  cal->add_option("--out", gate.out, "JSON file (default: stdout)");
+  cal->add_option("--markdown", gate.markdown, "also a markdown section (bench results) into this file");
+  cal->add_option("--title", gate.title, "heading of the markdown section")->capture_default_str();
+  cal->add_option("--log-level", log_level, "trace|debug|info|warn|error");
   CLI11_PARSE(app, argc, argv);
   reloc::setup_logging(log_level, "reloc_eval");
+  if (cal->parsed()) {
+    try {
+      return calibrate_gate_command(gate);
+    } catch (const std::exception& e) {
+      spdlog::error("{}", e.what());
+      return 1;
+    }
+  }
+  if (opt.dataset_root.empty() || opt.out_dir.empty()) {
+    std::cerr << "reloc_eval: --dataset and --out are required (or a subcommand: calibrate-gate)\n"
+              << app.help();
+    return static_cast<int>(CLI::ExitCodes::RequiredError);  // as when CLI11 checked them
+  }
   try {
     if (!results_dir.empty()) opt.methods = reloc::eval::methods_from_dir(results_dir);
     for (const auto& a : method_args) opt.methods.push_back(reloc::eval::parse_method_arg(a));
