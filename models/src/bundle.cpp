@@ -284,7 +284,100 @@ bool is_sha256_hex(const json& v) {
          std::all_of(s.begin(), s.end(), [](char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'); });
 }
 
+// A gate field for an error message: "<file>: gate field 'min_inliers' must be ..., got ...".
+[[noreturn]] void gate_fail(const std::string& file, const std::string& key, const std::string& rule, const json& v) {
+  throw BundleError(file + ": gate field '" + key.substr(0, 40) + "' must be " + rule + ", got " + shown(v));
+}
+
+double gate_number(const json& j, const std::string& file, const char* key, double lo, double hi, bool open_lo) {
+  const auto it = j.find(key);
+  if (it == j.end()) throw BundleError(file + ": gate field '" + key + "' missing");
+  const double v = it->is_number() ? it->get<double>() : std::numeric_limits<double>::quiet_NaN();
+  const bool ok = (open_lo ? v > lo : v >= lo) && v <= hi;
+  if (!ok) gate_fail(file, key, std::string("a number in ") + (open_lo ? "(" : "[") + num(lo) + ", " + num(hi) + "]", *it);
+  return v;
+}
+
 }  // namespace
+
+json ConfidenceGate::to_json() const {
+  json j{{"min_inliers", min_inliers},
+         {"min_inlier_ratio", min_inlier_ratio},
+         {"target_precision", target_precision},
+         {"precision", precision},
+         {"coverage", coverage},
+         {"date", date}};
+  if (!sequences.empty()) j["sequences"] = sequences;
+  return j;
+}
+
+ConfidenceGate ConfidenceGate::from_json(const json& j, const std::string& file) {
+  if (!j.is_object()) throw BundleError(file + ": gate must be a JSON object, got " + shown(j));
+  static const char* const kKeys[] = {"min_inliers", "min_inlier_ratio", "target_precision", "precision",
+                                      "coverage",    "date",             "sequences"};
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (std::find_if(std::begin(kKeys), std::end(kKeys), [&](const char* k) { return it.key() == k; }) ==
+        std::end(kKeys))
+      throw BundleError(file + ": unknown gate field '" + it.key().substr(0, 40) + "'");
+  ConfidenceGate g;
+  {
+    const auto it = j.find("min_inliers");
+    if (it == j.end()) throw BundleError(file + ": gate field 'min_inliers' missing");
+    const std::string rule = "an integer in [0, " + std::to_string(kMaxGateInliers) + "]";
+    if (!it->is_number_integer()) gate_fail(file, "min_inliers", rule, *it);
+    const long long v = it->get<long long>();
+    if (v < 0 || v > kMaxGateInliers) gate_fail(file, "min_inliers", rule, *it);
+    g.min_inliers = static_cast<int>(v);
+  }
+  g.min_inlier_ratio = gate_number(j, file, "min_inlier_ratio", 0.0, 1.0, false);
+  g.target_precision = gate_number(j, file, "target_precision", 0.0, 1.0, true);
+  g.precision = gate_number(j, file, "precision", 0.0, 1.0, false);
+  g.coverage = gate_number(j, file, "coverage", 0.0, 1.0, false);
+  {
+    const auto it = j.find("date");
+    if (it == j.end()) throw BundleError(file + ": gate field 'date' missing");
+    if (!it->is_string() || it->get_ref<const std::string&>().size() > 64)
+      gate_fail(file, "date", "a string of at most 64 characters", *it);
+    g.date = it->get<std::string>();
+  }
+  if (const auto it = j.find("sequences"); it != j.end()) {
+    if (!it->is_array() || it->size() > 10000) gate_fail(file, "sequences", "an array of sequence names", *it);
+    for (const auto& q : *it) {
+      if (!q.is_string() || q.get_ref<const std::string&>().size() > 256)
+        gate_fail(file, "sequences", "an array of sequence names", q);
+      g.sequences.push_back(q.get<std::string>());
+    }
+  }
+  return g;
+}
+
+bool ConfidenceGate::operator==(const ConfidenceGate& o) const {
+  return min_inliers == o.min_inliers && min_inlier_ratio == o.min_inlier_ratio &&
+         target_precision == o.target_precision && precision == o.precision && coverage == o.coverage &&
+         date == o.date && sequences == o.sequences;
+}
+
+ConfidenceGate gate_from_calibration(const json& c, const std::string& file) {
+  if (!c.is_object()) throw BundleError(file + ": not a calibration (a JSON object from `reloc_eval calibrate-gate`)");
+  const auto reachable = c.find("reachable");
+  const auto gate = c.find("gate");
+  if (reachable == c.end() || gate == c.end())
+    throw BundleError(file + ": not a `reloc_eval calibrate-gate` output (no 'reachable' / 'gate')");
+  if (!reachable->is_boolean() || !reachable->get<bool>() || gate->is_null()) {
+    const auto msg = c.find("message");
+    throw BundleError(file + ": the calibration found no gate reaching its precision target" +
+                      (msg != c.end() && msg->is_string() ? " (" + msg->get<std::string>() + ")" : std::string()) +
+                      "; nothing to set");
+  }
+  if (!gate->is_object()) throw BundleError(file + ": 'gate' must be an object, got " + shown(*gate));
+  // The manifest's form, checked by the manifest's own rules.
+  json g = json::object();
+  for (const char* k : {"min_inliers", "min_inlier_ratio"})
+    if (const auto it = gate->find(k); it != gate->end()) g[k] = *it;
+  for (const char* k : {"target_precision", "precision", "coverage", "date", "sequences"})
+    if (const auto it = c.find(k); it != c.end()) g[k] = *it;
+  return ConfidenceGate::from_json(g, file);
+}
 
 json BundleManifest::to_json() const {
   json j{{"format_version", format_version},
@@ -301,6 +394,7 @@ json BundleManifest::to_json() const {
   if (voxel_size != 0.f) j["voxel_size"] = voxel_size;  // 0 = a scene's "the backbone's"
   if (!solver.empty()) j["solver"] = solver_to_json(solver);
   if (!backbone_sha256.empty()) j["backbone_sha256"] = backbone_sha256;  // absent = not recorded
+  if (gate) j["gate"] = gate->to_json();  // absent = no calibrated gate
   return j;
 }
 
@@ -351,6 +445,10 @@ BundleManifest BundleManifest::from_json(const json& j, const std::string& file)
                           shown(*h));
       m.backbone_sha256 = h->get<std::string>();
     }
+    if (const auto g = j.find("gate"); g != j.end()) {
+      if (m.kind != "scene") throw BundleError(file + ": manifest field 'gate' in a " + m.kind + " bundle (scenes only)");
+      m.gate = ConfidenceGate::from_json(*g, file);
+    }
     const json& cm = field("coord_mean");
     if (!cm.is_array() || cm.size() != 3) throw BundleError(file + ": coord_mean must be [x, y, z]");
     m.coord_mean = {cm[0].get<double>(), cm[1].get<double>(), cm[2].get<double>()};
@@ -380,6 +478,27 @@ BundleManifest manifest_of(const SafetensorsFile& f, const std::string& name) {
 
 BundleManifest read_manifest(const std::string& path) {
   return manifest_of(read_safetensors(path), path);
+}
+
+void write_bundle_with_gate(const std::string& in, const std::string& out, const ConfidenceGate& gate) {
+  // Checked by the manifest's rules before anything is written.
+  const ConfidenceGate checked = ConfidenceGate::from_json(gate.to_json(), out);
+  SafetensorsFile f = read_safetensors(in);
+  const BundleManifest m = manifest_of(f, in);  // a valid bundle, checksum included
+  if (m.kind != "scene") throw BundleError(in + ": a " + m.kind + " bundle; a gate belongs in a scene bundle");
+  // Edit the manifest JSON itself, so fields this build does not know are kept too.
+  json j = json::parse(f.metadata.at("manifest"));
+  j["gate"] = checked.to_json();
+  // The writer lays tensors out in name order; a bundle laid out otherwise (not ours) gets the
+  // checksum of the data as it will be written.
+  std::vector<uint8_t> data;
+  data.reserve(f.data.size());
+  for (const auto& [k, e] : f.tensors) data.insert(data.end(), f.data.begin() + long(e.begin), f.data.begin() + long(e.end));
+  j["checksum"] = checksum_string(data);
+  f.metadata["manifest"] = j.dump();
+  write_safetensors(out, f);
+  const BundleManifest back = read_manifest(out);  // what the server will read
+  if (!back.gate || !(*back.gate == checked)) throw BundleError(out + ": the gate did not read back");
 }
 
 }  // namespace reloc::models

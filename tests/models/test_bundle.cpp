@@ -7,6 +7,8 @@
 #include <fstream>
 #include <functional>
 #include <random>
+#include <cstdlib>
+#include <sys/wait.h>
 
 #include "reloc/common/io_error.hpp"
 #include "reloc/common/sha256.hpp"
@@ -299,5 +301,201 @@ TEST(Bundle, BackboneHashRoundTripsIsValidatedAndOptional) {
     expect_error([&] { BundleManifest::from_json(j, "m.json"); }, "'backbone_sha256' must be 64 lowercase hex digits");
   }
   EXPECT_THROW(reloc::sha256_file_hex(dir + "/missing"), reloc::IoError);
+  std::filesystem::remove_all(dir);
+}
+
+// ---- the confidence gate: calibrated by `reloc_eval calibrate-gate`, stored by `reloc_model set-gate` --
+
+namespace {
+
+ConfidenceGate example_gate() {
+  ConfidenceGate g;
+  g.min_inliers = 37;
+  g.min_inlier_ratio = 0.125;
+  g.target_precision = 0.99;
+  g.precision = 0.9925;
+  g.coverage = 0.91;
+  g.date = "2026-12-21T10:00:00Z";
+  g.sequences = {"test_a", "test_b"};
+  return g;
+}
+
+// What `reloc_eval calibrate-gate` writes (the fields set-gate reads).
+nlohmann::json calibration(const ConfidenceGate& g) {
+  return {{"reachable", true},
+          {"gate", {{"min_inliers", g.min_inliers}, {"min_inlier_ratio", g.min_inlier_ratio}}},
+          {"target_precision", g.target_precision},
+          {"precision", g.precision},
+          {"coverage", g.coverage},
+          {"date", g.date},
+          {"sequences", g.sequences},
+          {"counts", {{"queries", 100}, {"passed", 91}}}};
+}
+
+std::string text_of(const std::string& p) {
+  const auto b = slurp(p);
+  return {b.begin(), b.end()};
+}
+
+}  // namespace
+
+TEST(Bundle, ConfidenceGateRoundTripsAndOldBundlesHaveNone) {
+  const std::string dir = tmpdir("gate");
+  const InitPaths paths = init_random_bundles(Profile::builtin("tiny"), dir, "town", 8);
+  const BundleManifest bbm = read_manifest(paths.backbone);
+  // Without a gate (every bundle before the field): none, and no key written.
+  BundleManifest m = read_manifest(paths.scene);
+  EXPECT_FALSE(m.gate.has_value());
+  EXPECT_FALSE(m.to_json().contains("gate"));
+  EXPECT_FALSE(load_scene(paths.scene, bbm).manifest.gate.has_value());
+  // In the manifest JSON: to_json -> from_json keeps every field.
+  m.gate = example_gate();
+  const BundleManifest back = BundleManifest::from_json(m.to_json(), "m.json");
+  ASSERT_TRUE(back.gate.has_value());
+  EXPECT_TRUE(*back.gate == example_gate());
+  EXPECT_EQ(back.to_json(), m.to_json());
+  // Through a file, with a manifest field this build does not know: kept, like the tensors.
+  const std::string future = with_manifest(paths.scene, dir + "/future.safetensors",
+                                           [](nlohmann::json& j) { j["from_a_later_build"] = {{"x", 1}}; });
+  const std::string gated = dir + "/gated.safetensors";
+  write_bundle_with_gate(future, gated, example_gate());
+  const BundleManifest gm = read_manifest(gated);
+  ASSERT_TRUE(gm.gate.has_value());
+  EXPECT_TRUE(*gm.gate == example_gate());
+  const SafetensorsFile a = read_safetensors(future), b = read_safetensors(gated);
+  EXPECT_EQ(a.data, b.data);
+  ASSERT_EQ(a.tensors.size(), b.tensors.size());
+  for (const auto& [k, e] : a.tensors) {
+    ASSERT_TRUE(b.tensors.count(k)) << k;
+    EXPECT_EQ(b.tensors.at(k).shape, e.shape);
+    EXPECT_EQ(b.tensors.at(k).begin, e.begin);
+  }
+  nlohmann::json ja = nlohmann::json::parse(a.metadata.at("manifest"));
+  nlohmann::json jb = nlohmann::json::parse(b.metadata.at("manifest"));
+  EXPECT_EQ(jb["gate"], example_gate().to_json());
+  jb.erase("gate");
+  EXPECT_EQ(ja, jb);  // everything else identical
+  EXPECT_TRUE(load_scene(gated, bbm).manifest.gate.has_value());
+  // A second set-gate replaces the gate (in place).
+  ConfidenceGate g2 = example_gate();
+  g2.min_inliers = 50;
+  write_bundle_with_gate(gated, gated, g2);
+  EXPECT_EQ(read_manifest(gated).gate->min_inliers, 50);
+  // The calibration JSON's gate is the same gate.
+  EXPECT_TRUE(gate_from_calibration(calibration(example_gate()), "gate.json") == example_gate());
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Bundle, HostileGatesAndCalibrationsAreRejectedNamingTheField) {
+  const std::string dir = tmpdir("gate_hostile");
+  const InitPaths paths = init_random_bundles(Profile::builtin("tiny"), dir, "town", 9);
+  BundleManifest m = read_manifest(paths.scene);
+  m.gate = example_gate();
+  const nlohmann::json good = m.to_json();
+  auto expect_gate = [&](const std::function<void(nlohmann::json&)>& edit, const std::string& needle) {
+    nlohmann::json j = good;
+    edit(j["gate"]);
+    expect_error([&] { BundleManifest::from_json(j, "m.json"); }, needle);
+  };
+  for (const nlohmann::json& v : {nlohmann::json(-1), nlohmann::json(2000000), nlohmann::json(2.5),
+                                  nlohmann::json("30"), nlohmann::json(nullptr)})
+    expect_gate([&](nlohmann::json& g) { g["min_inliers"] = v; },
+                "m.json: gate field 'min_inliers' must be an integer in [0, 1000000]");
+  for (const char* key : {"min_inlier_ratio", "precision", "coverage"})
+    for (const nlohmann::json& v : {nlohmann::json(-0.1), nlohmann::json(1.5), nlohmann::json("0.1")})
+      expect_gate([&](nlohmann::json& g) { g[key] = v; }, std::string("gate field '") + key + "' must be a number in [0, 1]");
+  expect_gate([](nlohmann::json& g) { g["target_precision"] = 0; }, "'target_precision' must be a number in (0, 1]");
+  expect_gate([](nlohmann::json& g) { g.erase("min_inlier_ratio"); }, "gate field 'min_inlier_ratio' missing");
+  expect_gate([](nlohmann::json& g) { g.erase("date"); }, "gate field 'date' missing");
+  expect_gate([](nlohmann::json& g) { g["date"] = 7; }, "gate field 'date' must be a string");
+  expect_gate([](nlohmann::json& g) { g["sequences"] = {1, 2}; }, "'sequences' must be an array of sequence names");
+  expect_gate([](nlohmann::json& g) { g["min_inlier"] = 3; }, "unknown gate field 'min_inlier'");
+  expect_gate([](nlohmann::json& g) { g = 0.5; }, "gate must be a JSON object");
+  {  // a backbone has no gate
+    nlohmann::json j = read_manifest(paths.backbone).to_json();
+    j["gate"] = example_gate().to_json();
+    expect_error([&] { BundleManifest::from_json(j, "b.json"); }, "'gate' in a backbone bundle");
+  }
+  // Calibrations: not one, no gate reached, values out of range.
+  expect_error([] { gate_from_calibration(nlohmann::json::array(), "c.json"); }, "c.json: not a calibration");
+  expect_error([] { gate_from_calibration({{"gate", nullptr}}, "c.json"); }, "not a `reloc_eval calibrate-gate` output");
+  nlohmann::json c = calibration(example_gate());
+  c["reachable"] = false;
+  c["gate"] = nullptr;
+  c["message"] = "no gate reaches precision 0.99; the best reachable is 80.0 %";
+  expect_error([&] { gate_from_calibration(c, "c.json"); }, "c.json: the calibration found no gate reaching its precision target (no gate reaches precision 0.99");
+  c = calibration(example_gate());
+  c["gate"]["min_inlier_ratio"] = 1.5;
+  expect_error([&] { gate_from_calibration(c, "c.json"); }, "c.json: gate field 'min_inlier_ratio' must be a number in [0, 1]");
+  c = calibration(example_gate());
+  c["gate"].erase("min_inliers");
+  expect_error([&] { gate_from_calibration(c, "c.json"); }, "gate field 'min_inliers' missing");
+  // Writing: into a backbone, from a corrupt bundle, with a bad gate: refused, nothing written.
+  expect_error([&] { write_bundle_with_gate(paths.backbone, dir + "/x.safetensors", example_gate()); },
+               "a gate belongs in a scene bundle");
+  ConfidenceGate bad = example_gate();
+  bad.min_inlier_ratio = -1;
+  expect_error([&] { write_bundle_with_gate(paths.scene, dir + "/x.safetensors", bad); }, "'min_inlier_ratio'");
+  auto bytes = slurp(paths.scene);
+  bytes[bytes.size() - 1] ^= 0xff;
+  dump(dir + "/corrupt.safetensors", bytes);
+  expect_error([&] { write_bundle_with_gate(dir + "/corrupt.safetensors", dir + "/x.safetensors", example_gate()); },
+               "checksum mismatch");
+  EXPECT_FALSE(std::filesystem::exists(dir + "/x.safetensors"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Bundle, SetGateCommandWritesTheGateAndFailsCleanly) {
+  const char* build = std::getenv("RELOC_BUILD_DIR");
+  if (!build) GTEST_SKIP() << "RELOC_BUILD_DIR not set (run through ctest)";
+  const std::string exe = std::string(build) + "/tools/model/reloc_model";
+  ASSERT_TRUE(std::filesystem::exists(exe)) << exe;
+  const std::string dir = tmpdir("set_gate_cli");
+  const InitPaths paths = init_random_bundles(Profile::builtin("tiny"), dir, "town", 10);
+  auto write = [&](const std::string& name, const std::string& text) {
+    std::ofstream(dir + "/" + name) << text;
+    return dir + "/" + name;
+  };
+  // exit status and stderr of `reloc_model set-gate --bundle B --gate G --out O`
+  auto set_gate = [&](const std::string& bundle, const std::string& gate, const std::string& out) {
+    const std::string cmd = exe + " set-gate --bundle " + bundle + " --gate " + gate + " --out " + out + " > " +
+                            dir + "/out.txt 2> " + dir + "/err.txt";
+    const int rc = std::system(cmd.c_str());
+    return std::make_pair(WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, text_of(dir + "/err.txt"));
+  };
+  const std::string good = write("gate.json", calibration(example_gate()).dump(2));
+  auto [rc, err] = set_gate(paths.scene, good, dir + "/gated.safetensors");
+  ASSERT_EQ(rc, 0) << err;
+  ASSERT_TRUE(read_manifest(dir + "/gated.safetensors").gate.has_value());
+  EXPECT_TRUE(*read_manifest(dir + "/gated.safetensors").gate == example_gate());
+  EXPECT_NE(text_of(dir + "/out.txt").find("gate min_inliers 37, min_inlier_ratio 0.125"), std::string::npos);
+  // `info` shows it.
+  const std::string info = exe + " info " + dir + "/gated.safetensors --scan /nonexistent > " + dir + "/info.txt 2>&1";
+  (void)std::system(info.c_str());  // fails at the FLOP count (no scan), after the manifest lines
+  EXPECT_NE(text_of(dir + "/info.txt").find("confidence gate: min_inliers 37, min_inlier_ratio 0.125"), std::string::npos)
+      << text_of(dir + "/info.txt");
+  struct Bad {
+    std::string gate_text, needle;
+  };
+  nlohmann::json unreachable = calibration(example_gate());
+  unreachable["reachable"] = false;
+  unreachable["gate"] = nullptr;
+  nlohmann::json range = calibration(example_gate());
+  range["gate"]["min_inliers"] = -5;
+  for (const Bad& b : {Bad{"{ not json", "not valid JSON"},
+                       Bad{unreachable.dump(), "no gate reaching its precision target"},
+                       Bad{range.dump(), "gate field 'min_inliers' must be an integer in [0, 1000000], got -5"}}) {
+    const std::string g = write("bad.json", b.gate_text);
+    const auto [brc, berr] = set_gate(paths.scene, g, dir + "/never.safetensors");
+    EXPECT_EQ(brc, 1) << b.needle;
+    EXPECT_NE(berr.find(b.needle), std::string::npos) << berr;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/never.safetensors"));
+  }
+  const auto [mrc, merr] = set_gate(dir + "/missing.safetensors", good, dir + "/never.safetensors");
+  EXPECT_NE(mrc, 0);
+  EXPECT_NE(merr.find("missing.safetensors"), std::string::npos) << merr;
+  const auto [brc2, berr2] = set_gate(paths.backbone, good, dir + "/never.safetensors");
+  EXPECT_EQ(brc2, 1);
+  EXPECT_NE(berr2.find("a gate belongs in a scene bundle"), std::string::npos) << berr2;
   std::filesystem::remove_all(dir);
 }

@@ -2,11 +2,14 @@
 //   reloc_model info --profile paper [--voxels 25000] [--scan FILE]
 //   reloc_model info BUNDLE.safetensors [--voxels N]
 //   reloc_model init --profile tiny --out DIR --scene S [--seed N] [--head reloc|lightloc]
+//   reloc_model set-gate --bundle IN --gate GATE.json --out OUT   (GATE.json: `reloc_eval calibrate-gate`)
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <sstream>
 
 #include "reloc/common/cloud_io.hpp"
 #include "reloc/models/model_io.hpp"
@@ -33,6 +36,22 @@ void print_params(const std::string& title, torch::nn::Module& m) {
     std::printf("  %-10s %12lld\n", c.key().c_str(), static_cast<long long>(count_parameters(*c.value())));
 }
 
+// Stores the gate of a `reloc_eval calibrate-gate` JSON in a copy of a scene bundle.
+int set_gate(const std::string& in, const std::string& gate_file, const std::string& out) {
+  std::ifstream f(gate_file);
+  if (!f) throw std::runtime_error(gate_file + ": cannot open");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  const nlohmann::json j = nlohmann::json::parse(ss.str(), nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) throw std::runtime_error(gate_file + ": not valid JSON");
+  const ConfidenceGate g = gate_from_calibration(j, gate_file);
+  write_bundle_with_gate(in, out, g);
+  std::printf("%s: gate min_inliers %d, min_inlier_ratio %g (target precision %g: precision %g, coverage %g, %s)\n",
+              out.c_str(), g.min_inliers, g.min_inlier_ratio, g.target_precision, g.precision, g.coverage,
+              g.date.c_str());
+  return 0;
+}
+
 int info(const std::string& bundle, const std::string& profile_name, long voxels, const std::string& scan,
          float voxel_size) {
   Profile p;
@@ -51,6 +70,11 @@ int info(const std::string& bundle, const std::string& profile_name, long voxels
     if (!man.solver.empty())
       std::printf("scene solver thresholds: SC2-PCR d_thre %g m, inlier %g m; RANSAC inlier %g m (0 = the Localizer's)\n",
                   man.solver.sc2pcr_d_thre, man.solver.sc2pcr_inlier_threshold, man.solver.ransac_inlier_threshold);
+    if (man.gate)
+      std::printf("confidence gate: min_inliers %d, min_inlier_ratio %g (calibrated %s: target precision %g, "
+                  "precision %g, coverage %g)\n",
+                  man.gate->min_inliers, man.gate->min_inlier_ratio, man.gate->date.c_str(),
+                  man.gate->target_precision, man.gate->precision, man.gate->coverage);
   } else {
     p = Profile::builtin(profile_name);
     man.global_head = "reloc";
@@ -101,7 +125,7 @@ int info(const std::string& bundle, const std::string& profile_name, long voxels
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"ReLoc model bundles: info and random initialisation"};
+  CLI::App app{"ReLoc model bundles: info, random initialisation, the confidence gate"};
   app.require_subcommand(1);
   auto* inf = app.add_subcommand("info", "parameters per module, bytes on disk, FLOPs per scan");
   std::string bundle, profile = "paper", scan;
@@ -125,9 +149,18 @@ int main(int argc, char** argv) {
   ini->add_option("--clusters", clusters, "LightLoc cluster count");
   ini->add_flag("--no-lfe", no_lfe, "scene model without local feature enhancement");
   ini->add_option("--voxel-size", voxel_size, "voxel size (m)");
+  auto* sg = app.add_subcommand("set-gate",
+                                "write a scene bundle with the confidence gate of a `reloc_eval calibrate-gate` JSON "
+                                "(tensors and every other manifest field kept); the server uses it unless given "
+                                "--min-inliers / --min-inlier-ratio");
+  std::string gate_in, gate_json, gate_out;
+  sg->add_option("--bundle", gate_in, "scene bundle (.safetensors)")->required();
+  sg->add_option("--gate", gate_json, "calibration JSON (`reloc_eval calibrate-gate --out`)")->required();
+  sg->add_option("--out", gate_out, "bundle to write (may be --bundle)")->required();
   CLI11_PARSE(app, argc, argv);
   try {
     if (inf->parsed()) return info(bundle, profile, voxels, scan, voxel_size);
+    if (sg->parsed()) return set_gate(gate_in, gate_json, gate_out);
     const InitPaths p = init_random_bundles(Profile::builtin(profile), out, scene, seed, head,
                                             head == "lightloc" ? false : !no_lfe, clusters, voxel_size);
     std::printf("%s\n%s\n", p.backbone.c_str(), p.scene.c_str());

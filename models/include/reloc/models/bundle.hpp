@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -43,6 +44,35 @@ struct SolverThresholds {
   bool empty() const { return sc2pcr_d_thre == 0 && sc2pcr_inlier_threshold == 0 && ransac_inlier_threshold == 0; }
 };
 
+// A manifest's confidence gate, when present, must have min_inliers in [0, kMaxGateInliers].
+constexpr int kMaxGateInliers = 1000000;
+
+// The server's confidence gate calibrated for this scene (`reloc_eval calibrate-gate`, stored by
+// `reloc_model set-gate`): a pose is answered `ok` when inliers >= min_inliers and inlier_ratio >=
+// min_inlier_ratio, else `low_confidence`. JSON "gate": {"min_inliers": .., "min_inlier_ratio": ..,
+// "target_precision": .., "precision": .., "coverage": .., "date": "..", "sequences": [..]}; a
+// manifest without the key has no gate (the server's own thresholds apply).
+struct ConfidenceGate {
+  int min_inliers = 0;           // [0, kMaxGateInliers]
+  double min_inlier_ratio = 0;   // [0, 1]
+  // Provenance: the calibration's precision target, its precision and coverage on the calibration
+  // queries (all in [0, 1], target > 0), when (ISO 8601) and on which sequences.
+  double target_precision = 0;
+  double precision = 0, coverage = 0;
+  std::string date;
+  std::vector<std::string> sequences;
+
+  nlohmann::json to_json() const;
+  // Every field required but "sequences"; unknown fields and out-of-range values: BundleError
+  // "<file>: gate field 'min_inliers' must be an integer in [0, 1000000], got -3".
+  static ConfidenceGate from_json(const nlohmann::json& j, const std::string& file);
+  bool operator==(const ConfidenceGate& o) const;
+};
+
+// The gate of a `reloc_eval calibrate-gate` JSON (reachable, with a gate). Throws BundleError
+// naming the file: not JSON, no gate reached the target, missing or out-of-range values.
+ConfidenceGate gate_from_calibration(const nlohmann::json& calibration, const std::string& file);
+
 struct BundleManifest {
   int format_version = kBundleFormatVersion;
   std::string kind;              // "backbone" or "scene"
@@ -61,6 +91,7 @@ struct BundleManifest {
   // the server compares it with its own backbone's bytes, so a copy at another path is the same
   // backbone. Empty: a bundle from before the field, or an untrained `reloc_model init` scene.
   std::string backbone_sha256;
+  std::optional<ConfidenceGate> gate;  // scene bundles: the calibrated confidence gate (see above)
   Eigen::Vector3d coord_mean = Eigen::Vector3d::Zero();  // regressor output + mean = world xyz
   nlohmann::json training = nlohmann::json::object();    // free-form training data summary
   std::string checksum;          // "crc32:xxxxxxxx" of the data section (filled by the writer)
@@ -104,6 +135,11 @@ std::string checksum_string(const std::vector<uint8_t>& data);  // "crc32:xxxxxx
 BundleManifest read_manifest(const std::string& path);
 // Parses and validates the manifest of a decoded file (checksum included).
 BundleManifest manifest_of(const SafetensorsFile& f, const std::string& name);
+
+// Writes scene bundle `in` to `out` with its manifest's "gate" set to `gate` (replacing one there):
+// the tensors and every other manifest field are kept as they are. Throws BundleError (not a
+// valid scene bundle, cannot write); `out` may be `in`.
+void write_bundle_with_gate(const std::string& in, const std::string& out, const ConfidenceGate& gate);
 
 }  // namespace models
 }  // namespace reloc
