@@ -42,8 +42,13 @@ int main(int argc, char** argv) {
   app.add_option("--min-points", opt.limits.min_points, "reject scans with fewer points")->capture_default_str();
   app.add_option("--max-coordinate", opt.limits.max_abs_coordinate,
                  "reject coordinates beyond this many metres")->capture_default_str();
-  app.add_option("--min-inliers", opt.min_inliers, "below: low_confidence")->capture_default_str();
-  app.add_option("--min-inlier-ratio", opt.min_inlier_ratio, "below: low_confidence")->capture_default_str();
+  // The confidence gate: a scene bundle's calibrated gate (`reloc_model set-gate`) applies unless given here.
+  auto* min_inliers = app.add_option("--min-inliers", opt.min_inliers,
+                                     "below: low_confidence; given, it overrides every scene bundle's calibrated "
+                                     "gate (default: the bundle's gate, else this)")->capture_default_str();
+  auto* min_ratio = app.add_option("--min-inlier-ratio", opt.min_inlier_ratio,
+                                   "below: low_confidence; given, it overrides every scene bundle's calibrated "
+                                   "gate (default: the bundle's gate, else this)")->capture_default_str();
   app.add_option("--heartbeat", opt.heartbeat_s, "status heartbeat period (s)")->capture_default_str();
   app.add_option("--device", device, "cpu or cuda")->capture_default_str();
   app.add_option("--torch-threads", torch_threads, "torch threads per worker (0 = cores / workers)")
@@ -71,6 +76,8 @@ int main(int argc, char** argv) {
                "also publish low_confidence poses to ROS 2 robots (their diagnostic is WARN)");
   reloc::dds::add_dds_options(app, opt.dds);
   CLI11_PARSE(app, argc, argv);
+  opt.min_inliers_given = min_inliers->count() > 0;
+  opt.min_inlier_ratio_given = min_ratio->count() > 0;
   // "NAME" or "NAME=SCENE"
   const auto split_scene = [](const std::string& arg) {
     const auto eq = arg.find('=');

@@ -96,9 +96,16 @@ bool Server::Impl::try_load(const std::string& path, const std::string& reason, 
     const std::string why = backbone_problem(m, path, event);
     if (!why.empty()) throw std::runtime_error(why);
     SceneInfo info = localizer->load_scene(path);
+    // The gate follows the swap at once: a reply in between is judged by the previous version's.
+    const SceneGate gate = choose_gate(opt, m.gate);
+    {
+      std::lock_guard<std::mutex> lock(gate_mutex);
+      gates[info.scene] = gate;
+    }
     ++reloads_total;
     spdlog::info("scene '{}' version {} loaded from {} ({}, {} bytes, voxel {} m)", info.scene,
                  info.version, path, reason, info.bytes, info.voxel_size);
+    spdlog::info("scene '{}' confidence gate: {}", info.scene, describe(gate));
   } catch (const std::exception& e) {
     note_failure("bundle " + shown + " rejected (" + reason + "): " + e.what() +
                  "; the previous model keeps serving");

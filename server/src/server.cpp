@@ -337,6 +337,14 @@ void Server::Impl::process(std::vector<Job>& batch) {
   }
 }
 
+SceneGate Server::Impl::gate_for(const std::string& scene) const {
+  {
+    std::lock_guard<std::mutex> lock(gate_mutex);
+    if (const auto it = gates.find(scene); it != gates.end()) return it->second;
+  }
+  return choose_gate(opt, std::nullopt);
+}
+
 msg::PoseReply Server::Impl::reply_for(const Job& job, const LocalizeResult& r, Clock::time_point start) const {
   const msg::ScanRequest& req = job.request;
   msg::PoseReply rep;
@@ -349,11 +357,12 @@ msg::PoseReply Server::Impl::reply_for(const Job& job, const LocalizeResult& r, 
       static_cast<float>(std::chrono::duration<double, std::milli>(start - job.received).count()));
   switch (r.status) {
     case LocalizeStatus::kOk:
-      if (r.solve.num_inliers < opt.min_inliers || r.solve.inlier_ratio < opt.min_inlier_ratio) {
+      // The scene's gate: its bundle's calibrated one unless the operator gave thresholds.
+      if (const SceneGate gate = gate_for(rep.scene()); !gate_passes(gate, r.solve.num_inliers, r.solve.inlier_ratio)) {
         rep.status(msg::STATUS_LOW_CONFIDENCE);
         rep.message(std::to_string(r.solve.num_inliers) + " inliers, ratio " +
                     std::to_string(r.solve.inlier_ratio) + " (thresholds " +
-                    std::to_string(opt.min_inliers) + ", " + std::to_string(opt.min_inlier_ratio) + ")");
+                    std::to_string(gate.min_inliers) + ", " + std::to_string(gate.min_inlier_ratio) + ")");
       } else {
         rep.status(msg::STATUS_OK);
       }

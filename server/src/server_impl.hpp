@@ -13,6 +13,7 @@
 
 #include "reloc/models/bundle.hpp"
 #include "reloc/server/duplicate_filter.hpp"
+#include "reloc/server/gate.hpp"
 #include "reloc/server/server.hpp"
 #include "reloc/server/stats.hpp"
 #include "reloc/server/work_queue.hpp"
@@ -64,6 +65,10 @@ struct Server::Impl : fdds::DataReaderListener {
   std::atomic<bool> accepting{false};
   uint64_t heartbeat_seq = 0;
   std::string backbone_sha256;  // of opt.backbone_path, hashed once at start
+  // Per loaded scene: its confidence gate, set by try_load right after the scene swaps in.
+  mutable std::mutex gate_mutex;
+  std::map<std::string, SceneGate> gates;
+  SceneGate gate_for(const std::string& scene) const;  // a scene not (yet) listed: opt's
   std::atomic<bool> warmed{false};
 
   // Reload state.

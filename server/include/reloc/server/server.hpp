@@ -42,8 +42,11 @@ struct ServerOptions {
   std::size_t queue_capacity = 32;
   std::size_t max_batch = 4;              // requests localized together
   dds::ScanLimits limits;
-  int min_inliers = 20;                   // below: STATUS_LOW_CONFIDENCE
+  // Confidence gate (reloc/server/gate.hpp): below either, STATUS_LOW_CONFIDENCE. A scene bundle's
+  // calibrated gate replaces each value not given by the operator (*_given: from the command line).
+  int min_inliers = 20;
   double min_inlier_ratio = 0.1;
+  bool min_inliers_given = false, min_inlier_ratio_given = false;
   double heartbeat_s = 1.0;
   std::size_t duplicate_window = 1024;    // request ids remembered per robot (for duplicates)
   std::size_t max_robots = 1024;          // robots remembered; the least recently seen is forgotten
