@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <fstream>
 #include <limits>
 #include <map>
 #include <set>
@@ -410,6 +411,70 @@ TEST(ServerProcess, CorruptBundleKeepsTheOldModelServing) {
   EXPECT_EQ(r.result.model_version, "random-seed-1");
   server->signal(SIGTERM);
   EXPECT_EQ(server->wait(30), 0) << server->log();
+}
+
+TEST(ServerProcess, TheBundleGateDecidesOkUnlessTheOperatorGaveThresholds) {
+  const World& w = world();
+  const int domain = reloc::test::test_domain();
+  const fs::path dir = reloc::test::make_temp_dir("gate");
+  // A gate no pose passes (1e6 inliers), stored by reloc_model set-gate.
+  const fs::path gate_json = dir / "gate.json";
+  std::ofstream(gate_json) << nlohmann::json{{"reachable", true},
+                                             {"gate", {{"min_inliers", 1000000}, {"min_inlier_ratio", 0.5}}},
+                                             {"target_precision", 0.99},
+                                             {"precision", 1.0},
+                                             {"coverage", 0.5},
+                                             {"date", "2026-12-21T10:00:00Z"}}
+                                  .dump();
+  const fs::path gated = dir / "town.safetensors";
+  ASSERT_EQ(run({bin("tools/model/reloc_model"), "set-gate", "--bundle", w.scene.string(), "--gate",
+                 gate_json.string(), "--out", gated.string()},
+                dir / "set_gate.log"),
+            0);
+  const auto scan = reloc::load_dataset(w.data.string()).sequences[0].scan(0);
+  // The reply under `extra` server options; the server's log.
+  auto reply_with = [&](const std::string& name, std::vector<std::string> extra) {
+    std::vector<std::string> args = {"--scene-bundle", gated.string(), "--workers", "1"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    auto server = start_server(domain, dir / (name + ".log"), args);
+    reloc::client::Client c(client_options(domain, "robot_" + name));
+    EXPECT_TRUE(c.wait_for_scene("town", 30));
+    auto r = c.send(request_from(scan, "town", 0.25f)).get();
+    EXPECT_TRUE(r.replied) << name;
+    server->signal(SIGTERM);
+    EXPECT_EQ(server->wait(30), 0) << server->log();
+    return std::make_pair(r, server->log());
+  };
+  const std::string no_pose = "no pose: ";
+  {  // the bundle's gate
+    const auto [r, log] = reply_with("bundle", {});
+    EXPECT_NE(log.find("scene 'town' confidence gate: min_inliers 1000000, min_inlier_ratio 0.5: the bundle's gate "
+                       "(calibrated 2026-12-21T10:00:00Z"),
+              std::string::npos)
+        << log;
+    EXPECT_EQ(r.code, reloc::msg::STATUS_LOW_CONFIDENCE) << r.message;
+    if (r.message.rfind(no_pose, 0) != 0) {  // a pose, refused by the gate, which the message names
+      EXPECT_NE(r.message.find("(thresholds 1000000, 0.500000)"), std::string::npos) << r.message;
+    }
+  }
+  {  // both given: the command line's, the bundle's gate is not used
+    const auto [r, log] = reply_with("cli", {"--min-inliers", "0", "--min-inlier-ratio", "0"});
+    EXPECT_NE(log.find("scene 'town' confidence gate: min_inliers 0, min_inlier_ratio 0: the command line's"),
+              std::string::npos)
+        << log;
+    if (r.message.rfind(no_pose, 0) != 0) {
+      EXPECT_EQ(r.code, reloc::msg::STATUS_OK) << r.message;
+    }
+  }
+  {  // one given: it wins for its own threshold
+    const auto [r, log] = reply_with("mixed", {"--min-inliers", "3"});
+    EXPECT_NE(log.find("min_inliers 3, min_inlier_ratio 0.5: --min-inliers with the bundle's min_inlier_ratio"),
+              std::string::npos)
+        << log;
+    if (r.code == reloc::msg::STATUS_LOW_CONFIDENCE && r.message.rfind(no_pose, 0) != 0) {
+      EXPECT_NE(r.message.find("(thresholds 3, 0.500000)"), std::string::npos) << r.message;
+    }
+  }
 }
 
 TEST(ServerProcess, ModelReadyOutsideTheModelRootIsRejected) {
