@@ -266,6 +266,7 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
   m.version = out.version;
   m.lfe = c.lfe;
   m.backbone_sha256 = bb_sha256;  // checked equal to stage 1's above (or stage 1 predates the field)
+  m.gate.reset();  // a confidence gate is calibrated for one model: a new one has none until set-gate
   m.training = {{"stage", 2},
                 {"data", set.summary()},
                 {"backbone", {{"path", backbone_path(c)}, {"version", bb.manifest.version}}},
