@@ -95,12 +95,17 @@ bool Server::Impl::try_load(const std::string& path, const std::string& reason, 
     }
     const std::string why = backbone_problem(m, path, event);
     if (!why.empty()) throw std::runtime_error(why);
-    SceneInfo info = localizer->load_scene(path);
-    // The gate follows the swap at once: a reply in between is judged by the previous version's.
+    // Registered before the swap, under the new version: replies name the version they came from.
     const SceneGate gate = choose_gate(opt, m.gate);
-    {
-      std::lock_guard<std::mutex> lock(gate_mutex);
-      gates[info.scene] = gate;
+    set_gate(m.scene, m.version, gate);
+    SceneInfo info;
+    try {
+      info = localizer->load_scene(path);
+    } catch (...) {
+      // Unless that version still serves (a failed reload of the same bundle), its gate goes.
+      if (!localizer->has_scene(m.scene) || localizer->scene_info(m.scene).version != m.version)
+        forget_gate(m.scene, m.version);
+      throw;
     }
     ++reloads_total;
     spdlog::info("scene '{}' version {} loaded from {} ({}, {} bytes, voxel {} m)", info.scene,

@@ -2,6 +2,7 @@
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -337,10 +338,33 @@ void Server::Impl::process(std::vector<Job>& batch) {
   }
 }
 
-SceneGate Server::Impl::gate_for(const std::string& scene) const {
+namespace {
+void drop_version(std::vector<std::pair<std::string, SceneGate>>& versions, const std::string& version) {
+  versions.erase(std::remove_if(versions.begin(), versions.end(), [&](const auto& v) { return v.first == version; }),
+                 versions.end());
+}
+}  // namespace
+
+void Server::Impl::set_gate(const std::string& scene, const std::string& version, const SceneGate& gate) {
+  std::lock_guard<std::mutex> lock(gate_mutex);
+  auto& versions = gates[scene];
+  drop_version(versions, version);
+  versions.emplace_back(version, gate);
+  if (versions.size() > 3) versions.erase(versions.begin());
+}
+
+void Server::Impl::forget_gate(const std::string& scene, const std::string& version) {
+  std::lock_guard<std::mutex> lock(gate_mutex);
+  if (const auto it = gates.find(scene); it != gates.end())
+    drop_version(it->second, version);
+}
+
+SceneGate Server::Impl::gate_for(const std::string& scene, const std::string& version) const {
   {
     std::lock_guard<std::mutex> lock(gate_mutex);
-    if (const auto it = gates.find(scene); it != gates.end()) return it->second;
+    if (const auto it = gates.find(scene); it != gates.end())
+      for (const auto& [v, gate] : it->second)
+        if (v == version) return gate;
   }
   return choose_gate(opt, std::nullopt);
 }
@@ -358,7 +382,7 @@ msg::PoseReply Server::Impl::reply_for(const Job& job, const LocalizeResult& r, 
   switch (r.status) {
     case LocalizeStatus::kOk:
       // The scene's gate: its bundle's calibrated one unless the operator gave thresholds.
-      if (const SceneGate gate = gate_for(rep.scene()); !gate_passes(gate, r.solve.num_inliers, r.solve.inlier_ratio)) {
+      if (const SceneGate gate = gate_for(r.scene, r.model_version); !gate_passes(gate, r.solve.num_inliers, r.solve.inlier_ratio)) {
         rep.status(msg::STATUS_LOW_CONFIDENCE);
         rep.message(std::to_string(r.solve.num_inliers) + " inliers, ratio " +
                     std::to_string(r.solve.inlier_ratio) + " (thresholds " +

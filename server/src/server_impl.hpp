@@ -65,10 +65,13 @@ struct Server::Impl : fdds::DataReaderListener {
   std::atomic<bool> accepting{false};
   uint64_t heartbeat_seq = 0;
   std::string backbone_sha256;  // of opt.backbone_path, hashed once at start
-  // Per loaded scene: its confidence gate, set by try_load right after the scene swaps in.
+  // Per scene, the confidence gates of its latest model versions (oldest first, at most 3): a reply
+  // is judged by the gate of the version that computed it, also across a hot reload.
   mutable std::mutex gate_mutex;
-  std::map<std::string, SceneGate> gates;
-  SceneGate gate_for(const std::string& scene) const;  // a scene not (yet) listed: opt's
+  std::map<std::string, std::vector<std::pair<std::string, SceneGate>>> gates;
+  void set_gate(const std::string& scene, const std::string& version, const SceneGate& gate);
+  void forget_gate(const std::string& scene, const std::string& version);  // its load failed
+  SceneGate gate_for(const std::string& scene, const std::string& version) const;  // unknown: opt's
   std::atomic<bool> warmed{false};
 
   // Reload state.
