@@ -90,6 +90,7 @@ json JobConfig::to_json() const {
           {"stage1", stage_to_json(stage1)},
           {"stage2", stage_to_json(stage2)},
           {"samples_per_scan", samples_per_scan},
+          {"global_noise", global_noise},
           {"pose_beta", pose_beta},
           {"barlow_weight", barlow_weight},
           {"barlow_lambda", barlow_lambda},
@@ -110,7 +111,7 @@ JobConfig JobConfig::from_json(const json& j, const std::string& ctx) {
                        "progress", "voxel_size", "scene_geometry", "scan_step", "max_scans",
                        "cache_mem_gb", "aug_variants", "stage1_aug_variants", "probe_dataset",
                        "stage0_segment_m", "stage0_init", "lfe_feature_scale", "stage0", "stage1", "stage2",
-                       "samples_per_scan", "pose_beta",
+                       "samples_per_scan", "global_noise", "pose_beta",
                        "barlow_weight", "barlow_lambda", "positives", "label_smoothing", "augment"},
                       ctx);
   JobConfig c = defaults(j.value("profile", std::string("cpu")));
@@ -142,6 +143,7 @@ JobConfig JobConfig::from_json(const json& j, const std::string& ctx) {
   get_if_present(j, "stage0_init", c.stage0_init, ctx);
   get_if_present(j, "lfe_feature_scale", c.lfe_feature_scale, ctx);
   get_if_present(j, "samples_per_scan", c.samples_per_scan, ctx);
+  get_if_present(j, "global_noise", c.global_noise, ctx);
   get_if_present(j, "pose_beta", c.pose_beta, ctx);
   get_if_present(j, "barlow_weight", c.barlow_weight, ctx);
   get_if_present(j, "barlow_lambda", c.barlow_lambda, ctx);
@@ -234,6 +236,7 @@ std::string JobConfig::validate() const {
   if (stage1_aug_variants < 0 || stage1_aug_variants > 64) return "stage1_aug_variants must be in 0..64";
   if (!(stage0_segment_m >= 0 && stage0_segment_m <= 1e5)) return "stage0_segment_m must be in [0, 1e5]";
   if (samples_per_scan < 1) return "samples_per_scan must be >= 1";
+  if (!(global_noise <= 10)) return "global_noise must be <= 10 (< 0 = the profile's value)";
   if (!(pose_beta >= 0) || !(barlow_weight >= 0) || !(barlow_lambda >= 0))
     return "pose_beta, barlow_weight and barlow_lambda must be >= 0";
   if (positives < 0 || positives > 16) return "positives must be in 0..16";

@@ -193,6 +193,8 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
   out.metrics["init"] = evaluate();
 
   const std::string ckpt = checkpoint_path(c, 2);
+  // The reference's N(0, 0.1) on the unit descriptor; the cpu profile's 0.02 unless the job says.
+  const double global_noise = c.global_noise >= 0 ? c.global_noise : static_cast<double>(p.global_noise);
   const json fp = fingerprint(c, 2);
   const int done = c.resume ? load_checkpoint(ckpt, *scene, opt, sched, fp) : 0;
   if (done) spdlog::info("stage 2: resuming after epoch {} from {}", done, ckpt);
@@ -239,7 +241,7 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
       const torch::Tensor sel = torch::cat(pick_global).to(dev);
       const torch::Tensor local = scene->local(b.feats, b.off, pick);
       const torch::Tensor pred = scene->regress(g, local, soff, b.cell_xyz.index_select(0, sel),
-                                                static_cast<double>(p.global_noise));
+                                                global_noise);
       const torch::Tensor loss = torch::nn::functional::l1_loss(pred, b.labels.index_select(0, sel));
       opt.zero_grad();
       loss.backward();

@@ -92,6 +92,7 @@ json fingerprint(const JobConfig& c, int stage) {
   if (c.scene_geometry == "fixed") j.erase("scene_geometry");
   if (c.stage0_init.empty()) j.erase("stage0_init");
   if (c.stage1_bundle.empty()) j.erase("stage1_bundle");
+  if (c.global_noise < 0) j.erase("global_noise");  // the profile's value, as before the field
   j["checkpoint_stage"] = stage;
   return j;
 }

@@ -71,6 +71,8 @@ struct JobConfig {
                                                // each drive (0 = one per drive)
   StageConfig stage0, stage1, stage2;
   int samples_per_scan = 256;                  // stage 2: voxels sampled per scan after the LFE
+  double global_noise = -1.0;                  // stage 2: std of the N(0, s) noise on the unit global
+                                               // descriptor while training (< 0 = the profile's value)
   double pose_beta = 100.0;                    // L1(t) + beta L1(logq)
   double barlow_weight = 1e-4;
   double barlow_lambda = 5e-3;
