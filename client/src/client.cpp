@@ -5,11 +5,13 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <condition_variable>
 #include <map>
 #include <mutex>
+#include <random>
 #include <stdexcept>
 #include <thread>
 
@@ -64,7 +66,7 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
   int matched_servers = 0;
   bool resend_all = false;
   bool stopping = false;
-  uint64_t next_id = 0;
+  std::random_device id_source;  // the OS's entropy (getrandom on Linux)
   std::atomic<uint64_t> foreign{0}, unmatched{0};
   std::thread timer;
 
@@ -73,10 +75,6 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
       throw std::invalid_argument("robot id '" + opt.robot_id +
                                   "' must be 1-64 characters of [A-Za-z0-9_.-]");
     if (!(opt.timeout_s > 0)) throw std::invalid_argument("client timeout must be > 0");
-    // Ids are unique across client restarts: a server remembers answered ids per robot.
-    next_id = static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
-                                        std::chrono::system_clock::now().time_since_epoch())
-                                        .count());
     participant = std::make_unique<dds::Participant>(opt.dds, "reloc_client/" + opt.robot_id);
     auto* req_topic = participant->topic<msg::ScanRequestPubSubType>(dds::kScanRequestTopic);
     auto* rep_topic = participant->topic<msg::PoseReplyPubSubType>(dds::kPoseReplyTopic);
@@ -111,6 +109,16 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
     }
   }
 
+  // With the mutex held. 64 random bits: another robot cannot guess the next id (to pre-empt it
+  // or exhaust the server's memory of it), and ids stay unique across client restarts (a server
+  // remembers answered ids per robot) without a clock.
+  uint64_t fresh_request_id() {
+    for (;;) {
+      const uint64_t id = (static_cast<uint64_t>(id_source()) << 32) ^ id_source();
+      if (id != 0 && pending.count(id) == 0) return id;
+    }
+  }
+
   // Without the mutex held (see Pending::request).
   void write(const std::shared_ptr<const msg::ScanRequest>& req) {
     if (!writer->write(const_cast<msg::ScanRequest*>(req.get())))
@@ -123,7 +131,7 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
     {
       std::lock_guard<std::mutex> lock(mutex);
       req.robot_id(opt.robot_id);
-      req.request_id(next_id++);
+      req.request_id(fresh_request_id());
       if (req.target_server().empty()) req.target_server(directory.choose(req.scene(), Clock::now()));
       const uint64_t id = req.request_id();
       Pending& p = pending[id];
@@ -139,7 +147,8 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
 
   void timer_loop() {
     std::unique_lock<std::mutex> lock(mutex);
-    std::vector<std::shared_ptr<const msg::ScanRequest>> resend;
+    // (first sent, request): re-sent oldest first (ids are random, so the map's order is not age).
+    std::vector<std::pair<Clock::time_point, std::shared_ptr<const msg::ScanRequest>>> resend;
     while (!stopping) {
       cv.wait_for(lock, std::chrono::milliseconds(20));
       if (stopping) break;
@@ -162,7 +171,7 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
           continue;
         }
         if (retarget(it->first, p, now)) {
-          resend.push_back(p.request);
+          resend.emplace_back(p.first_sent, p.request);
           ++it;
           continue;
         }
@@ -175,13 +184,15 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
           spdlog::debug("re-sending request {} (attempt {})", it->first, p.attempts + 1);
           p.last_sent = now;
           ++p.attempts;
-          resend.push_back(p.request);
+          resend.emplace_back(p.first_sent, p.request);
         }
         ++it;
       }
       if (!resend.empty()) {
         lock.unlock();
-        for (const auto& r : resend) write(r);
+        std::stable_sort(resend.begin(), resend.end(),
+                         [](const auto& a, const auto& b) { return a.first < b.first; });
+        for (const auto& r : resend) write(r.second);
         lock.lock();
       }
     }
