@@ -73,9 +73,14 @@ if(RELOC_SANITIZE)
   add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
-# One target per folder.
-add_subdirectory(common)
-add_subdirectory(tools)
+# Libraries in layers, one folder and one target each; a layer includes and links only from layers
+# below it (tests/layers checks it; the order is defined there and drawn in the README):
+#   core < io < sim < eval, mapbase < models < idl, dds < server, client, trainer < tools, python
+add_subdirectory(core)     # reloc_core: Eigen only
+add_subdirectory(io)       # reloc_io: files, datasets, results, config, logging
+add_subdirectory(sim)      # reloc_sim_lib
+add_subdirectory(eval)     # reloc_eval_lib
+add_subdirectory(mapbase)  # reloc_mapbase_lib (PCL)
 if(RELOC_WITH_TORCH)
   add_subdirectory(models)
 endif()
@@ -90,6 +95,7 @@ endif()
 if(RELOC_WITH_TORCH)
   add_subdirectory(trainer)
 endif()
+add_subdirectory(tools)    # programs only
 if(RELOC_BUILD_PYTHON)
   add_subdirectory(python)
 endif()

@@ -1,15 +1,26 @@
-# reloc_common: geometry, voxelization, dataset IO, solvers, config, logging. No DDS, no libtorch.
-file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(reloc_common STATIC ${_srcs})
-target_include_directories(reloc_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_include_directories(reloc_common SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
-target_link_libraries(reloc_common PUBLIC Eigen3::Eigen spdlog::spdlog nlohmann_json::nlohmann_json
-  ${PCL_LIBRARIES})
+# reloc_io: point-cloud files (KITTI/NCLT/Oxford bin, PCD/PLY, labels), ROS PointCloud2, datasets,
+# results CSV, JSON config files, SHA-256 of files, logging set-up, progress lines. On reloc_core.
+# PCL (PCD/PLY), spdlog and OpenSSL stay private: no public header includes them.
+add_library(reloc_io STATIC
+  src/cloud_io.cpp
+  src/cloud_io_pcl.cpp
+  src/pcd_header.cpp
+  src/ply_header.cpp
+  src/pointcloud2.cpp
+  src/dataset.cpp
+  src/dataset_external.cpp
+  src/results_csv.cpp
+  src/config.cpp
+  src/sha256.cpp
+  src/log.cpp
+  src/progress.cpp)
+target_include_directories(reloc_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(reloc_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+# dataset.hpp and config.hpp take nlohmann::json.
+target_link_libraries(reloc_io PUBLIC reloc_core nlohmann_json::nlohmann_json
+  PRIVATE spdlog::spdlog ${PCL_LIBRARIES})
 # SHA-256 of bundles (sha256.hpp); the header does not expose OpenSSL.
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
-target_link_libraries(reloc_common PRIVATE OpenSSL::Crypto)
-if(RELOC_WITH_OPENMP)
-  target_link_libraries(reloc_common PUBLIC OpenMP::OpenMP_CXX)
-endif()
-set_target_properties(reloc_common PROPERTIES POSITION_INDEPENDENT_CODE ON)
-reloc_set_warnings(reloc_common)
+target_link_libraries(reloc_io PRIVATE OpenSSL::Crypto)
+set_target_properties(reloc_io PROPERTIES POSITION_INDEPENDENT_CODE ON)
+reloc_set_warnings(reloc_io)

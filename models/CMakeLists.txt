@@ -18,7 +18,9 @@ add_library(reloc_models
   src/threads.cpp
   src/localizer.cpp)
 target_include_directories(reloc_models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(reloc_models PUBLIC reloc_bundle_format reloc_common ${TORCH_LIBRARIES} PRIVATE ${CMAKE_DL_LIBS})
+# reloc_core: localizer.hpp (the result, solver options) and sparse.hpp (voxelize.hpp); torch:
+# networks.hpp, sparse.hpp and model_io.hpp include it.
+target_link_libraries(reloc_models PUBLIC reloc_bundle_format reloc_core ${TORCH_LIBRARIES} PRIVATE ${CMAKE_DL_LIBS})
 if(RELOC_WITH_OPENMP)
   target_link_libraries(reloc_models PRIVATE OpenMP::OpenMP_CXX)
 endif()

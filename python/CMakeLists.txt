@@ -15,7 +15,7 @@ endif()
 pybind11_add_module(reloc_python MODULE ${_srcs})
 set_target_properties(reloc_python PROPERTIES OUTPUT_NAME _reloc
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/reloc)
-target_link_libraries(reloc_python PRIVATE reloc_models reloc_common)
+target_link_libraries(reloc_python PRIVATE reloc_models reloc_io)
 if(TARGET reloc_client_lib)
   target_link_libraries(reloc_python PRIVATE reloc_client_lib)
   target_compile_definitions(reloc_python PRIVATE RELOC_PYTHON_WITH_CLIENT=1)

@@ -13,7 +13,9 @@ add_library(reloc_trainer_lib STATIC
   src/stage2.cpp)
 target_include_directories(reloc_trainer_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(reloc_trainer_lib PUBLIC reloc_common PRIVATE reloc_models)
+# job_config.hpp takes nlohmann::json; the rest stays private.
+target_link_libraries(reloc_trainer_lib PUBLIC nlohmann_json::nlohmann_json
+  PRIVATE reloc_models reloc_io spdlog::spdlog)
 reloc_set_warnings(reloc_trainer_lib)
 
 set(_app_srcs app/main.cpp app/run_command.cpp)
@@ -22,7 +24,7 @@ if(RELOC_WITH_DDS)
 endif()
 add_executable(reloc_trainer ${_app_srcs})
 target_include_directories(reloc_trainer PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/app ${CMAKE_CURRENT_SOURCE_DIR}/service)
-target_link_libraries(reloc_trainer PRIVATE reloc_trainer_lib reloc_common CLI11::CLI11)
+target_link_libraries(reloc_trainer PRIVATE reloc_trainer_lib reloc_io CLI11::CLI11 spdlog::spdlog)
 if(RELOC_WITH_DDS)
   target_link_libraries(reloc_trainer PRIVATE reloc_dds reloc_idl)
   target_compile_definitions(reloc_trainer PRIVATE RELOC_TRAINER_WITH_DDS=1)

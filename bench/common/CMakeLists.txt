@@ -1,3 +1,3 @@
 add_executable(bench_voxelize bench_voxelize.cpp)
-target_link_libraries(bench_voxelize PRIVATE reloc_common benchmark::benchmark)
+target_link_libraries(bench_voxelize PRIVATE reloc_core benchmark::benchmark)
 reloc_set_warnings(bench_voxelize)

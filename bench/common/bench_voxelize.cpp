@@ -3,7 +3,7 @@
 
 #include <random>
 
-#include "reloc/common/voxelize.hpp"
+#include "reloc/core/voxelize.hpp"
 
 namespace {
 

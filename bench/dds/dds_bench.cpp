@@ -19,7 +19,7 @@
 #include <thread>
 
 #include "reloc/client/client.hpp"
-#include "reloc/common/log.hpp"
+#include "reloc/io/log.hpp"
 
 using namespace reloc;
 namespace fdds = eprosima::fastdds::dds;

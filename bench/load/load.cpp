@@ -15,8 +15,8 @@
 #include <thread>
 
 #include "reloc/client/client.hpp"
-#include "reloc/common/cloud_io.hpp"
-#include "reloc/common/log.hpp"
+#include "reloc/io/cloud_io.hpp"
+#include "reloc/io/log.hpp"
 
 using Clock = std::chrono::steady_clock;
 

@@ -1,5 +1,5 @@
 if(TARGET reloc_models)
   add_executable(bench_models bench_models.cpp)
-  target_link_libraries(bench_models PRIVATE reloc_models benchmark::benchmark)
+  target_link_libraries(bench_models PRIVATE reloc_models reloc_io benchmark::benchmark)
   reloc_set_warnings(bench_models)
 endif()

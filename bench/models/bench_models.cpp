@@ -11,7 +11,7 @@
 #include <filesystem>
 #include <map>
 
-#include "reloc/common/cloud_io.hpp"
+#include "reloc/io/cloud_io.hpp"
 #include "reloc/models/localizer.hpp"
 #include "reloc/models/model_io.hpp"
 #include "reloc/models/threads.hpp"

@@ -4,7 +4,7 @@
 
 #include <memory>
 
-#include "generate.hpp"
+#include "reloc/sim/generate.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>

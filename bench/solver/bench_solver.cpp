@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "reloc/common/solver.hpp"
+#include "reloc/core/solver.hpp"
 #include "synthetic_correspondences.hpp"
 
 namespace {

@@ -7,7 +7,7 @@
 #include <string>
 
 #include "reloc/client/client.hpp"
-#include "reloc/common/results_csv.hpp"
+#include "reloc/io/results_csv.hpp"
 
 namespace reloc::client::cli {
 

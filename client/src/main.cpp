@@ -3,7 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include "cli.hpp"
-#include "reloc/common/log.hpp"
+#include "reloc/io/log.hpp"
 
 namespace reloc::client::cli {
 

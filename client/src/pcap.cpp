@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "reloc/client/velodyne.hpp"
-#include "reloc/common/io_error.hpp"
+#include "reloc/io/io_error.hpp"
 
 namespace reloc::client {
 

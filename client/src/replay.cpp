@@ -8,8 +8,8 @@
 #include <thread>
 
 #include "cli.hpp"
-#include "reloc/common/dataset.hpp"
-#include "reloc/common/progress.hpp"
+#include "reloc/io/dataset.hpp"
+#include "reloc/io/progress.hpp"
 
 namespace reloc::client::cli {
 

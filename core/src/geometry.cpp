@@ -1,4 +1,4 @@
-#include "reloc/common/geometry.hpp"
+#include "reloc/core/geometry.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "reloc/common/solver.hpp"
+#include "reloc/core/solver.hpp"
 
 namespace reloc::solver_detail {
 

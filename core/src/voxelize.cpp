@@ -1,4 +1,4 @@
-#include "reloc/common/voxelize.hpp"
+#include "reloc/core/voxelize.hpp"
 
 #include <algorithm>
 #include <cmath>

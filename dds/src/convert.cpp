@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "reloc/common/voxelize.hpp"
+#include "reloc/core/voxelize.hpp"
 
 namespace reloc::dds {
 

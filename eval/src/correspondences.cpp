@@ -4,7 +4,7 @@
 #include <stdexcept>
 
 #include "csv_util.hpp"
-#include "reloc/common/io_error.hpp"
+#include "reloc/io/io_error.hpp"
 
 namespace reloc::eval {
 

@@ -1,9 +1,9 @@
 #pragma once
-// The eval readers parse with the project's one strict parser (reloc/common/text_parse.hpp).
+// The eval readers parse with the project's one strict parser (reloc/io/text_parse.hpp).
 #include <string>
 #include <vector>
 
-#include "reloc/common/text_parse.hpp"
+#include "reloc/io/text_parse.hpp"
 
 namespace reloc::eval::detail {
 

@@ -6,9 +6,9 @@
 #include <map>
 #include <stdexcept>
 
-#include "reloc/common/cloud_io.hpp"
-#include "reloc/common/geometry.hpp"
-#include "reloc/common/voxelize.hpp"
+#include "reloc/io/cloud_io.hpp"
+#include "reloc/core/geometry.hpp"
+#include "reloc/core/voxelize.hpp"
 
 namespace reloc::eval {
 

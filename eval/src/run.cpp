@@ -8,7 +8,7 @@
 #include <map>
 #include <stdexcept>
 
-#include "reloc/common/results_csv.hpp"
+#include "reloc/io/results_csv.hpp"
 #include "reloc/eval/correspondences.hpp"
 #include "reloc/eval/per_class.hpp"
 #include "reloc/eval/report.hpp"

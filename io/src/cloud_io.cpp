@@ -4,8 +4,8 @@
 #include <fstream>
 #include <iterator>
 
-#include "reloc/common/cloud_io.hpp"
-#include "reloc/common/io_error.hpp"
+#include "reloc/io/cloud_io.hpp"
+#include "reloc/io/io_error.hpp"
 
 namespace reloc {
 namespace {

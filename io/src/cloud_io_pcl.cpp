@@ -5,8 +5,8 @@
 
 #include <filesystem>
 
-#include "reloc/common/cloud_io.hpp"
-#include "reloc/common/io_error.hpp"
+#include "reloc/io/cloud_io.hpp"
+#include "reloc/io/io_error.hpp"
 #include "pcd_header.hpp"
 #include "ply_header.hpp"
 

@@ -1,11 +1,11 @@
-#include "reloc/common/config.hpp"
+#include "reloc/io/config.hpp"
 
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <unistd.h>
 
-#include "reloc/common/io_error.hpp"
+#include "reloc/io/io_error.hpp"
 
 namespace reloc {
 

@@ -1,5 +1,5 @@
 // Native dataset layout: dataset.json + SEQ/{velodyne/*.bin, poses.txt, times.txt, labels/*.label}.
-#include "reloc/common/dataset.hpp"
+#include "reloc/io/dataset.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,9 +9,9 @@
 #include <iomanip>
 #include <sstream>
 
-#include "reloc/common/config.hpp"
-#include "reloc/common/io_error.hpp"
-#include "reloc/common/text_parse.hpp"
+#include "reloc/io/config.hpp"
+#include "reloc/io/io_error.hpp"
+#include "reloc/io/text_parse.hpp"
 
 namespace fs = std::filesystem;
 

@@ -5,9 +5,9 @@
 #include <filesystem>
 #include <fstream>
 
-#include "reloc/common/dataset.hpp"
-#include "reloc/common/io_error.hpp"
-#include "reloc/common/text_parse.hpp"
+#include "reloc/io/dataset.hpp"
+#include "reloc/io/io_error.hpp"
+#include "reloc/io/text_parse.hpp"
 
 namespace fs = std::filesystem;
 

@@ -1,4 +1,4 @@
-#include "reloc/common/log.hpp"
+#include "reloc/io/log.hpp"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>

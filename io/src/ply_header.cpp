@@ -6,8 +6,8 @@
 #include <vector>
 
 #include "ply_header.hpp"
-#include "reloc/common/io_error.hpp"
-#include "reloc/common/text_parse.hpp"
+#include "reloc/io/io_error.hpp"
+#include "reloc/io/text_parse.hpp"
 
 namespace reloc::detail {
 namespace {

@@ -1,4 +1,4 @@
-#include "reloc/common/pointcloud2.hpp"
+#include "reloc/io/pointcloud2.hpp"
 
 #include <cmath>
 #include <cstring>

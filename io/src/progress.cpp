@@ -1,4 +1,4 @@
-#include "reloc/common/progress.hpp"
+#include "reloc/io/progress.hpp"
 
 #include <unistd.h>
 

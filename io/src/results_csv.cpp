@@ -1,12 +1,12 @@
-#include "reloc/common/results_csv.hpp"
+#include "reloc/io/results_csv.hpp"
 
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
 
-#include "reloc/common/io_error.hpp"
-#include "reloc/common/text_parse.hpp"
+#include "reloc/io/io_error.hpp"
+#include "reloc/io/text_parse.hpp"
 
 namespace reloc {
 namespace {

@@ -1,4 +1,4 @@
-#include "reloc/common/sha256.hpp"
+#include "reloc/io/sha256.hpp"
 
 #include <openssl/evp.h>
 
@@ -7,7 +7,7 @@
 #include <memory>
 #include <vector>
 
-#include "reloc/common/io_error.hpp"
+#include "reloc/io/io_error.hpp"
 
 namespace reloc {
 

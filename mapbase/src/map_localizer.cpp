@@ -10,7 +10,7 @@
 
 #include <chrono>
 
-#include "reloc/common/io_error.hpp"
+#include "reloc/io/io_error.hpp"
 
 namespace reloc::mapbase {
 

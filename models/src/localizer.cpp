@@ -9,7 +9,7 @@
 #include <mutex>
 #include <thread>
 
-#include "reloc/common/voxelize.hpp"
+#include "reloc/core/voxelize.hpp"
 #include "reloc/models/model_io.hpp"
 
 namespace reloc {
@@ -320,17 +320,6 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
 }
 
 }  // namespace
-
-const char* localize_status_name(LocalizeStatus status) {
-  switch (status) {
-    case LocalizeStatus::kOk: return "ok";
-    case LocalizeStatus::kNoPose: return "no_pose";
-    case LocalizeStatus::kBadInput: return "bad_input";
-    case LocalizeStatus::kUnknownScene: return "unknown_scene";
-    case LocalizeStatus::kInternal: return "internal";
-  }
-  return "unknown";
-}
 
 std::unique_ptr<Localizer> Localizer::open(const std::string& backbone_path, const LocalizerOptions& options) {
   return std::make_unique<LocalizerImpl>(backbone_path, options);

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "reloc/common/geometry.hpp"
-#include "reloc/common/point_cloud.hpp"
+#include "reloc/core/geometry.hpp"
+#include "reloc/core/point_cloud.hpp"
 
 namespace reloc::python {
 

@@ -2,7 +2,7 @@
 #include <pybind11/pybind11.h>
 
 #include "arrays.hpp"
-#include "reloc/common/io_error.hpp"
+#include "reloc/io/io_error.hpp"
 #include "reloc/models/bundle.hpp"
 
 namespace reloc::python {

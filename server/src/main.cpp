@@ -8,7 +8,7 @@
 #include <thread>
 #include <pthread.h>
 
-#include "reloc/common/log.hpp"
+#include "reloc/io/log.hpp"
 #include "reloc/server/server.hpp"
 
 int main(int argc, char** argv) {

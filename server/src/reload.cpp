@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <filesystem>
 
-#include "reloc/common/sha256.hpp"
+#include "reloc/io/sha256.hpp"
 #include "reloc/models/bundle.hpp"
 #include "reloc/server/versions.hpp"
 #include "server_impl.hpp"

@@ -18,7 +18,7 @@
 #include <string>
 #include <thread>
 
-#include "reloc/common/pointcloud2.hpp"
+#include "reloc/io/pointcloud2.hpp"
 #include "server_impl.hpp"
 
 namespace reloc::server {

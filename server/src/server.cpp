@@ -7,7 +7,7 @@
 #include <filesystem>
 #include <stdexcept>
 
-#include "reloc/common/sha256.hpp"
+#include "reloc/io/sha256.hpp"
 #include "ros2_front.hpp"
 #include "server_impl.hpp"
 

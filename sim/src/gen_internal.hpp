@@ -3,8 +3,8 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "rng.hpp"
-#include "world.hpp"
+#include "reloc/sim/rng.hpp"
+#include "reloc/sim/world.hpp"
 
 namespace reloc::sim {
 

@@ -1,14 +1,14 @@
-#include "generate.hpp"
+#include "reloc/sim/generate.hpp"
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
 
-#include "reloc/common/cloud_io.hpp"
-#include "reloc/common/dataset.hpp"
-#include "reloc/common/progress.hpp"
-#include "rng.hpp"
+#include "reloc/io/cloud_io.hpp"
+#include "reloc/io/dataset.hpp"
+#include "reloc/io/progress.hpp"
+#include "reloc/sim/rng.hpp"
 
 namespace reloc::sim {
 namespace fs = std::filesystem;

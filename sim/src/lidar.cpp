@@ -1,10 +1,10 @@
-#include "lidar.hpp"
+#include "reloc/sim/lidar.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-#include "rng.hpp"
+#include "reloc/sim/rng.hpp"
 
 namespace reloc::sim {
 namespace {

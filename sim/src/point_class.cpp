@@ -1,4 +1,4 @@
-#include "reloc/common/point_cloud.hpp"
+#include "reloc/sim/point_class.hpp"
 
 namespace reloc {
 

@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "gen_internal.hpp"
-#include "generate.hpp"
+#include "reloc/sim/generate.hpp"
 
 namespace reloc::sim {
 namespace {

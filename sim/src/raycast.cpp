@@ -1,10 +1,10 @@
-#include "raycast.hpp"
+#include "reloc/sim/raycast.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-#include "rng.hpp"
+#include "reloc/sim/rng.hpp"
 
 namespace reloc::sim {
 namespace {

@@ -1,11 +1,11 @@
-#include "traversal.hpp"
+#include "reloc/sim/traversal.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
 #include "gen_internal.hpp"
-#include "rng.hpp"
+#include "reloc/sim/rng.hpp"
 
 namespace reloc::sim {
 namespace {

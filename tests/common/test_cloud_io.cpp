@@ -3,8 +3,9 @@
 #include <filesystem>
 #include <fstream>
 
-#include "reloc/common/cloud_io.hpp"
-#include "reloc/common/io_error.hpp"
+#include "reloc/io/cloud_io.hpp"
+#include "reloc/io/io_error.hpp"
+#include "reloc/sim/point_class.hpp"
 #include "test_util.hpp"
 
 using namespace reloc;

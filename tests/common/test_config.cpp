@@ -2,9 +2,9 @@
 
 #include <fstream>
 
-#include "reloc/common/config.hpp"
-#include "reloc/common/io_error.hpp"
-#include "reloc/common/results_csv.hpp"
+#include "reloc/io/config.hpp"
+#include "reloc/io/io_error.hpp"
+#include "reloc/io/results_csv.hpp"
 #include "test_util.hpp"
 
 using namespace reloc;

@@ -3,8 +3,8 @@
 #include <filesystem>
 #include <fstream>
 
-#include "reloc/common/dataset.hpp"
-#include "reloc/common/io_error.hpp"
+#include "reloc/io/dataset.hpp"
+#include "reloc/io/io_error.hpp"
 #include "test_util.hpp"
 
 using namespace reloc;

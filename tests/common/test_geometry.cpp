@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "reloc/common/geometry.hpp"
+#include "reloc/core/geometry.hpp"
 
 using namespace reloc;
 

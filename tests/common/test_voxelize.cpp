@@ -2,7 +2,7 @@
 
 #include <random>
 
-#include "reloc/common/voxelize.hpp"
+#include "reloc/core/voxelize.hpp"
 
 using namespace reloc;
 

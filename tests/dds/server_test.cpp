@@ -12,10 +12,11 @@
 
 #include "dds_test_util.hpp"
 #include "reloc/client/client.hpp"
-#include "reloc/common/dataset.hpp"
-#include "reloc/common/results_csv.hpp"
-#include "reloc/common/sha256.hpp"
+#include "reloc/io/dataset.hpp"
+#include "reloc/io/results_csv.hpp"
+#include "reloc/io/sha256.hpp"
 #include "reloc/models/bundle.hpp"
+#include "reloc/models/localizer.hpp"
 #include "reloc/dds/convert.hpp"
 
 namespace fs = std::filesystem;

@@ -8,7 +8,7 @@
 #include <random>
 
 #include "reloc/client/velodyne.hpp"
-#include "reloc/common/io_error.hpp"
+#include "reloc/io/io_error.hpp"
 
 using namespace reloc::client;
 

@@ -7,11 +7,11 @@ if(TARGET reloc_client_lib)
 endif()
 if(TARGET reloc_server AND TARGET reloc_client)
   reloc_add_gtest(deploy_failover_test SOURCES failover_test.cpp
-    LIBS reloc_client_lib LABELS fast TIMEOUT 300)
+    LIBS reloc_client_lib reloc_io LABELS fast TIMEOUT 300)
   add_dependencies(deploy_failover_test reloc_server reloc_client reloc_model reloc_sim)
   if(TARGET reloc_trainer)
     reloc_add_gtest(deploy_fleet_test SOURCES fleet_test.cpp
-      LIBS reloc_client_lib LABELS slow TIMEOUT 300)
+      LIBS reloc_client_lib reloc_io LABELS slow TIMEOUT 300)
     add_dependencies(deploy_fleet_test reloc_server reloc_client reloc_trainer reloc_model reloc_sim)
   endif()
 endif()

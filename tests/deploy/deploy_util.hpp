@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "../dds/dds_test_util.hpp"
-#include "reloc/common/dataset.hpp"
+#include "reloc/io/dataset.hpp"
 
 namespace reloc::deploy_test {
 

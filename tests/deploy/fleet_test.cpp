@@ -9,7 +9,7 @@
 #include <sstream>
 
 #include "deploy_util.hpp"
-#include "reloc/common/results_csv.hpp"
+#include "reloc/io/results_csv.hpp"
 
 namespace {
 

@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-#include "reloc/common/dataset.hpp"
-#include "reloc/common/results_csv.hpp"
+#include "reloc/io/dataset.hpp"
+#include "reloc/io/results_csv.hpp"
 
 namespace reloc::eval::testing {
 
@@ -46,7 +46,7 @@ inline std::string temp_dir(const std::string& name) {
 
 }  // namespace reloc::eval::testing
 
-#include "reloc/common/cloud_io.hpp"
+#include "reloc/io/cloud_io.hpp"
 
 namespace reloc::eval::testing {
 

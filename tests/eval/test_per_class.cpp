@@ -4,7 +4,7 @@
 #include <cmath>
 #include <fstream>
 
-#include "reloc/common/io_error.hpp"
+#include "reloc/io/io_error.hpp"
 
 #include "eval_test_util.hpp"
 #include "reloc/eval/correspondences.hpp"

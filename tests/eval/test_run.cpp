@@ -8,7 +8,8 @@
 #include <sstream>
 
 #include "eval_test_util.hpp"
-#include "reloc/common/io_error.hpp"
+#include "reloc/io/io_error.hpp"
+#include "reloc/sim/point_class.hpp"
 #include "reloc/eval/correspondences.hpp"
 #include "reloc/eval/run.hpp"
 

@@ -20,7 +20,7 @@ function(reloc_fuzz name)
     add_test(NAME fuzz_regress_${name} COMMAND fuzz_regress_${name} ${_corpus})
     set_tests_properties(fuzz_regress_${name} PROPERTIES LABELS fast TIMEOUT 120)
   endif()
-  target_link_libraries(${_t} PRIVATE reloc_common)
+  target_link_libraries(${_t} PRIVATE reloc_io)
   target_include_directories(${_t} PRIVATE ${A_INCLUDES})
 endfunction()
 

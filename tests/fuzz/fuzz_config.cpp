@@ -1,7 +1,7 @@
 #include <string>
 
-#include "reloc/common/config.hpp"
-#include "reloc/common/io_error.hpp"
+#include "reloc/io/config.hpp"
+#include "reloc/io/io_error.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);

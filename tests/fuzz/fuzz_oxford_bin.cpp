@@ -1,5 +1,5 @@
-#include "reloc/common/cloud_io.hpp"
-#include "reloc/common/io_error.hpp"
+#include "reloc/io/cloud_io.hpp"
+#include "reloc/io/io_error.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {

@@ -1,6 +1,6 @@
 #include "fuzz_file.hpp"
-#include "reloc/common/cloud_io.hpp"
-#include "reloc/common/io_error.hpp"
+#include "reloc/io/cloud_io.hpp"
+#include "reloc/io/io_error.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string path = reloc::fuzz::to_temp_file(data, size, ".ply");

@@ -8,8 +8,8 @@
 #include <functional>
 #include <random>
 
-#include "reloc/common/io_error.hpp"
-#include "reloc/common/sha256.hpp"
+#include "reloc/io/io_error.hpp"
+#include "reloc/io/sha256.hpp"
 #include "reloc/models/model_io.hpp"
 
 using namespace reloc::models;

@@ -9,8 +9,8 @@
 #include <fstream>
 #include <random>
 
-#include "reloc/common/sha256.hpp"
-#include "reloc/common/voxelize.hpp"
+#include "reloc/io/sha256.hpp"
+#include "reloc/core/voxelize.hpp"
 #include "reloc/models/model_io.hpp"
 
 using namespace reloc::models;

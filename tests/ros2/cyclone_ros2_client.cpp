@@ -28,7 +28,7 @@
 #include <vector>
 
 #include "Ros2.h"
-#include "reloc/common/dataset.hpp"
+#include "reloc/io/dataset.hpp"
 
 namespace {
 

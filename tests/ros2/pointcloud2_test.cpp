@@ -5,7 +5,7 @@
 #include <cstring>
 #include <limits>
 
-#include "reloc/common/pointcloud2.hpp"
+#include "reloc/io/pointcloud2.hpp"
 
 namespace reloc {
 namespace {

@@ -13,7 +13,7 @@
 #include <sstream>
 
 #include "dds_test_util.hpp"
-#include "reloc/common/dataset.hpp"
+#include "reloc/io/dataset.hpp"
 #include "reloc/models/localizer.hpp"
 
 namespace fs = std::filesystem;

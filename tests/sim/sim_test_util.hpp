@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <string>
 
-#include "generate.hpp"
+#include "reloc/sim/generate.hpp"
 
 namespace reloc::sim::testing {
 

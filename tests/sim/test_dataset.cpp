@@ -6,8 +6,8 @@
 #include <fstream>
 #include <iterator>
 
-#include "reloc/common/cloud_io.hpp"
-#include "reloc/common/dataset.hpp"
+#include "reloc/io/cloud_io.hpp"
+#include "reloc/io/dataset.hpp"
 #include "sim_test_util.hpp"
 
 using namespace reloc;

@@ -11,8 +11,8 @@
 #include <iterator>
 #include <set>
 
-#include "reloc/common/cloud_io.hpp"
-#include "reloc/common/dataset.hpp"
+#include "reloc/io/cloud_io.hpp"
+#include "reloc/io/dataset.hpp"
 #include "sim_test_util.hpp"
 
 #ifdef _OPENMP

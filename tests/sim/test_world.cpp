@@ -6,9 +6,9 @@
 #include <cstring>
 #include <map>
 
-#include "raycast.hpp"
-#include "rng.hpp"
-#include "world.hpp"
+#include "reloc/sim/raycast.hpp"
+#include "reloc/sim/rng.hpp"
+#include "reloc/sim/world.hpp"
 
 using namespace reloc;
 using namespace reloc::sim;

@@ -3,7 +3,7 @@
 
 #include <algorithm>
 
-#include "reloc/common/solver.hpp"
+#include "reloc/core/solver.hpp"
 #include "solver_internal.hpp"
 #include "synthetic_correspondences.hpp"
 

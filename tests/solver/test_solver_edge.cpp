@@ -6,7 +6,7 @@
 #include <limits>
 #include <stdexcept>
 
-#include "reloc/common/solver.hpp"
+#include "reloc/core/solver.hpp"
 #include "synthetic_correspondences.hpp"
 
 namespace reloc {

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "reloc/common/cloud_io.hpp"
-#include "reloc/common/dataset.hpp"
+#include "reloc/io/cloud_io.hpp"
+#include "reloc/io/dataset.hpp"
 #include "test_util.hpp"
 
 namespace reloc::test {

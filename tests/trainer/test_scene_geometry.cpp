@@ -8,7 +8,7 @@
 #include <filesystem>
 #include <random>
 
-#include "reloc/common/cloud_io.hpp"
+#include "reloc/io/cloud_io.hpp"
 #include "reloc/trainer/job_config.hpp"
 #include "scene_geometry.hpp"
 #include "test_util.hpp"

@@ -10,9 +10,9 @@
 
 #include "../dds/dds_test_util.hpp"
 #include "reloc/client/client.hpp"
-#include "reloc/common/dataset.hpp"
-#include "reloc/common/geometry.hpp"
-#include "reloc/common/sha256.hpp"
+#include "reloc/io/dataset.hpp"
+#include "reloc/core/geometry.hpp"
+#include "reloc/io/sha256.hpp"
 #include "reloc/models/bundle.hpp"
 #include "synthetic_scene.hpp"
 

@@ -10,7 +10,7 @@
 #include <fstream>
 #include <thread>
 
-#include "reloc/common/config.hpp"
+#include "reloc/io/config.hpp"
 #include "reloc/trainer/job_config.hpp"
 #include "synthetic_scene.hpp"
 #include "trainer_cmd.hpp"

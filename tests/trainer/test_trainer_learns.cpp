@@ -7,8 +7,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "reloc/common/dataset.hpp"
-#include "reloc/common/geometry.hpp"
+#include "reloc/io/dataset.hpp"
+#include "reloc/core/geometry.hpp"
 #include "reloc/models/bundle.hpp"
 #include "reloc/models/localizer.hpp"
 #include "reloc/trainer/job.hpp"

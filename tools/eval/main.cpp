@@ -5,7 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <iostream>
 
-#include "reloc/common/log.hpp"
+#include "reloc/io/log.hpp"
 #include "reloc/eval/run.hpp"
 
 int main(int argc, char** argv) {

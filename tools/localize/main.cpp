@@ -6,10 +6,10 @@
 #include <filesystem>
 #include <fstream>
 
-#include "reloc/common/dataset.hpp"
-#include "reloc/common/log.hpp"
-#include "reloc/common/progress.hpp"
-#include "reloc/common/results_csv.hpp"
+#include "reloc/io/dataset.hpp"
+#include "reloc/io/log.hpp"
+#include "reloc/io/progress.hpp"
+#include "reloc/io/results_csv.hpp"
 #include "reloc/eval/correspondences.hpp"
 #include "reloc/models/localizer.hpp"
 

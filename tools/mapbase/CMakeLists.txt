@@ -1,8 +1,4 @@
-add_library(reloc_mapbase_lib STATIC map_localizer.cpp)
-target_include_directories(reloc_mapbase_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(reloc_mapbase_lib PUBLIC reloc_common)
-reloc_set_warnings(reloc_mapbase_lib)
-
+# reloc_mapbase: the map-based baseline's CLI (build / localize) on reloc_mapbase_lib (mapbase/).
 add_executable(reloc_mapbase main.cpp)
-target_link_libraries(reloc_mapbase PRIVATE reloc_mapbase_lib CLI11::CLI11)
+target_link_libraries(reloc_mapbase PRIVATE reloc_mapbase_lib reloc_io CLI11::CLI11 spdlog::spdlog)
 reloc_set_warnings(reloc_mapbase)

@@ -4,9 +4,9 @@
 
 #include <filesystem>
 
-#include "reloc/common/log.hpp"
-#include "reloc/common/progress.hpp"
-#include "reloc/common/results_csv.hpp"
+#include "reloc/io/log.hpp"
+#include "reloc/io/progress.hpp"
+#include "reloc/io/results_csv.hpp"
 #include "reloc/mapbase/map_localizer.hpp"
 
 using namespace reloc;

@@ -8,7 +8,7 @@
 #include <filesystem>
 #include <iostream>
 
-#include "reloc/common/cloud_io.hpp"
+#include "reloc/io/cloud_io.hpp"
 #include "reloc/models/model_io.hpp"
 
 using namespace reloc;

@@ -9,8 +9,8 @@
 #include <cstdio>
 #include <iostream>
 
-#include "generate.hpp"
-#include "reloc/common/log.hpp"
+#include "reloc/sim/generate.hpp"
+#include "reloc/io/log.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>

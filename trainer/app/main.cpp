@@ -4,7 +4,7 @@
 #include <vector>
 
 #include "commands.hpp"
-#include "reloc/common/log.hpp"
+#include "reloc/io/log.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"ReLoc trainer: stage 0 (backbone), stage 1 (global head), stage 2 (LFE + regressor)"};

@@ -6,7 +6,7 @@
 
 #include <spdlog/spdlog.h>
 
-#include "reloc/common/config.hpp"
+#include "reloc/io/config.hpp"
 
 namespace reloc::trainer {
 

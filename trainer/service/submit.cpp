@@ -17,8 +17,8 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
 #include "commands.hpp"
-#include "reloc/common/config.hpp"
-#include "reloc/common/progress.hpp"
+#include "reloc/io/config.hpp"
+#include "reloc/io/progress.hpp"
 #include "reloc/dds/participant.hpp"
 
 namespace reloc::trainer {

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "reloc/common/dataset.hpp"
-#include "reloc/common/voxelize.hpp"
+#include "reloc/io/dataset.hpp"
+#include "reloc/core/voxelize.hpp"
 #include "reloc/trainer/job_config.hpp"
 
 namespace reloc::trainer {

@@ -5,7 +5,7 @@
 
 #include <spdlog/spdlog.h>
 
-#include "reloc/common/config.hpp"
+#include "reloc/io/config.hpp"
 #include "stages.hpp"
 
 namespace reloc::trainer {

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "reloc/common/config.hpp"
+#include "reloc/io/config.hpp"
 
 namespace reloc::trainer {
 

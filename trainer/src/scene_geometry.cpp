@@ -4,7 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "reloc/common/voxelize.hpp"
+#include "reloc/core/voxelize.hpp"
 
 namespace reloc::trainer {
 

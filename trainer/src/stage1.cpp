@@ -7,8 +7,8 @@
 
 #include <spdlog/spdlog.h>
 
-#include "reloc/common/geometry.hpp"
-#include "reloc/common/sha256.hpp"
+#include "reloc/core/geometry.hpp"
+#include "reloc/io/sha256.hpp"
 #include "scene_geometry.hpp"
 #include "stage_util.hpp"
 #include "stages.hpp"

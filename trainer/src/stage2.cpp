@@ -8,7 +8,7 @@
 
 #include <spdlog/spdlog.h>
 
-#include "reloc/common/sha256.hpp"
+#include "reloc/io/sha256.hpp"
 #include "stage_util.hpp"
 #include "stages.hpp"
 #include "train_log.hpp"

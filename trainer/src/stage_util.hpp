@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "data.hpp"
-#include "reloc/common/progress.hpp"
+#include "reloc/io/progress.hpp"
 #include "reloc/models/model_io.hpp"
 #include "reloc/models/networks.hpp"
 #include "reloc/trainer/job.hpp"

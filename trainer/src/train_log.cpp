@@ -4,7 +4,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "reloc/common/text_parse.hpp"
+#include "reloc/io/text_parse.hpp"
 
 namespace reloc::trainer {
 

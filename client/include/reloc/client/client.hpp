@@ -14,9 +14,9 @@
 #include <vector>
 
 #include "reloc/client/server_directory.hpp"
-#include "reloc/common/point_cloud.hpp"
+#include "reloc/core/point_cloud.hpp"
 #include "reloc/dds/participant.hpp"
-#include "reloc/models/localizer.hpp"
+#include "reloc/core/localize_result.hpp"
 
 namespace reloc::client {
 

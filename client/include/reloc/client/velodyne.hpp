@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "reloc/common/point_cloud.hpp"
+#include "reloc/core/point_cloud.hpp"
 
 namespace reloc::client {
 

@@ -3,7 +3,7 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "reloc/common/point_cloud.hpp"
+#include "reloc/core/point_cloud.hpp"
 
 namespace reloc {
 

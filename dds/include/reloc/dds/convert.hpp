@@ -8,8 +8,8 @@
 #include <optional>
 #include <string>
 
-#include "reloc/common/point_cloud.hpp"
-#include "reloc/models/localizer.hpp"
+#include "reloc/core/point_cloud.hpp"
+#include "reloc/core/localize_result.hpp"
 
 namespace reloc::dds {
 

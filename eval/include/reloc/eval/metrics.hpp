@@ -5,9 +5,9 @@
 #include <string>
 #include <vector>
 
-#include "reloc/common/dataset.hpp"
-#include "reloc/common/geometry.hpp"
-#include "reloc/common/results_csv.hpp"
+#include "reloc/io/dataset.hpp"
+#include "reloc/core/geometry.hpp"
+#include "reloc/io/results_csv.hpp"
 
 namespace reloc::eval {
 

@@ -7,8 +7,10 @@
 #include <unordered_map>
 #include <vector>
 
-#include "reloc/common/dataset.hpp"
-#include "reloc/common/point_cloud.hpp"
+#include "reloc/io/dataset.hpp"
+#include "reloc/core/point_cloud.hpp"
+#include "reloc/io/labels.hpp"
+#include "reloc/sim/point_class.hpp"
 #include "reloc/eval/correspondences.hpp"
 
 namespace reloc::eval {

@@ -4,7 +4,8 @@
 #include <string>
 #include <vector>
 
-#include "reloc/common/point_cloud.hpp"
+#include "reloc/core/point_cloud.hpp"
+#include "reloc/io/labels.hpp"
 
 namespace reloc {
 

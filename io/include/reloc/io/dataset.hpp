@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "reloc/common/cloud_io.hpp"
-#include "reloc/common/geometry.hpp"
+#include "reloc/io/cloud_io.hpp"
+#include "reloc/core/geometry.hpp"
 
 namespace reloc {
 

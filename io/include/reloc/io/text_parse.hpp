@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "reloc/common/io_error.hpp"
+#include "reloc/io/io_error.hpp"
 
 namespace reloc {
 

@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "reloc/common/dataset.hpp"
-#include "reloc/common/point_cloud.hpp"
+#include "reloc/io/dataset.hpp"
+#include "reloc/core/point_cloud.hpp"
 
 namespace reloc::mapbase {
 

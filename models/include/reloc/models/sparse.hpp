@@ -15,7 +15,7 @@
 #include <tuple>
 #include <vector>
 
-#include "reloc/common/voxelize.hpp"
+#include "reloc/core/voxelize.hpp"
 
 namespace reloc::models {
 

@@ -7,10 +7,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "lidar.hpp"
-#include "traversal.hpp"
-#include "walk.hpp"
-#include "world.hpp"
+#include "reloc/sim/lidar.hpp"
+#include "reloc/sim/traversal.hpp"
+#include "reloc/sim/walk.hpp"
+#include "reloc/sim/world.hpp"
 
 namespace reloc::sim {
 

@@ -9,9 +9,10 @@
 #include <string>
 #include <vector>
 
-#include "raycast.hpp"
-#include "reloc/common/geometry.hpp"
-#include "reloc/common/point_cloud.hpp"
+#include "reloc/sim/raycast.hpp"
+#include "reloc/core/geometry.hpp"
+#include "reloc/core/point_cloud.hpp"
+#include "reloc/io/labels.hpp"
 
 namespace reloc::sim {
 

@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "world.hpp"
+#include "reloc/sim/world.hpp"
 
 namespace reloc::sim {
 

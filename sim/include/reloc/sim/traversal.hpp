@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "reloc/common/geometry.hpp"
-#include "world.hpp"
+#include "reloc/core/geometry.hpp"
+#include "reloc/sim/world.hpp"
 
 namespace reloc::sim {
 

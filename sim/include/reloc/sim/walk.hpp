@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "traversal.hpp"
+#include "reloc/sim/traversal.hpp"
 
 namespace reloc::sim {
 

@@ -8,7 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "reloc/common/point_cloud.hpp"
+#include "reloc/core/point_cloud.hpp"
+#include "reloc/io/labels.hpp"
+#include "reloc/sim/point_class.hpp"
 
 namespace reloc::sim {
 
