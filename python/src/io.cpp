@@ -1,10 +1,10 @@
-// The dataset and point-cloud readers (common/cloud_io.hpp, common/dataset.hpp) and the pose
+// The dataset and point-cloud readers (reloc/io/cloud_io.hpp, reloc/io/dataset.hpp) and the pose
 // metrics, as Python functions and classes. Poses come out as (M, 4, 4) float64 T_world_lidar.
 #include <pybind11/stl.h>
 
 #include "arrays.hpp"
-#include "reloc/common/cloud_io.hpp"
-#include "reloc/common/dataset.hpp"
+#include "reloc/io/cloud_io.hpp"
+#include "reloc/io/dataset.hpp"
 
 namespace reloc::python {
 
