@@ -11,7 +11,7 @@
 #include <iostream>
 #include <sstream>
 
-#include "reloc/common/cloud_io.hpp"
+#include "reloc/io/cloud_io.hpp"
 #include "reloc/models/model_io.hpp"
 
 using namespace reloc;
