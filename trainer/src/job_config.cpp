@@ -204,6 +204,10 @@ JobConfig JobConfig::defaults(const std::string& profile) {
     c.stage2 = {60, 4, 5e-4, 1e-2, 1e-2, 0.3, 1.0, 25};
     c.aug_variants = 2;
     c.stage1_aug_variants = 3;  // 4 cached views per scan (the cost is one backbone pass each)
+    // The reference's N(0, 0.1) on the unit descriptor instead of the shipped backbone profile's
+    // 0.02: ReLoc full 1.56 -> 1.30 m mean, 83 -> 85 % recall at (2 m, 5 deg), LightLoc-style
+    // 1.30 -> 1.33 m (ablation row 9): the regressor leans less on the global descriptor.
+    c.global_noise = 0.1;
   } else if (profile == "tiny") {
     c.stage0 = {4, 4, 2e-4, 2e-3, 1e-2, 0.3, 1.0};
     c.stage1 = {40, 16, 5e-4, 5e-3, 1e-2, 0.3, 0.0};
