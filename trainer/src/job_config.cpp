@@ -196,12 +196,12 @@ JobConfig JobConfig::defaults(const std::string& profile) {
     // buy optimiser steps, which is what a short run lacks (tiny: 5.4 m after 280 steps).
     c.stage0 = {2, 4, 1e-4, 1e-3, 1e-2, 0.3, 1.0};
     c.stage1 = {30, 64, 5e-4, 5e-3, 1e-2, 0.3, 0.0};
-    // 60 epochs: against 30, the quick bench's ReLoc full fits its training scans to 2.00 m
-    // instead of 2.81 m median and gets 0.74 m instead of 0.96 m held out, 83 % instead of 81 %
-    // recall at (2 m, 5 deg) (ablation row 8, bench/results/accuracy-ablations.md); the demo
-    // trained 60 already. final_div 25: annealing to 2e-5 measured 31 % against 28 % recall
+    // 120 epochs: 30 -> 60 took the quick bench's ReLoc full from a 2.81 to a 2.00 m median fit
+    // of its training scans and 81 -> 83 % recall at (2 m, 5 deg) (ablation row 8); with the
+    // descriptor noise below, 60 -> 120 took the fit 3.03 -> 2.27 m, the held-out median 0.74 ->
+    // 0.60 m and recall 26/60/85 -> 41/68/86 % (row 10, bench/results/accuracy-ablations.md). final_div 25: annealing to 2e-5 measured 31 % against 28 % recall
     // (DESIGN.md section 3).
-    c.stage2 = {60, 4, 5e-4, 1e-2, 1e-2, 0.3, 1.0, 25};
+    c.stage2 = {120, 4, 5e-4, 1e-2, 1e-2, 0.3, 1.0, 25};
     c.aug_variants = 2;
     c.stage1_aug_variants = 3;  // 4 cached views per scan (the cost is one backbone pass each)
     // The reference's N(0, 0.1) on the unit descriptor instead of the shipped backbone profile's
