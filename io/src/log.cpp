@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <cstdlib>
+#include <ctime>
 
 namespace reloc {
 
@@ -20,6 +21,15 @@ void setup_logging(const std::string& level, const std::string& name) {
   spdlog::set_default_logger(logger);
   if (parsed == spdlog::level::off && lvl != "off")
     spdlog::warn("unknown log level '{}', logging off", lvl);
+}
+
+std::string utc_now_iso() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
 }
 
 }  // namespace reloc

@@ -28,6 +28,19 @@ TEST(JobConfig, PaperDefaultsAndRoundTrip) {
   EXPECT_EQ(back.to_json(), c.to_json());
 }
 
+TEST(JobConfig, GlobalNoiseDefaultsRoundTripAndIsChecked) {
+  // cpu: the reference's 0.1 (ablation row 9); paper: < 0, the profile's own value.
+  EXPECT_DOUBLE_EQ(JobConfig::defaults("cpu").global_noise, 0.1);
+  EXPECT_LT(JobConfig::defaults("paper").global_noise, 0.0);
+  JobConfig c = JobConfig::defaults("cpu");
+  c.global_noise = 0.05;
+  EXPECT_DOUBLE_EQ(JobConfig::from_json(c.to_json()).global_noise, 0.05);
+  EXPECT_EQ(c.validate(), "");
+  c.global_noise = 11;
+  EXPECT_NE(c.validate().find("global_noise"), std::string::npos);
+  EXPECT_THROW(JobConfig::from_json(json{{"global_noise", "loud"}}), std::invalid_argument);
+}
+
 TEST(JobConfig, NewFieldsRoundTripAndAreChecked) {
   JobConfig c = JobConfig::defaults("cpu");
   c.stage2.final_div = 30;

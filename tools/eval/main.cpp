@@ -3,7 +3,6 @@
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
-#include <ctime>
 #include <fstream>
 #include <iostream>
 
@@ -19,15 +18,6 @@ struct GateArgs {
   reloc::eval::GateCriterion criterion;
   bool loo = false;
 };
-
-std::string utc_now() {
-  const std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char b[32];
-  std::strftime(b, sizeof b, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return b;
-}
 
 void write_text(const std::string& path, const std::string& text) {
   std::ofstream f(path);
@@ -52,7 +42,7 @@ int calibrate_gate_command(const GateArgs& a) {
   in.dataset = a.dataset;
   in.results = a.results;
   in.criterion = a.criterion;
-  in.date = utc_now();
+  in.date = reloc::utc_now_iso();
   in.fit = calibrate_gate(samples, a.target);
   LeaveOneOut loo;
   if (a.loo) {

@@ -204,7 +204,7 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
                 {"segment_heads", heads},
                 {"datasets", data},
                 {"config", c.to_json()},
-                {"finished", now_iso()},
+                {"finished", utc_now_iso()},
                 {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
                 {"final_losses", out.losses}};
   if (probe) m.training["probe"] = {{"dataset", c.probe_dataset}, {"epochs", probes}};

@@ -243,7 +243,7 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
                 {"data", set.summary()},
                 {"backbone", {{"path", backbone_path(c)}, {"version", bb.manifest.version}}},
                 {"config", c.to_json()},
-                {"finished", now_iso()},
+                {"finished", utc_now_iso()},
                 {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
                 {"final_losses", out.losses},
                 {"train_metrics", out.metrics},

@@ -274,7 +274,7 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
                 {"backbone", {{"path", backbone_path(c)}, {"version", bb.manifest.version}}},
                 {"stage1", prev.manifest.training},
                 {"config", c.to_json()},
-                {"finished", now_iso()},
+                {"finished", utc_now_iso()},
                 {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()},
                 {"final_losses", out.losses},
                 {"train_metrics", out.metrics},

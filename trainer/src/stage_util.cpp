@@ -392,15 +392,6 @@ void StepReporter::phase(const std::string& name, long done, long total) {
   }
 }
 
-std::string now_iso() {
-  const std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
-
 std::string make_version() {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "data.hpp"
+#include "reloc/io/log.hpp"
 #include "reloc/io/progress.hpp"
 #include "reloc/models/model_io.hpp"
 #include "reloc/models/networks.hpp"
@@ -141,8 +142,7 @@ class StepReporter {
   std::chrono::steady_clock::time_point start_;
 };
 
-// UTC time "2024-05-01T12:00:00Z" and a model version string derived from it.
-std::string now_iso();
+// A model version string from the UTC time (the manifests' date: reloc::utc_now_iso, io/log.hpp).
 std::string make_version();
 
 // Copies every parameter and buffer of src into the same-named one of dst (same shapes).

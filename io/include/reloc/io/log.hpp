@@ -7,4 +7,7 @@ namespace reloc {
 // RELOC_LOG_LEVEL, else "info". Logs go to stderr so stdout stays for results and progress.
 void setup_logging(const std::string& level = "", const std::string& name = "reloc");
 
+// Now in UTC as ISO 8601, "2026-12-21T13:20:00Z": the date written into manifests and reports.
+std::string utc_now_iso();
+
 }  // namespace reloc
