@@ -101,8 +101,8 @@ int main(int argc, char** argv) {
       ->required()->check(CLI::ExistingDirectory);
   replay->add_option("--sequence", sequence, "sequence name (default: the first test sequence)");
   replay->add_option("--format", format, "native | kitti | pcd | nclt | oxford")->capture_default_str();
-  replay->add_option("--rate", rate, "scans per second; 0 = as fast as replies come")->capture_default_str();
-  replay->add_option("--max-in-flight", in_flight, "requests outstanding at a time")->capture_default_str()
+  replay->add_option("--rate", rate, "scans per second; 0 = as fast as the server answers")->capture_default_str();
+  replay->add_option("--max-in-flight", in_flight, "requests outstanding at a time, at any rate (1: one round trip per scan)")->capture_default_str()
       ->check(CLI::PositiveNumber);
   replay->add_option("--limit", limit, "replay only the first N scans (0 = all)");
   replay->add_flag("--no-progress", no_progress, "no progress bar");

@@ -107,8 +107,10 @@ int run_replay(const CommonOptions& o, const std::string& dataset, const std::st
   for (std::size_t i = 0; i < n; ++i) {
     if (rate > 0) std::this_thread::sleep_until(t0 + std::chrono::duration_cast<Clock::duration>(
                                                          std::chrono::duration<double>(i / rate)));
+    // Up to max_in_flight requests outstanding at any rate, --rate 0 included: the robot's rate is
+    // then bounded by the server's throughput, not by one round trip (issue #15).
     while (!flight.empty() &&
-           (flight.size() >= static_cast<std::size_t>(rate > 0 ? max_in_flight : 1) ||
+           (flight.size() >= static_cast<std::size_t>(max_in_flight) ||
             flight.front().fut.wait_for(std::chrono::seconds(0)) == std::future_status::ready))
       finish_front();
     PointCloud cloud = read_cloud(scans.paths[i], scans.format);

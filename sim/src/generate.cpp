@@ -24,10 +24,12 @@ GenConfig preset_config(const std::string& name) {
     c.train = 2, c.test = 1, c.scans = 70;
     c.world.size = 250, c.world.block_min = 45, c.world.block_max = 75;
     c.train_reverse = true;
+    c.train_cover = true;  // ablation row 11: queries outside every training view were most misses
   } else if (name == "bench") {  // the benchmark scene (DESIGN.md section 7)
     c.train = 4, c.test = 4, c.scans = 300;
     c.world.size = 400, c.world.block_min = 55, c.world.block_max = 95;
     c.train_reverse = true;
+    c.train_cover = true;
   } else if (name == "site") {  // the second benchmark scene: a courtyard walked hand-held
     c.train = 2, c.test = 2, c.scans = 250;
     c.world.kind = WorldKind::kSite;
@@ -92,11 +94,21 @@ Plan make_plan(const GenConfig& cfg) {
   }
   const double drive = cfg.scans * 0.5 * (cfg.speed_min + cfg.speed_max) / cfg.sensor.rate_hz;
   plan.loop = make_loop(plan.world, drive);
-  for (const TraversalSpec& s : plan_traversals(plan.world, plan.loop, cfg.seed, cfg.train, cfg.test,
-                                                cfg.scans, cfg.speed_min, cfg.speed_max, cfg.sensor.rate_hz,
-                                                cfg.train_reverse))
-    plan.drives.push_back(make_drive(plan.world, plan.loop, s, cfg.seed, cfg.sensor.rate_hz,
-                                     cfg.sensor.mount_height, cfg.traffic));
+  std::vector<TraversalSpec> specs = plan_traversals(plan.world, plan.loop, cfg.seed, cfg.train, cfg.test,
+                                                     cfg.scans, cfg.speed_min, cfg.speed_max,
+                                                     cfg.sensor.rate_hz, cfg.train_reverse);
+  const auto build = [&](const TraversalSpec& s) {
+    return make_drive(plan.world, plan.loop, s, cfg.seed, cfg.sensor.rate_hz, cfg.sensor.mount_height, cfg.traffic);
+  };
+  // Test drives first: with train_cover the training drives are stretched over them. Drives that
+  // go all the way round the loop cover it already.
+  std::vector<Drive> tests;
+  for (const TraversalSpec& s : specs)
+    if (s.role == "test") tests.push_back(build(s));
+  if (cfg.train_cover && drive < 0.9 * plan.loop.length) cover_tests(tests, cfg.seed, cfg.sensor.rate_hz, &specs);
+  std::size_t next_test = 0;
+  for (const TraversalSpec& s : specs)
+    plan.drives.push_back(s.role == "test" ? std::move(tests[next_test++]) : build(s));
   return plan;
 }
 

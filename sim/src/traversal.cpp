@@ -203,6 +203,51 @@ void build_path(const Loop& loop, const TraversalSpec& spec, double drive_len, R
 
 }  // namespace
 
+namespace {
+
+// Loop arclength stretch [lo, hi] a drive sees in one heading; empty while lo > hi.
+struct Stretch {
+  double lo = 1e300, hi = -1e300;
+  void add(double a, double b) { lo = std::min({lo, a, b}); hi = std::max({hi, a, b}); }
+};
+
+}  // namespace
+
+void cover_tests(const std::vector<Drive>& tests, uint64_t seed, double rate_hz,
+                 std::vector<TraversalSpec>* specs) {
+  constexpr double kMargin = 4.0;  // metres beyond the tests' stretch at each end (up to twice)
+  Stretch fwd, rev;
+  for (const Drive& d : tests) {
+    const TraversalSpec& t = d.spec;
+    switch (t.kind) {  // path arclength ~ loop arclength: the lane offsets fit in the margin
+      case RouteKind::kForward: fwd.add(t.start_s, t.start_s + d.length); break;
+      case RouteKind::kReverse: rev.add(t.start_s - d.length, t.start_s); break;
+      case RouteKind::kUTurn: {  // out along the first leg, round a half circle, back
+        const double leg = 0.5 * 1.15 * t.scans * t.speed / rate_hz;  // as build_path lays it
+        const double out = std::min(d.length, leg);
+        const double back = d.length - leg - kPi * t.lane_offset;
+        fwd.add(t.start_s, t.start_s + out);
+        if (back > 0) rev.add(t.start_s + leg - back, t.start_s + leg);
+        break;
+      }
+    }
+  }
+  if (fwd.lo > fwd.hi) fwd = rev;  // tests of one heading only: training of both covers it
+  if (rev.lo > rev.hi) rev = fwd;
+  if (fwd.lo > fwd.hi) return;     // no tests
+  for (TraversalSpec& s : *specs) {
+    if (s.role != "train") continue;
+    Rng rng(hash_keys(seed, 0x434F5652ULL, static_cast<uint64_t>(s.index)));  // "COVR"
+    const bool reverse = s.kind == RouteKind::kReverse;
+    const Stretch& st = reverse ? rev : fwd;
+    const double lo = st.lo - kMargin * (1 + rng.uniform()), hi = st.hi + kMargin * (1 + rng.uniform());
+    s.start_s = reverse ? hi : lo;
+    s.cover_m = hi - lo;
+    // At cruise speed; the drive adds scans until it has driven cover_m (slower in curves).
+    s.scans = std::max(1, static_cast<int>(std::ceil(s.cover_m * rate_hz / s.speed)));
+  }
+}
+
 Drive make_drive(const World& world, const Loop& loop, const TraversalSpec& spec, uint64_t seed,
                  double rate_hz, double mount_height, const TrafficParams& traffic) {
   if (spec.scans < 1) throw std::invalid_argument("a traversal needs at least one scan");
@@ -238,7 +283,7 @@ Drive make_drive(const World& world, const Loop& loop, const TraversalSpec& spec
 
   const double vib_p[4] = {rng.uniform(0, 6.3), rng.uniform(0, 6.3), rng.uniform(0, 6.3), rng.uniform(0, 6.3)};
   double s = 0;
-  for (int k = 0; k < spec.scans; ++k) {
+  for (int k = 0; spec.cover_m > 0 ? s < spec.cover_m : k < spec.scans; ++k) {
     if (s > S.back() - 3.0) throw std::runtime_error("internal: drive path too short");
     const double t = k * dt;
     drive.scan_s.push_back(s);
@@ -272,6 +317,7 @@ Drive make_drive(const World& world, const Loop& loop, const TraversalSpec& spec
     s += v[i] * dt;
   }
   drive.length = drive.scan_s.back();
+  drive.spec.scans = static_cast<int>(drive.poses.size());
 
   // Which transient objects are there: the season's crowns, a subset of parked cars.
   drive.group_on.assign(static_cast<std::size_t>(world.num_groups), 0);

@@ -191,3 +191,49 @@ TEST(SimTraversal, StaticStructureReobservedWithinNoise) {
   std::printf("re-observed %d, occluded %d, missing %d; facade NN median %.3f m over %zu points\n", same,
               occluded, missing, nn[nn.size() / 2], nn.size());
 }
+
+namespace {
+// Test scans with no training scan within 3 m (xy) and 30 deg of heading: queries outside the
+// mapped area for their heading.
+int uncovered_test_scans(const Plan& plan) {
+  int uncovered = 0;
+  for (const Drive& t : plan.drives) {
+    if (t.spec.role != "test") continue;
+    for (const Pose& q : t.poses) {
+      bool covered = false;
+      for (const Drive& r : plan.drives) {
+        if (r.spec.role != "train") continue;
+        for (const Pose& p : r.poses)
+          covered = covered || ((p.translation() - q.translation()).head<2>().norm() < 3.0 &&
+                                angle_diff(heading(p), heading(q)) < M_PI / 6);
+      }
+      uncovered += covered ? 0 : 1;
+    }
+  }
+  return uncovered;
+}
+}  // namespace
+
+TEST(SimTraversal, TrainCoverStretchesTrainingOverEveryTestScanAndLeavesTestsAlone) {
+  GenConfig cfg = reloc::sim::testing::tiny_hdl32(30);
+  cfg.train = 2, cfg.test = 3;  // training both ways; tests forward, U-turn, reverse
+  cfg.train_reverse = true;
+  const Plan plain = make_plan(cfg);
+  cfg.train_cover = true;
+  const Plan covered = make_plan(cfg);
+  ASSERT_EQ(plain.drives.size(), covered.drives.size());
+  EXPECT_GT(uncovered_test_scans(plain), 0) << "the plain plan already covers its tests: no test of the option";
+  EXPECT_EQ(uncovered_test_scans(covered), 0);
+  for (std::size_t i = 0; i < covered.drives.size(); ++i) {
+    const Drive &a = plain.drives[i], &b = covered.drives[i];
+    if (a.spec.role == "test") {  // the same drive, pose for pose
+      ASSERT_EQ(a.poses.size(), b.poses.size());
+      for (std::size_t k = 0; k < a.poses.size(); ++k)
+        EXPECT_LT((a.poses[k].matrix() - b.poses[k].matrix()).norm(), 1e-12);
+    } else {  // longer, at the same cruise speed, so the same spacing
+      EXPECT_GT(b.poses.size(), a.poses.size());
+      EXPECT_EQ(b.spec.scans, static_cast<int>(b.poses.size()));
+      EXPECT_DOUBLE_EQ(a.spec.speed, b.spec.speed);
+    }
+  }
+}

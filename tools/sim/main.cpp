@@ -27,6 +27,7 @@ struct Flags {
          speed_max = 0, car_spacing = 0, ped_spacing = 0, mount = 0;
   bool no_progress = false;
   int train_reverse = -1;
+  int train_cover = -1;
 };
 
 void add_common(CLI::App* cmd, Flags& f, std::vector<CLI::Option*>* opts) {
@@ -54,6 +55,9 @@ void add_common(CLI::App* cmd, Flags& f, std::vector<CLI::Option*>* opts) {
   add(cmd->add_option("--lead-cars", f.lead_cars, "cars driving ahead/behind on the ego route"));
   add(cmd->add_option("--train-reverse", f.train_reverse,
                       "1: every second training drive reversed (demo/bench presets), 0: all forward"));
+  add(cmd->add_option("--train-cover", f.train_cover,
+                      "1: training drives reach every stretch the test drives see, in each heading "
+                      "(bench preset), 0: every drive gets --scans"));
   cmd->add_option("--log-level", f.log_level, "trace | debug | info | warn | error");
 }
 
@@ -82,6 +86,10 @@ reloc::sim::GenConfig to_config(const Flags& f, const std::vector<CLI::Option*>&
   if (given(o, "train-reverse")) {
     if (f.train_reverse != 0 && f.train_reverse != 1) throw std::invalid_argument("--train-reverse must be 0 or 1");
     c.train_reverse = f.train_reverse == 1;
+  }
+  if (given(o, "train-cover")) {
+    if (f.train_cover != 0 && f.train_cover != 1) throw std::invalid_argument("--train-cover must be 0 or 1");
+    c.train_cover = f.train_cover == 1;
   }
   if (given(o, "test")) c.test = f.test;
   if (given(o, "scans")) c.scans = f.scans;

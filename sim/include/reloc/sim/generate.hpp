@@ -26,6 +26,9 @@ struct GenConfig {
   // Every second training drive goes the loop the other way (in the other lane), as a fleet drives
   // its streets both ways; otherwise a reversed test drive sees views no training scan had.
   bool train_reverse = false;
+  // Training drives reach every stretch the test drives see, in each heading (more scans per
+  // training drive where needed); without it a test scan can lie outside the mapped area.
+  bool train_cover = false;
   std::string out;
   bool progress = true;
 };

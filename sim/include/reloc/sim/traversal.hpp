@@ -26,6 +26,7 @@ struct TraversalSpec {
   double speed = 10;       // cruise speed, m/s
   int season = 0;
   double occupancy = 0.6;  // fraction of parking slots with a car
+  double cover_m = 0;      // > 0: scans until the drive has gone this far (scans: an estimate)
 };
 
 struct TrafficParams {
@@ -82,6 +83,13 @@ struct Drive {
 
 Drive make_drive(const World& world, const Loop& loop, const TraversalSpec& spec, uint64_t seed,
                  double rate_hz, double mount_height, const TrafficParams& traffic);
+
+// Stretches the training specs (start and cover_m) so that the training drives of each heading see
+// every stretch of the loop the built test drives see in that heading, a few metres beyond both
+// ends: a test scan outside every training view is a query outside the mapped area. The scan
+// spacing stays the same, so a stretched drive has more scans; the tests do not change.
+void cover_tests(const std::vector<Drive>& tests, uint64_t seed, double rate_hz,
+                 std::vector<TraversalSpec>* specs);
 
 // World-frame primitives of every dynamic agent at scan k of the drive.
 std::vector<Primitive> dynamic_prims(const World& world, const Drive& drive, std::size_t k);
