@@ -201,10 +201,6 @@ void build_path(const Loop& loop, const TraversalSpec& spec, double drive_len, R
   }
 }
 
-}  // namespace
-
-namespace {
-
 // Loop arclength stretch [lo, hi] a drive sees in one heading; empty while lo > hi.
 struct Stretch {
   double lo = 1e300, hi = -1e300;

@@ -57,7 +57,7 @@ void add_common(CLI::App* cmd, Flags& f, std::vector<CLI::Option*>* opts) {
                       "1: every second training drive reversed (demo/bench presets), 0: all forward"));
   add(cmd->add_option("--train-cover", f.train_cover,
                       "1: training drives reach every stretch the test drives see, in each heading "
-                      "(bench preset), 0: every drive gets --scans"));
+                      "(demo/bench presets), 0: every drive gets --scans"));
   cmd->add_option("--log-level", f.log_level, "trace | debug | info | warn | error");
 }
 
