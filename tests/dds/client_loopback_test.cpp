@@ -1,11 +1,13 @@
 // The client library against an in-process responder on a private domain: replies reach only
-// their robot, timeouts resolve, and a request with no reply is re-sent to a restarted server.
+// their robot, timeouts resolve, a request with no reply is re-sent to a restarted server, and
+// request ids are random, not a counter.
 #include <LocalizationPubSubTypes.h>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <set>
+#include <vector>
 
 #include "dds_test_util.hpp"
 #include "reloc/client/client.hpp"
@@ -140,4 +142,31 @@ TEST(ClientLoopback, RetriesAfterServerRestart) {
   ASSERT_TRUE(r.replied) << r.status;
   EXPECT_EQ(r.attempts, 2);
   EXPECT_EQ(fresh.received.load(), 1);
+}
+
+// Request ids are 64 random bits (issue #13): another robot cannot guess the next one to pre-empt
+// it, and a restarted client does not repeat the ids its predecessor used.
+TEST(ClientLoopback, RequestIdsAreRandom64BitValuesNotACounter) {
+  const int domain = test::test_domain();
+  Responder server(domain, false);
+  std::vector<uint64_t> ids;
+  for (int run = 0; run < 2; ++run) {  // the same robot, restarted
+    client::Client c(options(domain, "robot_ids"));
+    ASSERT_TRUE(c.wait_for_server(10));
+    for (int i = 0; i < 16; ++i) {
+      const auto r = c.send(small_request()).get();
+      ASSERT_TRUE(r.replied) << r.status;
+      ids.push_back(r.request_id);
+    }
+  }
+  const std::set<uint64_t> distinct(ids.begin(), ids.end());
+  EXPECT_EQ(distinct.size(), ids.size()) << "an id repeated, across requests or across restarts";
+  int high = 0, steps_alike = 0;
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    EXPECT_NE(ids[i], 0u);
+    high += ids[i] >> 48 != 0 ? 1 : 0;  // a clock or a counter leaves the top 16 bits empty
+    if (i >= 2) steps_alike += ids[i] - ids[i - 1] == ids[i - 1] - ids[i - 2] ? 1 : 0;
+  }
+  EXPECT_GE(high, 28);  // P(top 16 bits all zero) = 2^-16 per random id
+  EXPECT_EQ(steps_alike, 0) << "ids advance by a constant step";
 }
