@@ -105,8 +105,12 @@ TEST_F(SimCli, GeneratesAndPreviews) {
   for (const auto& f : w.at("footprints")) {
     buildings += f.at("class") == "building";
     EXPECT_TRUE(f.contains("polygon") != f.contains("circle")) << f.dump();
-    if (f.contains("polygon")) EXPECT_EQ(f.at("polygon").size(), 4u);
-    if (f.contains("circle")) EXPECT_GT(f.at("circle").at(2).get<double>(), 0.0);
+    if (f.contains("polygon")) {
+      EXPECT_EQ(f.at("polygon").size(), 4u);
+    }
+    if (f.contains("circle")) {
+      EXPECT_GT(f.at("circle").at(2).get<double>(), 0.0);
+    }
   }
   EXPECT_GT(buildings, 0);
   ASSERT_EQ(w.at("traversals").size(), 3u);  // tiny: 2 train + 1 test
