@@ -23,13 +23,15 @@ void setup_logging(const std::string& level, const std::string& name) {
     spdlog::warn("unknown log level '{}', logging off", lvl);
 }
 
-std::string utc_now_iso() {
+std::string utc_now(const char* strftime_format) {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
   gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  char buf[64];
+  std::strftime(buf, sizeof buf, strftime_format, &tm);
   return buf;
 }
+
+std::string utc_now_iso() { return utc_now("%Y-%m-%dT%H:%M:%SZ"); }
 
 }  // namespace reloc

@@ -9,6 +9,7 @@
 #include <sstream>
 #include <thread>
 
+#include "reloc/io/log.hpp"
 #include "reloc/models/threads.hpp"
 #include "stages.hpp"
 
@@ -392,14 +393,7 @@ void StepReporter::phase(const std::string& name, long done, long total) {
   }
 }
 
-std::string make_version() {
-  const std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y%m%dT%H%M%SZ", &tm);
-  return buf;
-}
+std::string make_version() { return utc_now("%Y%m%dT%H%M%SZ"); }
 
 void copy_state(torch::nn::Module& src, torch::nn::Module& dst) {
   torch::NoGradGuard no_grad;

@@ -9,5 +9,7 @@ void setup_logging(const std::string& level = "", const std::string& name = "rel
 
 // Now in UTC as ISO 8601, "2026-12-21T13:20:00Z": the date written into manifests and reports.
 std::string utc_now_iso();
+// The current UTC time in a strftime format (e.g. "%Y%m%dT%H%M%SZ" for version strings).
+std::string utc_now(const char* strftime_format);
 
 }  // namespace reloc
