@@ -11,6 +11,7 @@ add_library(reloc_sim_lib STATIC
   src/traversal.cpp
   src/walk.cpp
   src/generate.cpp
+  src/odometry.cpp
   src/preview.cpp)
 target_include_directories(reloc_sim_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

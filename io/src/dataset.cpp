@@ -1,4 +1,5 @@
-// Native dataset layout: dataset.json + SEQ/{velodyne/*.bin, poses.txt, times.txt, labels/*.label}.
+// Native dataset layout: dataset.json + SEQ/{velodyne/*.bin, poses.txt, times.txt, labels/*.label,
+// odometry.txt}.
 #include "reloc/io/dataset.hpp"
 
 #include <algorithm>
@@ -33,6 +34,45 @@ std::vector<std::string> sorted_files(const fs::path& dir, const std::string& ex
 }
 
 }  // namespace
+
+std::vector<OdometryStep> read_odometry(const std::string& path) {
+  auto f = open_text(path);
+  std::vector<OdometryStep> steps;
+  std::string line;
+  long lineno = 0;
+  while (std::getline(f, line)) {
+    ++lineno;
+    const auto first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    const auto v = detail::parse_numbers(line, path, lineno);
+    if (v.size() != 14)
+      throw IoError(path, lineno, "expected 14 numbers (3x4 relative pose, sigma_r, sigma_t), got " +
+                                      std::to_string(v.size()));
+    for (double x : v)
+      if (!std::isfinite(x)) throw IoError(path, lineno, "non-finite value in odometry");
+    if (v[12] < 0 || v[13] < 0) throw IoError(path, lineno, "negative odometry sigma");
+    OdometryStep s;
+    s.T_prev_curr = pose_from_kitti_row(v.data());
+    for (int i = 0; i < 6; ++i) s.covariance(i, i) = i < 3 ? v[12] * v[12] : v[13] * v[13];
+    steps.push_back(s);
+  }
+  return steps;
+}
+
+void write_odometry(const std::string& path, const std::vector<OdometryStep>& steps, const std::string& comment) {
+  std::ostringstream s;
+  s << std::setprecision(9);
+  if (!comment.empty()) s << "# " << comment << "\n";
+  for (const auto& step : steps) {
+    double r[12];
+    pose_to_kitti_row(step.T_prev_curr, r);
+    for (int i = 0; i < 12; ++i) s << (i ? " " : "") << r[i];
+    const Eigen::Matrix<double, 6, 1> d = step.covariance.diagonal();
+    s << ' ' << std::sqrt(std::max(0.0, d.head<3>().maxCoeff())) << ' ' << std::sqrt(std::max(0.0, d.tail<3>().maxCoeff()))
+      << "\n";
+  }
+  write_file_atomic(path, s.str());
+}
 
 std::vector<Pose, Eigen::aligned_allocator<Pose>> read_kitti_poses(const std::string& path) {
   auto f = open_text(path);
@@ -110,6 +150,12 @@ Sequence load_native_sequence(const std::string& dir, const std::string& name,
                     std::to_string(s.times.size()) + " times for " + std::to_string(s.scan_paths.size()) + " scans");
   } else {
     for (std::size_t i = 0; i < s.size(); ++i) s.times.push_back(0.1 * i);
+  }
+  if (fs::exists(d / "odometry.txt")) {
+    s.odometry = read_odometry((d / "odometry.txt").string());
+    if (s.odometry.size() != s.scan_paths.size())
+      throw IoError((d / "odometry.txt").string(), 0,
+                    std::to_string(s.odometry.size()) + " odometry steps for " + std::to_string(s.scan_paths.size()) + " scans");
   }
   if (fs::is_directory(d / "labels")) {
     s.label_paths = sorted_files(d / "labels", ".label");

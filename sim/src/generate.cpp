@@ -56,6 +56,7 @@ void validate(const GenConfig& c) {
   if (c.test < 0) fail("--test must be >= 0");
   if (c.train + c.test < 1) fail("need at least one sequence (--train + --test >= 1)");
   if (c.scans < 1) fail("--scans must be >= 1");
+  if (const std::string e = c.odometry.validate(); !e.empty()) fail(e);
   if (c.scans > 100000) fail("--scans must be <= 100000");
   const bool rosette = c.sensor.pattern == ScanPattern::kRosette;
   if (!rosette && !(c.sensor.az_res_deg >= 0.01 && c.sensor.az_res_deg <= 10)) fail("--az-res must be in [0.01, 10] deg");
@@ -178,7 +179,8 @@ nlohmann::json generate_dataset(const GenConfig& cfg, const ScanCallback& on_sca
   ProgressBar bar("reloc_sim " + cfg.preset, total, cfg.progress);
   nlohmann::json seqs = nlohmann::json::array();
   long points = 0;
-  for (const Drive& d : plan.drives) {
+  for (std::size_t k_drive = 0; k_drive < plan.drives.size(); ++k_drive) {
+    const Drive& d = plan.drives[k_drive];
     const fs::path dir = fs::path(cfg.out) / d.spec.name;
     // Scans left by an earlier, longer run would not match this run's poses.txt.
     fs::remove_all(dir / "velodyne");
@@ -201,6 +203,10 @@ nlohmann::json generate_dataset(const GenConfig& cfg, const ScanCallback& on_sca
     }
     write_kitti_poses((dir / "poses.txt").string(), d.poses);
     write_times((dir / "times.txt").string(), d.times);
+    // The stream write_dataset_odometry gives the k-th sequence: `reloc_sim odometry` redraws it.
+    const uint64_t odo_seed = hash_keys(cfg.seed, static_cast<uint64_t>(k_drive));
+    write_odometry((dir / "odometry.txt").string(), simulate_odometry(d.poses, cfg.odometry, odo_seed),
+                   odometry_comment(cfg.odometry, odo_seed));
     seqs.push_back({{"name", d.spec.name}, {"role", d.spec.role}, {"scans", d.poses.size()},
                     {"route", route_kind_name(d.spec.kind)}, {"season", d.spec.season},
                     {"lane_offset_m", d.spec.lane_offset}, {"speed_mps", d.spec.speed},

@@ -133,3 +133,29 @@ TEST(Dataset, OxfordPoseCsv) {
   EXPECT_NEAR(s.poses[0].translation().y(), 20.0, 1e-12);
   EXPECT_TRUE(s.scan(0).xyz[0].isApprox(Eigen::Vector3f(1, 2, 3)));
 }
+
+TEST(Dataset, OdometryRoundTripsAndItsErrorsNameFileAndLine) {
+  test::TempDir d;
+  write_sequence(d.path(), "s", 3);
+  std::vector<OdometryStep> steps(3);
+  steps[1].T_prev_curr = make_pose(Eigen::Quaterniond(Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitZ())), {1.0, 0.1, 0});
+  steps[1].covariance.diagonal() << 1e-6, 1e-6, 1e-6, 0.01, 0.01, 0.01;
+  steps[2] = steps[1];
+  write_odometry(d.str("s/odometry.txt"), steps, "unit test");
+  const Sequence s = load_native_sequence(d.str("s"), "s", "test");
+  ASSERT_EQ(s.odometry.size(), 3u);
+  EXPECT_TRUE(s.odometry[0].T_prev_curr.isApprox(Eigen::Isometry3d::Identity()));
+  EXPECT_TRUE(s.odometry[2].T_prev_curr.isApprox(steps[2].T_prev_curr, 1e-8));
+  EXPECT_NEAR(s.odometry[1].covariance(4, 4), 0.01, 1e-9);
+  EXPECT_NEAR(s.odometry[1].covariance(1, 1), 1e-6, 1e-12);
+
+  write_text(d.path() / "s" / "odometry.txt", "# header\n1 0 0 0 0 1 0 0 0 0 1 0 0 0\n");
+  EXPECT_NE(error_of([&] { load_native_sequence(d.str("s"), "s", "test"); }).find("1 odometry steps for 3 scans"),
+            std::string::npos);
+  write_text(d.path() / "o.txt", "1 0 0 0 0 1 0 0 0 0 1 0 0.1\n");
+  EXPECT_NE(error_of([&] { read_odometry(d.str("o.txt")); }).find("o.txt:1: expected 14 numbers"), std::string::npos);
+  write_text(d.path() / "o.txt", "# a\n1 0 0 0 0 1 0 0 0 0 1 0 0.1 -1\n");
+  EXPECT_NE(error_of([&] { read_odometry(d.str("o.txt")); }).find("o.txt:2: negative"), std::string::npos);
+  write_text(d.path() / "o.txt", "1 0 0 0 0 1 0 0 0 0 1 inf 0.1 0.1\n");
+  EXPECT_NE(error_of([&] { read_odometry(d.str("o.txt")); }).find("non-finite"), std::string::npos);
+}

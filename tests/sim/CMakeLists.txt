@@ -1,5 +1,5 @@
 reloc_add_gtest(sim_tests
-  SOURCES test_world.cpp test_lidar.cpp test_traversal.cpp test_dataset.cpp test_cli.cpp test_site.cpp
+  SOURCES test_world.cpp test_lidar.cpp test_traversal.cpp test_dataset.cpp test_cli.cpp test_site.cpp test_odometry.cpp
   LIBS reloc_sim_lib reloc_io
   LABELS fast
   TIMEOUT 120)

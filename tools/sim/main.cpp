@@ -1,5 +1,6 @@
 // reloc_sim: the synthetic LiDAR world. `generate` writes a native-layout dataset, `preview`
-// writes the world's top-view geometry and traversals as JSON (drawn by tools/plot/reloc-plot world).
+// writes the world's top-view geometry and traversals as JSON (drawn by tools/plot/reloc-plot world),
+// `odometry` adds simulated odometry to an existing dataset.
 // Exit codes: 0 ok, 1 runtime failure, 2 bad flags.
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
@@ -9,6 +10,7 @@
 #include <cstdio>
 #include <iostream>
 
+#include "reloc/io/dataset.hpp"
 #include "reloc/sim/generate.hpp"
 #include "reloc/io/log.hpp"
 
@@ -24,7 +26,7 @@ struct Flags {
   int train = 0, test = 0, scans = 0, beams = 0, threads = 0, lead_cars = 0, points = 0;
   std::string sensor = "hdl32", out, log_level;
   double az_res = 0, rate = 0, max_range = 0, noise = 0, dropout = 0, world_size = 0, speed_min = 0,
-         speed_max = 0, car_spacing = 0, ped_spacing = 0, mount = 0;
+         speed_max = 0, car_spacing = 0, ped_spacing = 0, mount = 0, odom_drift = 0, odom_rot_drift = 0;
   bool no_progress = false;
   int train_reverse = -1;
   int train_cover = -1;
@@ -58,6 +60,9 @@ void add_common(CLI::App* cmd, Flags& f, std::vector<CLI::Option*>* opts) {
   add(cmd->add_option("--train-cover", f.train_cover,
                       "1: training drives reach every stretch the test drives see, in each heading "
                       "(demo/bench presets), 0: every drive gets --scans"));
+  add(cmd->add_option("--odom-drift", f.odom_drift,
+                      "odometry drift, fraction of the distance driven (scale error and white noise; default 0.01)"));
+  add(cmd->add_option("--odom-rot-drift", f.odom_rot_drift, "odometry rotation noise per metre, rad/m (default 0.001)"));
   cmd->add_option("--log-level", f.log_level, "trace | debug | info | warn | error");
 }
 
@@ -120,6 +125,8 @@ reloc::sim::GenConfig to_config(const Flags& f, const std::vector<CLI::Option*>&
   if (given(o, "car-spacing")) c.traffic.car_spacing = f.car_spacing;
   if (given(o, "pedestrian-spacing")) c.traffic.pedestrian_spacing = f.ped_spacing;
   if (given(o, "lead-cars")) c.traffic.lead_cars = f.lead_cars;
+  if (given(o, "odom-drift")) c.odometry.drift = f.odom_drift;
+  if (given(o, "odom-rot-drift")) c.odometry.rot_drift = f.odom_rot_drift;
   c.out = f.out;
   c.progress = !f.no_progress;
   reloc::sim::validate(c);
@@ -133,7 +140,7 @@ int main(int argc, char** argv) {
       "reloc_sim: seeded synthetic city + spinning LiDAR (HDL-32E / VLP-16 / HDL-64E), or a\n"
       "courtyard walked with a Livox-like solid-state LiDAR (--preset site).\n"
       "Writes datasets in the native layout (dataset.json, SEQ/velodyne/*.bin, poses.txt,\n"
-      "times.txt, labels/*.label) with train/test traversals of the same streets."};
+      "times.txt, odometry.txt, labels/*.label) with train/test traversals of the same streets."};
   app.require_subcommand(1);
   Flags gen, pre;
   std::vector<CLI::Option*> gen_opts, pre_opts;
@@ -149,10 +156,34 @@ int main(int argc, char** argv) {
   std::string show_scan;
   p->add_option("--scan", show_scan, "also simulate one scan and include its points, as SEQUENCE:INDEX (e.g. train_00:5)");
 
+  CLI::App* od = app.add_subcommand(
+      "odometry", "(re)write SEQ/odometry.txt for every sequence of an existing dataset, from its poses");
+  std::string odo_dataset;
+  reloc::sim::OdometryNoise odo_noise;
+  long long odo_seed = -1;
+  od->add_option("--dataset", odo_dataset, "native dataset root")->required();
+  od->add_option("--drift", odo_noise.drift, "drift, fraction of the distance driven")->capture_default_str();
+  od->add_option("--rot-drift", odo_noise.rot_drift, "rotation noise per metre, rad/m")->capture_default_str();
+  od->add_option("--seed", odo_seed, "noise seed (default: the dataset's seed, as generate draws it)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
+  }
+  if (od->parsed()) {
+    try {
+      if (const std::string e = odo_noise.validate(); !e.empty()) throw std::invalid_argument(e);
+      const reloc::Dataset ds = reloc::load_dataset(odo_dataset);
+      const uint64_t seed = odo_seed >= 0 ? static_cast<uint64_t>(odo_seed) : ds.manifest.value("seed", uint64_t{1});
+      const int n = reloc::sim::write_dataset_odometry(odo_dataset, odo_noise, seed);
+      std::printf("reloc_sim: wrote odometry.txt for %d sequences of %s (drift %g, seed %llu)\n", n,
+                  odo_dataset.c_str(), odo_noise.drift, static_cast<unsigned long long>(seed));
+      return 0;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "reloc_sim: error: %s\n", e.what());
+      return 1;
+    }
   }
   const Flags& f = g->parsed() ? gen : pre;
   reloc::setup_logging(f.log_level, "reloc_sim");

@@ -9,6 +9,7 @@
 
 #include "reloc/io/cloud_io.hpp"
 #include "reloc/core/geometry.hpp"
+#include "reloc/core/pose_tracker.hpp"
 
 namespace reloc {
 
@@ -20,6 +21,8 @@ struct Sequence {
   std::vector<std::string> label_paths;  // empty or one per scan
   std::vector<Pose, Eigen::aligned_allocator<Pose>> poses;  // world <- lidar, one per scan
   std::vector<double> times;                                // seconds, one per scan
+  // Odometry since the previous scan (odometry.txt), empty or one per scan (the first: identity).
+  std::vector<OdometryStep> odometry;
   std::size_t size() const { return scan_paths.size(); }
   PointCloud scan(std::size_t i) const { return read_cloud(scan_paths.at(i), format); }
 };
@@ -40,6 +43,13 @@ void write_kitti_poses(const std::string& path,
                        const std::vector<Pose, Eigen::aligned_allocator<Pose>>& poses);
 std::vector<double> read_times(const std::string& path);
 void write_times(const std::string& path, const std::vector<double>& times);
+// odometry.txt: per scan, the KITTI row of T_prev_curr and the 1-sigma rotation (rad) and
+// translation (m) noise of each axis (isotropic; writing keeps the largest axis of each block):
+// 14 numbers; '#' lines are comments. Throws IoError naming
+// file:line for a wrong count, a non-finite or a negative sigma.
+std::vector<OdometryStep> read_odometry(const std::string& path);
+void write_odometry(const std::string& path, const std::vector<OdometryStep>& steps,
+                    const std::string& comment = {});
 
 // One native sequence directory (velodyne/, poses.txt, times.txt). Scan and pose counts must match.
 Sequence load_native_sequence(const std::string& dir, const std::string& name,

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "reloc/sim/lidar.hpp"
+#include "reloc/sim/odometry.hpp"
 #include "reloc/sim/traversal.hpp"
 #include "reloc/sim/walk.hpp"
 #include "reloc/sim/world.hpp"
@@ -29,6 +30,7 @@ struct GenConfig {
   // Training drives reach every stretch the test drives see, in each heading (more scans per
   // training drive where needed); without it a test scan can lie outside the mapped area.
   bool train_cover = false;
+  OdometryNoise odometry;  // SEQ/odometry.txt: the drives' odometry with this drift
   std::string out;
   bool progress = true;
 };
@@ -53,7 +55,7 @@ Plan make_plan(const GenConfig& cfg);
 // std::runtime_error("generation aborted") and leaves no dataset.json).
 using ScanCallback = std::function<bool(long done, long total)>;
 
-// Writes cfg.out: per-sequence velodyne/ + labels/ + poses.txt + times.txt, then dataset.json
+// Writes cfg.out: per-sequence velodyne/ + labels/ + poses.txt + times.txt + odometry.txt, then dataset.json
 // last (atomically). A dataset.json left by an earlier run is removed first.
 nlohmann::json generate_dataset(const GenConfig& cfg, const ScanCallback& on_scan = {});
 
