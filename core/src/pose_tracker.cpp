@@ -1,6 +1,8 @@
 // Error-state Kalman filter on SE(3) for one robot's track (see pose_tracker.hpp).
 #include "reloc/core/pose_tracker.hpp"
 
+#include <Eigen/Eigenvalues>
+#include <cmath>
 #include <stdexcept>
 
 namespace reloc {
@@ -41,7 +43,9 @@ std::string TrackerParams::validate() const {
   if (!(measurement_scale > 0)) return "measurement_scale must be > 0";
   if (!(min_sigma_t >= 0) || !(min_sigma_r >= 0)) return "min_sigma_t and min_sigma_r must be >= 0";
   if (!(gate_chi2 > 0)) return "gate_chi2 must be > 0";
-  if (max_rejections < 1) return "max_rejections must be >= 1";
+  if (!(prior_radius >= 0) || !(prior_sigmas >= 0)) return "prior_radius and prior_sigmas must be >= 0";
+  if (relocalize_after < 1) return "relocalize_after must be >= 1";
+  if (lost_after < relocalize_after) return "lost_after must be >= relocalize_after";
   if (!(process_sigma_t >= 0) || !(process_sigma_r >= 0)) return "process_sigma_t and process_sigma_r must be >= 0";
   return {};
 }
@@ -65,6 +69,21 @@ double pose_nees(const Eigen::Isometry3d& truth, const Eigen::Isometry3d& estima
   return e.dot(covariance.ldlt().solve(e));
 }
 
+OdometryStep compose_odometry(const OdometryStep& first, const OdometryStep& then) {
+  // T = T_1·T_2; the first's error [w; v] maps through T_2^-1's adjoint, then the second's adds.
+  const Eigen::Matrix3d r = then.T_prev_curr.linear();
+  const Eigen::Vector3d t = then.T_prev_curr.translation();
+  Matrix6d a = Matrix6d::Zero();
+  a.block<3, 3>(0, 0) = r.transpose();
+  a.block<3, 3>(3, 0) = -r.transpose() * skew(t);
+  a.block<3, 3>(3, 3) = r.transpose();
+  OdometryStep out;
+  out.T_prev_curr = first.T_prev_curr * then.T_prev_curr;
+  out.covariance = a * first.covariance * a.transpose() + then.covariance;
+  out.covariance = 0.5 * (out.covariance + out.covariance.transpose());
+  return out;
+}
+
 PoseTracker::PoseTracker(const TrackerParams& params) : params_(params) {
   const std::string err = params_.validate();
   if (!err.empty()) throw std::invalid_argument("TrackerParams: " + err);
@@ -82,6 +101,7 @@ Matrix6d PoseTracker::measurement_covariance(const Matrix6d& solver_covariance) 
 
 TrackUpdate PoseTracker::start_from(const ScanPose& scan, TrackState state) {
   has_track_ = true;
+  has_candidate_ = false;
   rejections_ = 0;
   T_world_lidar_ = scan.T_world_lidar;
   covariance_ = measurement_covariance(scan.covariance);
@@ -93,54 +113,101 @@ TrackUpdate PoseTracker::start_from(const ScanPose& scan, TrackState state) {
   return u;
 }
 
-TrackUpdate PoseTracker::update(const std::optional<OdometryStep>& odometry, const std::optional<ScanPose>& scan) {
+void PoseTracker::predict(const std::optional<OdometryStep>& odometry) {
   if (!odometry || !has_track_) {
     // No motion to predict with: the scan alone answers, exactly as without a tracker.
-    has_track_ = false;
-    rejections_ = 0;
-    if (!scan) return {};
-    return start_from(*scan, TrackState::kGlobal);
+    reset();
+    return;
   }
-  // Predict: T = T·U; the error [w; v] maps through U^-1's adjoint, then the odometry's noise adds.
-  const Eigen::Matrix3d r_u = odometry->T_prev_curr.linear();
-  const Eigen::Vector3d t_u = odometry->T_prev_curr.translation();
-  Matrix6d a = Matrix6d::Zero();
-  a.block<3, 3>(0, 0) = r_u.transpose();
-  a.block<3, 3>(3, 0) = -r_u.transpose() * skew(t_u);
-  a.block<3, 3>(3, 3) = r_u.transpose();
   Matrix6d q = finite(odometry->covariance) ? odometry->covariance : Matrix6d::Zero();
   for (int i = 0; i < 6; ++i)
     q(i, i) += i < 3 ? params_.process_sigma_r * params_.process_sigma_r : params_.process_sigma_t * params_.process_sigma_t;
-  T_world_lidar_ = T_world_lidar_ * odometry->T_prev_curr;
-  covariance_ = a * covariance_ * a.transpose() + q;
-  covariance_ = 0.5 * (covariance_ + covariance_.transpose());
+  const OdometryStep moved = compose_odometry({T_world_lidar_, covariance_}, {odometry->T_prev_curr, q});
+  T_world_lidar_ = moved.T_prev_curr;
+  covariance_ = moved.covariance;
+  if (has_candidate_) {
+    const OdometryStep c = compose_odometry({candidate_T_world_lidar_, candidate_covariance_}, {odometry->T_prev_curr, q});
+    candidate_T_world_lidar_ = c.T_prev_curr;
+    candidate_covariance_ = c.covariance;
+  }
+}
 
+std::optional<PosePrior> PoseTracker::prior() const {
+  if (!has_track_) return std::nullopt;
+  PosePrior p;
+  p.T_world_lidar = T_world_lidar_;
+  p.sigma_t = std::sqrt(covariance_.block<3, 3>(3, 3).eigenvalues().real().maxCoeff());
+  p.sigma_r = std::sqrt(covariance_.block<3, 3>(0, 0).eigenvalues().real().maxCoeff());
+  p.min_radius = params_.prior_radius;
+  p.k = params_.prior_sigmas;
+  return p;
+}
+
+namespace {
+
+// Kalman update of (pose, covariance) by a scan pose with covariance r; false (nothing changed) when
+// the innovation fails the gate. mahalanobis2: the innovation's squared distance.
+bool gated_update(Eigen::Isometry3d& pose, Matrix6d& covariance, const Eigen::Isometry3d& measured,
+                  const Matrix6d& r, double gate_chi2, double* mahalanobis2) {
+  const Vector6d y = pose_difference(pose, measured);
+  const Eigen::LDLT<Matrix6d> s_ldlt(covariance + r);
+  const double d2 = y.dot(s_ldlt.solve(y));
+  if (mahalanobis2) *mahalanobis2 = d2;
+  if (!(d2 <= gate_chi2)) return false;
+  const Matrix6d k = s_ldlt.solve(covariance).transpose();  // P S^-1 (P, S symmetric)
+  pose = pose_plus(pose, k * y);
+  const Matrix6d i_k = Matrix6d::Identity() - k;
+  covariance = i_k * covariance * i_k.transpose() + k * r * k.transpose();  // Joseph form
+  covariance = 0.5 * (covariance + covariance.transpose());
+  return true;
+}
+
+}  // namespace
+
+void PoseTracker::update_candidate(const ScanPose& scan, const Matrix6d& r) {
+  if (has_candidate_ &&
+      gated_update(candidate_T_world_lidar_, candidate_covariance_, scan.T_world_lidar, r, params_.gate_chi2, nullptr)) {
+    ++candidate_support_;
+    return;
+  }
+  has_candidate_ = true;
+  candidate_support_ = 1;
+  candidate_T_world_lidar_ = scan.T_world_lidar;
+  candidate_covariance_ = r;
+}
+
+TrackUpdate PoseTracker::correct(const std::optional<ScanPose>& scan) {
+  if (!has_track_) {
+    if (!scan) return {};
+    return start_from(*scan, TrackState::kGlobal);
+  }
   TrackUpdate u;
   u.state = TrackState::kTracking;
   if (scan) {
     const Matrix6d r = measurement_covariance(scan->covariance);
-    const Vector6d y = pose_difference(T_world_lidar_, scan->T_world_lidar);
-    const Matrix6d s = covariance_ + r;
-    const Eigen::LDLT<Matrix6d> s_ldlt(s);
-    u.mahalanobis2 = y.dot(s_ldlt.solve(y));
-    if (u.mahalanobis2 <= params_.gate_chi2) {
-      const Matrix6d k = s_ldlt.solve(covariance_).transpose();  // P S^-1 (P, S symmetric)
-      T_world_lidar_ = pose_plus(T_world_lidar_, k * y);
-      const Matrix6d i_k = Matrix6d::Identity() - k;
-      covariance_ = i_k * covariance_ * i_k.transpose() + k * r * k.transpose();  // Joseph form
-      covariance_ = 0.5 * (covariance_ + covariance_.transpose());
+    if (gated_update(T_world_lidar_, covariance_, scan->T_world_lidar, r, params_.gate_chi2, &u.mahalanobis2)) {
       rejections_ = 0;
+      has_candidate_ = false;
       u.scan_used = true;
     } else {
       u.scan_rejected = true;
-      if (++rejections_ >= params_.max_rejections) {
-        // The scans keep disagreeing with the track: drop it; the next scan starts a new one.
-        has_track_ = false;
+      ++rejections_;
+      update_candidate(*scan, r);
+      if (candidate_support_ >= params_.relocalize_after) {
+        // The rejected scans agree with each other, not with the track: they replace it.
+        T_world_lidar_ = candidate_T_world_lidar_;
+        covariance_ = candidate_covariance_;
+        has_candidate_ = false;
         rejections_ = 0;
+        u.state = TrackState::kGlobal;
+        u.relocalized = true;
+      } else if (rejections_ >= params_.lost_after) {
+        // Nothing agrees with anything: drop the track; the next scan starts a new one.
+        reset();
         u.state = TrackState::kLost;
         u.T_world_lidar = scan->T_world_lidar;
         u.covariance = r;
-        u.rejections = params_.max_rejections;
+        u.rejections = params_.lost_after;
         return u;
       }
     }

@@ -55,6 +55,18 @@ std::string RansacParams::validate() const {
   return {};
 }
 
+std::vector<int> select_by_prior(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
+                                 const PosePrior& prior) {
+  const std::size_t n = std::min(src.size(), dst.size());
+  std::vector<int> kept, all(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    all[i] = static_cast<int>(i);
+    const double radius = prior.min_radius + prior.k * (prior.sigma_t + prior.sigma_r * src[i].norm());
+    if ((prior.T_world_lidar * src[i] - dst[i]).norm() <= radius) kept.push_back(static_cast<int>(i));
+  }
+  return static_cast<int>(kept.size()) >= prior.min_kept ? kept : all;
+}
+
 bool weighted_kabsch(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
                      const std::vector<int>& idx, const std::vector<double>* weights,
                      Eigen::Isometry3d& out) {

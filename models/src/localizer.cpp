@@ -122,6 +122,12 @@ class LocalizerImpl final : public Localizer {
     throw std::invalid_argument("device must be 'cpu' or 'cuda', got '" + d + "'");
   }
 
+  SolverResult solve(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
+                     const LoadedScene& scene) const {
+    return opt_.solver == SolverKind::kSc2Pcr ? solve_sc2pcr(src, dst, scene.sc2pcr)
+                                              : solve_ransac(src, dst, scene.ransac);
+  }
+
   std::shared_ptr<LoadedScene> find(const std::string& scene) const {
     std::lock_guard<std::mutex> lock(mu_);
     auto it = scenes_.find(scene);
@@ -303,8 +309,21 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
       dst[i] = Eigen::Vector3d(pp[3 * i], pp[3 * i + 1], pp[3 * i + 2]) + mean;
     }
     r.num_correspondences = static_cast<int>(src.size());
-    r.solve = opt_.solver == SolverKind::kSc2Pcr ? solve_sc2pcr(src, dst, w.scene->sc2pcr)
-                                                  : solve_ransac(src, dst, w.scene->ransac);
+    // A track's prediction (issue #16): the solver sees only the pairs it explains.
+    std::vector<int> sel;
+    if (const PosePrior* prior = batch[w.query].prior) sel = select_by_prior(src, dst, *prior);
+    if (!sel.empty() && sel.size() < src.size()) {
+      std::vector<Eigen::Vector3d> sub_src, sub_dst;
+      for (int i : sel) {
+        sub_src.push_back(src[static_cast<std::size_t>(i)]);
+        sub_dst.push_back(dst[static_cast<std::size_t>(i)]);
+      }
+      r.solve = solve(sub_src, sub_dst, *w.scene);
+      for (int& i : r.solve.inliers) i = sel[static_cast<std::size_t>(i)];  // back to the scan's pairs
+      r.num_prior_kept = static_cast<int>(sel.size());
+    } else {
+      r.solve = solve(src, dst, *w.scene);
+    }
     r.timings.solver_ms = ms_since(t);
     r.ok = r.solve.valid;
     r.status = r.ok ? LocalizeStatus::kOk : LocalizeStatus::kNoPose;

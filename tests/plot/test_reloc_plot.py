@@ -380,3 +380,26 @@ def test_series_draws_one_labelled_line_per_column(tmp_path):
         rp.series_figure(rows, str(csv_path), "scan", "t", "scan", "round trip (ms)")
     with pytest.raises(rp.PlotInputError, match="missing column"):
         rp.read_table(str(csv_path), ["index"])
+
+
+def test_track_draws_tracked_and_single_scan_error_with_kidnaps(tmp_path):
+    csv_path = tmp_path / "track.csv"
+    header = "sequence,step,index,state,scan_pose,scan_used,scan_rejected,mahalanobis2,prior_kept,kidnap,"\
+             "t_err,r_err,scan_t_err,scan_r_err,nees,scan_nees_raw,track_us\n"
+    rows = ["test_00,0,0,global,1,1,0,0,-1,0,0.5,0.2,0.5,0.2,3,40,2",
+            "test_00,1,1,tracking,1,1,0,2,300,0,0.3,0.2,0.6,0.3,4,50,20",
+            "test_00,2,30,tracking,1,0,1,900,-1,1,20,40,0.4,0.3,900,30,20",
+            "test_00,3,31,global,1,0,1,800,-1,0,0.4,0.3,0.4,0.3,5,30,20",
+            "test_01,0,0,global,0,0,0,0,-1,0,nan,nan,nan,nan,nan,nan,1",
+            "test_01,1,1,lost,1,0,1,50,-1,0,3,2,3,2,60,70,20"]
+    csv_path.write_text(header + "\n".join(rows) + "\n")
+    fig = rp.track_figure(rp.read_table(str(csv_path), rp.TRACK_COLUMNS), str(csv_path), "Kidnaps")
+    check_labelled(fig)
+    first, second = plot_axes(fig)
+    assert "kidnap" in legend_texts(first) and "state global" in legend_texts(first)
+    assert "state lost" in legend_texts(second)
+    assert legend_texts(first)[:2] == ["single scan", "tracked"]
+    rc = rp.main(["track", str(csv_path), "--out", str(tmp_path / "t.png")])
+    assert rc == 0 and is_png(tmp_path / "t.png")
+    with pytest.raises(rp.PlotInputError, match="missing column"):
+        rp.read_table(str(csv_path), rp.TRACK_COLUMNS + ["nope"])

@@ -152,28 +152,54 @@ TEST(PoseTracker, AnOutlierScanIsRejectedAndTheTrackCoasts) {
   }
 }
 
-TEST(PoseTracker, AKidnappedRobotIsRelocalizedWithinMaxRejectionsPlusOneScans) {
+TEST(PoseTracker, AKidnappedRobotIsRelocalizedAfterRelocalizeAfterScans) {
   TrackerParams p;
-  p.max_rejections = 3;
+  p.relocalize_after = 3;
   PoseTracker tracker(p);
   auto truth = arc_drive(30);
   for (std::size_t i = 15; i < truth.size(); ++i) truth[i] = pose_xyyaw(200, -80, 2.0) * truth[i];  // teleported
-  std::vector<TrackState> states;
+  std::vector<TrackUpdate> updates;
   for (std::size_t i = 0; i < truth.size(); ++i) {
     std::optional<OdometryStep> odo;
     // The robot does not know it was moved: its odometry says one ordinary step.
     if (i > 0) odo = OdometryStep{truth[i == 15 ? 0 : i - 1].inverse() * truth[i == 15 ? 1 : i], diag_cov(0.001, 0.02)};
-    const TrackUpdate u = tracker.update(odo, ScanPose{truth[i], diag_cov(0.001, 0.01)});
-    states.push_back(u.state);
+    updates.push_back(tracker.update(odo, ScanPose{truth[i], diag_cov(0.001, 0.01)}));
     if (i >= 15 + 2) {
-      EXPECT_LT(translation_error(truth[i], u.T_world_lidar), 0.5) << "scan " << i;
+      EXPECT_LT(translation_error(truth[i], updates.back().T_world_lidar), 0.5) << "scan " << i;
     }
   }
-  EXPECT_EQ(states[15], TrackState::kTracking);  // first disagreement: rejected, coasting
-  EXPECT_EQ(states[16], TrackState::kTracking);
-  EXPECT_EQ(states[17], TrackState::kLost);      // third in a row: dropped, the scan's pose
-  EXPECT_EQ(states[18], TrackState::kGlobal);    // the next scan starts again
-  EXPECT_EQ(states[19], TrackState::kTracking);
+  EXPECT_EQ(updates[15].state, TrackState::kTracking);  // first disagreement: rejected, coasting
+  EXPECT_TRUE(updates[15].scan_rejected);
+  EXPECT_EQ(updates[16].state, TrackState::kTracking);
+  EXPECT_EQ(updates[17].state, TrackState::kGlobal);    // third agreeing rejection: re-localized
+  EXPECT_TRUE(updates[17].relocalized);
+  EXPECT_EQ(updates[18].state, TrackState::kTracking);
+  EXPECT_TRUE(updates[18].scan_used);
+}
+
+TEST(PoseTracker, ScansThatAgreeWithNothingNeitherMoveTheTrackNorReplaceItThenItIsLost) {
+  TrackerParams p;
+  p.relocalize_after = 3;
+  p.lost_after = 6;
+  PoseTracker tracker(p);
+  const auto truth = arc_drive(20);
+  std::vector<TrackUpdate> updates;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    std::optional<OdometryStep> odo;
+    if (i > 0) odo = OdometryStep{truth[i - 1].inverse() * truth[i], diag_cov(0.0005, 0.01)};
+    ScanPose s{truth[i], diag_cov(0.001, 0.01)};
+    // Scans 8..15: wrong, each in another direction (a stretch where the regressor is weak).
+    if (i >= 8 && i < 16) s.T_world_lidar = pose_plus(truth[i], (Vector6d() << 0, 0, 0.3 * (i % 3), 5.0 * (i % 4) - 7, 4.0 * (i % 2) + 3, 0).finished());
+    updates.push_back(tracker.update(odo, s));
+  }
+  for (std::size_t i = 8; i < 13; ++i) {
+    EXPECT_EQ(updates[i].state, TrackState::kTracking) << i;
+    EXPECT_TRUE(updates[i].scan_rejected) << i;
+    EXPECT_LT(translation_error(truth[i], updates[i].T_world_lidar), 0.3) << i;  // coasting, still right
+  }
+  EXPECT_EQ(updates[13].state, TrackState::kLost);  // the sixth rejection in a row
+  EXPECT_EQ(updates[14].state, TrackState::kGlobal);
+  EXPECT_EQ(updates[16].state, TrackState::kTracking);
 }
 
 TEST(PoseTracker, MissingScanPosesCoastOnOdometryWithGrowingCovariance) {
@@ -207,14 +233,66 @@ TEST(PoseTracker, TheSolverCovarianceIsScaledAndFloored) {
 
 TEST(PoseTracker, BadParametersAreRefusedWithTheirName) {
   TrackerParams p;
-  p.max_rejections = 0;
+  p.relocalize_after = 0;
   try {
     PoseTracker t(p);
-    FAIL() << "accepted max_rejections = 0";
+    FAIL() << "accepted relocalize_after = 0";
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("max_rejections"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("relocalize_after"), std::string::npos);
   }
+  p = {};
+  p.lost_after = 2;
+  EXPECT_THROW(PoseTracker{p}, std::invalid_argument);
   p = {};
   p.gate_chi2 = -1;
   EXPECT_THROW(PoseTracker{p}, std::invalid_argument);
+}
+
+TEST(PosePrior, KeepsThePairsThePredictionExplainsAndIgnoresAPriorNoneAgreeWith) {
+  const Eigen::Isometry3d truth = pose_xyyaw(50, 20, 1.0);
+  std::vector<Eigen::Vector3d> src, dst;
+  for (int i = 0; i < 100; ++i) {
+    const Eigen::Vector3d p(std::cos(i) * 20, std::sin(i * 1.3) * 20, (i % 5) - 2.0);
+    src.push_back(p);
+    // Every third pair is an outlier 30 m off; the rest are regressed within ~1 m.
+    dst.push_back(truth * p + (i % 3 == 0 ? Eigen::Vector3d(30, -10, 0) : Eigen::Vector3d(0.5, -0.5, 0.2)));
+  }
+  PosePrior prior;
+  prior.T_world_lidar = pose_plus(truth, (Vector6d() << 0, 0, 0.01, 1, 0.5, 0).finished());
+  prior.sigma_t = 0.5;
+  prior.sigma_r = 0.01;
+  const std::vector<int> kept = select_by_prior(src, dst, prior);
+  EXPECT_EQ(kept.size(), 66u);
+  for (int i : kept) EXPECT_NE(i % 3, 0);
+  prior.T_world_lidar = pose_xyyaw(-300, 0, 0);  // a prior nothing agrees with is not trusted
+  EXPECT_EQ(select_by_prior(src, dst, prior).size(), src.size());
+}
+
+TEST(PoseTracker, PriorIsThePredictionWithItsLargestSpread) {
+  PoseTracker tracker;
+  EXPECT_FALSE(tracker.prior().has_value());
+  tracker.update(std::nullopt, ScanPose{pose_xyyaw(1, 2, 0.3), diag_cov(0.001, 0.01)});
+  tracker.predict(OdometryStep{pose_xyyaw(2, 0, 0), diag_cov(0.001, 0.5)});
+  const auto prior = tracker.prior();
+  ASSERT_TRUE(prior.has_value());
+  EXPECT_TRUE(prior->T_world_lidar.isApprox(pose_xyyaw(1, 2, 0.3) * pose_xyyaw(2, 0, 0)));
+  EXPECT_GT(prior->sigma_t, 0.5);
+  EXPECT_LT(prior->sigma_t, 0.7);
+  tracker.predict(std::nullopt);  // no odometry: the track is gone
+  EXPECT_FALSE(tracker.prior().has_value());
+}
+
+TEST(PoseTracker, ComposedOdometryPredictsLikeItsStepsOneByOne) {
+  const OdometryStep a{pose_xyyaw(1.0, 0.2, 0.1), diag_cov(0.002, 0.03)};
+  const OdometryStep b{pose_xyyaw(0.8, -0.1, -0.05), diag_cov(0.001, 0.05)};
+  TrackerParams p = exact_params();
+  PoseTracker one_by_one(p), composed(p);
+  const ScanPose start{pose_xyyaw(5, 5, 0.5), diag_cov(0.01, 0.2)};
+  one_by_one.update(std::nullopt, start);
+  composed.update(std::nullopt, start);
+  one_by_one.predict(a);
+  one_by_one.predict(b);
+  composed.predict(compose_odometry(a, b));
+  EXPECT_TRUE(one_by_one.T_world_lidar().isApprox(composed.T_world_lidar(), 1e-12));
+  EXPECT_LT((one_by_one.covariance() - composed.covariance()).norm(), 1e-12);
 }

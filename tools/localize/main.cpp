@@ -1,8 +1,10 @@
 // reloc_localize: runs the Localizer in-process over a dataset's test sequences and writes the
 // results CSV (+ per-correspondence CSV for the per-class analysis) that reloc_eval reads.
+// --track: scan by scan with the drives' odometry through the per-robot tracker (tracked.hpp).
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -12,6 +14,7 @@
 #include "reloc/io/results_csv.hpp"
 #include "reloc/eval/correspondences.hpp"
 #include "reloc/models/localizer.hpp"
+#include "tracked.hpp"
 
 using namespace reloc;
 
@@ -25,7 +28,7 @@ int main(int argc, char** argv) {
   app.add_option("--scene-bundle", scene_bundle, "scene bundle")->required()->check(CLI::ExistingFile);
   app.add_option("--dataset", dataset, "native dataset root")->required()->check(CLI::ExistingDirectory);
   app.add_option("--sequence", sequence, "one sequence (default: every test sequence)");
-  app.add_option("--out", out, "results CSV")->required();
+  app.add_option("--out", out, "results CSV (required unless --track writes --track-out)");
   app.add_option("--correspondences", corr_out, "also write per-correspondence records here");
   app.add_option("--timings", timings_out, "per-query phase timings CSV (speed benchmark)");
   app.add_option("--solver", solver, "sc2pcr | ransac")->check(CLI::IsMember({"sc2pcr", "ransac"}));
@@ -39,8 +42,42 @@ int main(int argc, char** argv) {
   app.add_option("--device", opt.device, "cpu | cuda");
   app.add_flag("--override-scene-thresholds", opt.override_scene_geometry,
                "use the default solver thresholds even where the scene bundle has its own");
+  bool track = false, no_prior = false;
+  tools::TrackedRunOptions tr;
+  app.add_flag("--track", track, "fuse each drive's scans with its odometry.txt (the per-robot tracker)");
+  app.add_option("--track-out", tr.track_csv, "--track: per-scan track CSV (state, gate, errors, NEES)");
+  app.add_option("--track-summary", tr.summary_json, "--track: the tracking figures as JSON");
+  app.add_flag("--no-prior", no_prior, "--track: the solver sees every correspondence, not the predicted ones");
+  app.add_option("--kidnap-every", tr.kidnap_every, "--track: teleport the robot every N scans (0 = never)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--kidnap-jump", tr.kidnap_jump, "--track: scans skipped by a kidnap (0 = a third of the drive)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--track-scale", tr.tracker.measurement_scale, "--track: solver covariance multiplier")
+      ->capture_default_str();
+  app.add_option("--track-min-sigma-t", tr.tracker.min_sigma_t, "--track: floor of a scan pose's sigma (m)")
+      ->capture_default_str();
+  app.add_option("--track-min-sigma-r", tr.tracker.min_sigma_r, "--track: floor of a scan pose's sigma (rad)")
+      ->capture_default_str();
+  app.add_option("--track-gate", tr.tracker.gate_chi2, "--track: chi-square gate on the innovation (6 DOF)")
+      ->capture_default_str();
+  app.add_option("--track-relocalize-after", tr.tracker.relocalize_after,
+                 "--track: rejected scans in a row agreeing with each other that replace the track")
+      ->capture_default_str();
+  app.add_option("--track-prior-radius", tr.tracker.prior_radius,
+                 "--track: a correspondence the prediction misses by more than this (+3 sigma) is dropped (m)")
+      ->capture_default_str();
+  app.add_option("--track-lost-after", tr.tracker.lost_after, "--track: rejected scans in a row before lost")
+      ->capture_default_str();
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error");
   CLI11_PARSE(app, argc, argv);
+  if (out.empty() && !(track && !tr.track_csv.empty())) {
+    std::fprintf(stderr, "reloc_localize: error: --out is required (with --track, --out or --track-out)\n");
+    return 2;
+  }
+  if (!track && (!tr.track_csv.empty() || !tr.summary_json.empty() || tr.kidnap_every > 0)) {
+    std::fprintf(stderr, "reloc_localize: error: --track-out, --track-summary and --kidnap-every need --track\n");
+    return 2;
+  }
   setup_logging(log_level, "localize");
   opt.solver = solver == "ransac" ? SolverKind::kRansac : SolverKind::kSc2Pcr;
   try {
@@ -58,6 +95,15 @@ int main(int argc, char** argv) {
     std::vector<const Sequence*> seqs;
     if (!sequence.empty()) seqs.push_back(&ds.sequence(sequence));
     else seqs = ds.with_role("test");
+    if (track) {
+      if (!corr_out.empty() || !timings_out.empty() || batch != 1)
+        throw std::invalid_argument("--track localizes one scan at a time: no --correspondences, --timings, --batch");
+      tr.every = every;
+      tr.use_prior = !no_prior;
+      tr.results_csv = out;
+      tools::run_tracked(*loc, info, seqs, tr);
+      return 0;
+    }
     std::filesystem::remove(out);
     std::unique_ptr<eval::CorrespondenceCsvWriter> corr;
     if (!corr_out.empty()) corr = std::make_unique<eval::CorrespondenceCsvWriter>(corr_out);

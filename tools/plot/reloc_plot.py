@@ -8,6 +8,7 @@
   training   loss and learning rate per epoch         (reloc_trainer: stageN_log.csv)
   world      top view of a simulated world            (reloc_sim preview --out world.json)
   series     one line per column against an x column  (any CSV: bench/ros2's round trips)
+  track      tracked vs single-scan error per scan    (reloc_localize --track-out track.csv)
 
 Every figure has a title, axis labels with units and a legend or colorbar. Output format from the
 file name (.png, .svg, .pdf). Exit codes: 0 ok, 2 bad input (with a message), 3 no matplotlib.
@@ -340,6 +341,46 @@ def series_figure(rows, path, x, title, xlabel, ylabel):
     return fig
 
 
+TRACK_COLUMNS = ["sequence", "step", "state", "kidnap", "t_err", "scan_t_err"]
+
+
+def track_figure(rows, path, title=None):
+    """Per drive: position error of the tracked pose and of the scan alone against the scan, the
+    kidnaps as vertical lines and the re-localizations (state global) and losses as markers."""
+    sequences = unique(r["sequence"] for r in rows)
+    if not sequences:
+        raise PlotInputError(f"{path}: no scans")
+    fig, axes = plt.subplots(len(sequences), 1, figsize=(9, 2.4 * len(sequences) + 0.8), squeeze=False,
+                             sharex=False)
+    for ax, seq in zip(axes[:, 0], sequences):
+        mine = [r for r in rows if r["sequence"] == seq]
+        steps = [number(r, "step", path) for r in mine]
+        floor = 1e-2  # log axis: errors below 1 cm drawn at 1 cm
+        ax.semilogy(steps, [max(floor, number(r, "scan_t_err", path)) for r in mine], ".", color="0.6",
+                    markersize=3, label="single scan")
+        ax.semilogy(steps, [max(floor, number(r, "t_err", path)) for r in mine], "-", color="tab:blue",
+                    linewidth=1.2, label="tracked")
+        for state, marker, colour in (("global", "^", "tab:green"), ("lost", "x", "tab:red")):
+            pts = [(number(r, "step", path), max(floor, number(r, "t_err", path))) for r in mine
+                   if r["state"] == state]
+            if pts:
+                ax.semilogy(*zip(*pts), marker, color=colour, markersize=7, label=f"state {state}")
+        kidnaps = [number(r, "step", path) for r in mine if r["kidnap"] == "1"]
+        for i, k in enumerate(kidnaps):
+            ax.axvline(k, color="tab:orange", linewidth=0.8, label="kidnap" if i == 0 else None)
+        ax.axhline(2.0, color="k", linestyle=":", linewidth=0.8, label="2 m")
+        ax.set_ylabel("position error (m)")
+        ax.set_title(seq, fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(loc="upper left", fontsize=7, ncol=3)
+    axes[-1, 0].set_xlabel("scan along the drive (index)")
+    for ax in axes[:-1, 0]:
+        ax.set_xlabel("scan (index)")
+    fig.suptitle(title or "Tracked vs single-scan position error", x=0.02, ha="left")
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    return fig
+
+
 # ---------------------------------------------------------------- the command line
 
 def save(fig, path):
@@ -409,6 +450,11 @@ def cmd_series(a):
     save(series_figure(rows, a.csv, a.x, a.title, a.xlabel, a.ylabel), a.out)
 
 
+def cmd_track(a):
+    rows = read_table(a.track_csv, TRACK_COLUMNS)
+    save(track_figure(rows, a.track_csv, a.title), a.out)
+
+
 def arg(*names, **options):
     return names, options
 
@@ -441,6 +487,9 @@ COMMANDS = [
         arg("csv", metavar="CSV"), arg("--x", required=True, help="the x column"), arg("--title", required=True),
         arg("--xlabel", required=True, help="with its unit, e.g. 'scan (index)'"),
         arg("--ylabel", required=True, help="with its unit, e.g. 'round trip (ms)'"), OUT]),
+    ("track", "tracked vs single-scan position error per scan, kidnaps marked", cmd_track, [
+        arg("track_csv", metavar="TRACK_CSV", help="reloc_localize --track-out"),
+        arg("--title", help="default: 'Tracked vs single-scan position error'"), OUT]),
 ]
 
 

@@ -30,6 +30,9 @@ struct LocalizeResult {
   std::string error;
   SolverResult solve;          // pose, inliers, covariance
   int num_points = 0, num_voxels = 0, num_correspondences = 0;
+  // Correspondences a query's prior kept for the solver (its solve.* counts are over these);
+  // -1: no prior, or one too few pairs agreed with, so all went to the solver.
+  int num_prior_kept = -1;
   float voxel_size = 0;        // what the scan was voxelized at: its scene's (0 = unknown scene)
   PhaseTimings timings;
   std::string scene, model_version;

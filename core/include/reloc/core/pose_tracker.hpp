@@ -5,13 +5,17 @@
 // State: T_world_lidar and its 6x6 covariance over a right perturbation [w; v] in the LiDAR frame
 // (R = R̂·Exp(w), t = t̂ + R̂·v), the solver's convention (solver.hpp), so its covariance plugs in.
 // Odometry T_prev_curr (lidar at the previous scan <- lidar now) carries its own covariance in the
-// current LiDAR frame. A scan pose whose innovation fails a chi-square test is rejected, not fused;
-// after `max_rejections` rejections in a row the track is dropped (kLost) and the next scan starts
-// it again from that scan alone (kGlobal), so a kidnapped robot is re-localized, not dragged along.
+// current LiDAR frame. A scan pose whose innovation fails a chi-square test is rejected, not fused.
+// Rejected scans that agree with each other form a second hypothesis; `relocalize_after` of them
+// in a row replace the track (a kidnapped robot is re-localized, not dragged along). A track whose
+// scans keep disagreeing, with each other too, coasts on odometry; after `lost_after` such scans it
+// is dropped (kLost) and the next scan starts again from that scan alone (kGlobal).
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <optional>
 #include <string>
+
+#include "reloc/core/solver.hpp"
 
 namespace reloc {
 
@@ -21,9 +25,9 @@ using Vector6d = Eigen::Matrix<double, 6, 1>;
 // What a reply says about the pose it carries.
 enum class TrackState {
   kNone,      // no pose: no track and this scan gave none
-  kGlobal,    // from this scan alone: the first fix, or the track (re)started from it
+  kGlobal,    // the first fix, or a re-localization (the track replaced by the scans that agree)
   kTracking,  // fused: the track's prediction corrected by this scan, or coasting on odometry
-  kLost,      // the track was dropped this scan (too many inconsistent scans); pose from the scan if any
+  kLost,      // the track was dropped this scan (lost_after inconsistent scans); the scan's pose
 };
 const char* track_state_name(TrackState state);
 
@@ -38,19 +42,29 @@ struct ScanPose {
 };
 
 struct TrackerParams {
-  // The solver's covariance counts every correspondence as independent, so it is overconfident:
-  // the fused one uses scale * it, but never less than the floor below (per axis, 1 sigma).
-  double measurement_scale = 25.0;
+  // The solver's covariance counts every correspondence as independent and a place's regression
+  // bias repeats over consecutive scans, so it is overconfident: the filter uses scale * it, never
+  // less than the floor below (per axis, 1 sigma). 150: the mean NEES of the tracked poses on the
+  // quick bench's test drives is then 5.7 (6 is consistent); 25 makes the median scan NEES 5.3 but
+  // the track's 18 (issue #16's closing note).
+  double measurement_scale = 150.0;
   double min_sigma_t = 0.25;        // m
   double min_sigma_r = 0.004;       // rad (0.23 deg)
   // Chi-square bound on the innovation's squared Mahalanobis distance (6 DOF): 16.81 = 99 %.
   double gate_chi2 = 16.81;
-  // Rejected scans in a row after which the track is dropped.
-  int max_rejections = 3;
+  // Rejected scans in a row that agree with each other (through the odometry) and so replace the
+  // track: a kidnap is recovered after this many scans.
+  int relocalize_after = 3;
+  // Rejected scans in a row, agreeing with nothing, after which the track is dropped (kLost).
+  int lost_after = 10;
   // Extra process noise per scan on top of the odometry's own (1 sigma): keeps the filter from
   // becoming overconfident when the odometry understates its drift.
   double process_sigma_t = 0.02;    // m
   double process_sigma_r = 0.0005;  // rad
+  // What prior() allows a correspondence (PosePrior): this radius plus prior_sigmas of the
+  // prediction's spread.
+  double prior_radius = 2.0;  // m (the solver's inlier threshold; 4 m let a 3 m-biased cluster through)
+  double prior_sigmas = 3.0;
   // Empty when valid, else the bad field.
   std::string validate() const;
 };
@@ -61,6 +75,7 @@ struct TrackUpdate {
   Matrix6d covariance = Matrix6d::Zero();
   bool scan_used = false;      // the scan's pose was fused or (re)started the track
   bool scan_rejected = false;  // the scan gave a pose and the gate refused it
+  bool relocalized = false;    // the rejected scans' hypothesis replaced the track this scan
   double mahalanobis2 = 0;     // the scan's innovation against the prediction (0 without a track)
   int rejections = 0;          // rejected scans in a row, after this update
 };
@@ -72,25 +87,46 @@ class PoseTracker {
   // One scan: `odometry` is the motion since the previous update (none: the robot sends none, and
   // the tracker starts again from each scan: exactly the single-scan answer); `scan` is the
   // solver's pose (none: the scan gave no pose; the track coasts on odometry).
-  TrackUpdate update(const std::optional<OdometryStep>& odometry, const std::optional<ScanPose>& scan);
+  TrackUpdate update(const std::optional<OdometryStep>& odometry, const std::optional<ScanPose>& scan) {
+    predict(odometry);
+    return correct(scan);
+  }
+  // The same in two steps, so the solver can use the prediction between them (prior()).
+  void predict(const std::optional<OdometryStep>& odometry);
+  TrackUpdate correct(const std::optional<ScanPose>& scan);
+  // The predicted pose and its spread for the solver (none without a track).
+  std::optional<PosePrior> prior() const;
 
   bool tracking() const { return has_track_; }
   const Eigen::Isometry3d& T_world_lidar() const { return T_world_lidar_; }
   const Matrix6d& covariance() const { return covariance_; }
-  void reset() { has_track_ = false; rejections_ = 0; }
+  void reset() {
+    has_track_ = has_candidate_ = false;
+    rejections_ = 0;
+  }
 
   // The covariance a scan pose enters the filter with (scale and floor applied).
   Matrix6d measurement_covariance(const Matrix6d& solver_covariance) const;
 
  private:
   TrackUpdate start_from(const ScanPose& scan, TrackState state);
+  // The rejected scan against the second hypothesis: fused when it agrees, else it starts a new one.
+  void update_candidate(const ScanPose& scan, const Matrix6d& scan_covariance);
 
   TrackerParams params_;
   bool has_track_ = false;
   int rejections_ = 0;
   Eigen::Isometry3d T_world_lidar_ = Eigen::Isometry3d::Identity();
   Matrix6d covariance_ = Matrix6d::Zero();
+  bool has_candidate_ = false;  // the hypothesis of the scans the track rejected
+  int candidate_support_ = 0;   // rejected scans in a row that agree with it
+  Eigen::Isometry3d candidate_T_world_lidar_ = Eigen::Isometry3d::Identity();
+  Matrix6d candidate_covariance_ = Matrix6d::Zero();
 };
+
+// Two motions in a row (T = T_1·T_2) with the covariance of the whole in T_2's end frame: what the
+// tracker's prediction does, and how odometry over skipped scans adds up.
+OdometryStep compose_odometry(const OdometryStep& first, const OdometryStep& then);
 
 // Right-perturbation difference [w; v] with b = a ⊞ [w; v] (R_b = R_a Exp(w), t_b = t_a + R_a v).
 Vector6d pose_difference(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b);

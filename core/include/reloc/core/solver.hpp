@@ -68,6 +68,21 @@ SolverResult solve_sc2pcr(const std::vector<Eigen::Vector3d>& src,
 SolverResult solve_ransac(const std::vector<Eigen::Vector3d>& src,
                           const std::vector<Eigen::Vector3d>& dst, const RansacParams& params = {});
 
+// A predicted pose (a robot's track, issue #16) the correspondences must agree with: pair i is kept
+// when ‖T_world_lidar·src_i − dst_i‖ <= min_radius + k·(sigma_t + sigma_r·‖src_i‖), i.e. when the
+// regressed world point lies where the prediction, within its uncertainty, puts the cell.
+struct PosePrior {
+  Eigen::Isometry3d T_world_lidar = Eigen::Isometry3d::Identity();
+  double sigma_t = 0;     // 1-sigma position uncertainty of the prediction (m, largest axis)
+  double sigma_r = 0;     // 1-sigma rotation uncertainty (rad, largest axis)
+  double k = 3;           // sigmas allowed
+  double min_radius = 4;  // m: a correct cell's regression error, whatever the prediction's spread
+  int min_kept = 30;      // fewer pairs agree: the prior is ignored (it may be the wrong one)
+};
+// Indices of the pairs consistent with the prior, or every index when fewer than min_kept are.
+std::vector<int> select_by_prior(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
+                                 const PosePrior& prior);
+
 // Weighted Kabsch/Umeyama (no scale): T minimising sum w ‖T src - dst‖². false if degenerate.
 bool weighted_kabsch(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
                      const std::vector<int>& idx, const std::vector<double>* weights,

@@ -51,6 +51,9 @@ struct SceneInfo {
 struct LocalizeQuery {
   std::string scene;
   const PointCloud* cloud = nullptr;  // LiDAR frame, raw or already voxelized
+  // A robot's predicted pose (its track, issue #16): the solver uses only the correspondences it
+  // explains (none: all, as a single-scan query). Borrowed for the call.
+  const PosePrior* prior = nullptr;
 };
 
 class Localizer {
