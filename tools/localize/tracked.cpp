@@ -3,6 +3,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -41,7 +42,8 @@ struct Totals {
   long steps = 0, with_pose = 0, after_fix = 0, after_fix_within = 0, after_fix_fine = 0;
   long scan_within = 0, rejected = 0, lost = 0, global = 0, tracking = 0;
   long nees_n = 0, nees_inside = 0;
-  double nees_sum = 0, track_us_sum = 0, track_us_max = 0;
+  double nees_sum = 0;
+  std::vector<double> track_us;  // per scan
   std::vector<int> first_fix, recoveries;  // scans to the first fix per drive; per kidnap
   int kidnaps = 0, recovered = 0;
 };
@@ -124,8 +126,7 @@ void run_tracked(const Localizer& localizer, const SceneInfo& scene, const std::
       tot.lost += u.state == TrackState::kLost;
       tot.global += u.state == TrackState::kGlobal;
       tot.tracking += u.state == TrackState::kTracking;
-      tot.track_us_sum += track_us;
-      tot.track_us_max = std::max(tot.track_us_max, track_us);
+      tot.track_us.push_back(track_us);
       if (has_pose && std::isfinite(nees)) {
         ++tot.nees_n;
         tot.nees_sum += nees;
@@ -179,6 +180,13 @@ void run_tracked(const Localizer& localizer, const SceneInfo& scene, const std::
 
   const auto frac = [](long a, long b) { return b > 0 ? static_cast<double>(a) / static_cast<double>(b) : 0.0; };
   const double n = static_cast<double>(std::max(1L, tot.nees_n));
+  double mean_us = 0, p99_us = 0;
+  if (!tot.track_us.empty()) {
+    for (double t : tot.track_us) mean_us += t / static_cast<double>(tot.track_us.size());
+    std::vector<double> sorted = tot.track_us;
+    std::sort(sorted.begin(), sorted.end());
+    p99_us = sorted[static_cast<std::size_t>(0.99 * static_cast<double>(sorted.size() - 1))];
+  }
   nlohmann::json j = {
       {"scene", scene.scene},
       {"scans", tot.steps},
@@ -196,14 +204,13 @@ void run_tracked(const Localizer& localizer, const SceneInfo& scene, const std::
                 // The mean of N chi-square(6) values: N * mean ~ chi-square(6 N).
                 {"mean_bounds_95", {chi2_quantile(6 * n, -1.959964) / n, chi2_quantile(6 * n, 1.959964) / n}},
                 {"fraction_inside_95", frac(tot.nees_inside, tot.nees_n)}}},
-      {"track_us", {{"mean", tot.track_us_sum / static_cast<double>(std::max(1L, tot.steps))},
-                    {"max", tot.track_us_max}}}};
+      {"track_us", {{"mean", mean_us}, {"median", median(tot.track_us)}, {"p99", p99_us}}}};
   spdlog::info("tracked: {} scans, after the first fix {:.1f} % within (2 m, 5 deg) and {:.1f} % within "
                "(0.5 m, 1 deg) (single scans {:.1f} %); kidnaps {} recovered within 5 scans {:.0f} %; "
                "NEES mean {:.2f}; filter {:.0f} us/scan",
                tot.steps, 100 * frac(tot.after_fix_within, tot.after_fix), 100 * frac(tot.after_fix_fine, tot.after_fix),
                100 * frac(tot.scan_within, tot.steps), tot.kidnaps, 100 * frac(tot.recovered, tot.kidnaps),
-               tot.nees_sum / n, tot.track_us_sum / static_cast<double>(std::max(1L, tot.steps)));
+               tot.nees_sum / n, mean_us);
   if (!opt.summary_json.empty()) write_file_atomic(opt.summary_json, j.dump(2) + "\n");
 }
 
