@@ -33,18 +33,26 @@ std::vector<std::string> sorted_files(const fs::path& dir, const std::string& ex
   return out;
 }
 
-}  // namespace
-
-std::vector<OdometryStep> read_odometry(const std::string& path) {
+// Calls fn(numbers, line) for every line of numbers; blank lines (and '#' comments where allowed)
+// are skipped. parse_numbers throws IoError naming file:line for anything else.
+template <typename Fn>
+void for_each_number_line(const std::string& path, bool comments, Fn&& fn) {
   auto f = open_text(path);
-  std::vector<OdometryStep> steps;
   std::string line;
   long lineno = 0;
   while (std::getline(f, line)) {
     ++lineno;
     const auto first = line.find_first_not_of(" \t\r");
-    if (first == std::string::npos || line[first] == '#') continue;
-    const auto v = detail::parse_numbers(line, path, lineno);
+    if (first == std::string::npos || (comments && line[first] == '#')) continue;
+    fn(detail::parse_numbers(line, path, lineno), lineno);
+  }
+}
+
+}  // namespace
+
+std::vector<OdometryStep> read_odometry(const std::string& path) {
+  std::vector<OdometryStep> steps;
+  for_each_number_line(path, true, [&](const std::vector<double>& v, long lineno) {
     if (v.size() != 14)
       throw IoError(path, lineno, "expected 14 numbers (3x4 relative pose, sigma_r, sigma_t), got " +
                                       std::to_string(v.size()));
@@ -55,7 +63,7 @@ std::vector<OdometryStep> read_odometry(const std::string& path) {
     s.T_prev_curr = pose_from_kitti_row(v.data());
     for (int i = 0; i < 6; ++i) s.covariance(i, i) = i < 3 ? v[12] * v[12] : v[13] * v[13];
     steps.push_back(s);
-  }
+  });
   return steps;
 }
 
@@ -75,20 +83,14 @@ void write_odometry(const std::string& path, const std::vector<OdometryStep>& st
 }
 
 std::vector<Pose, Eigen::aligned_allocator<Pose>> read_kitti_poses(const std::string& path) {
-  auto f = open_text(path);
   std::vector<Pose, Eigen::aligned_allocator<Pose>> poses;
-  std::string line;
-  long lineno = 0;
-  while (std::getline(f, line)) {
-    ++lineno;
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    const auto v = detail::parse_numbers(line, path, lineno);
+  for_each_number_line(path, false, [&](const std::vector<double>& v, long lineno) {
     if (v.size() != 12)
       throw IoError(path, lineno, "expected 12 numbers (3x4 pose), got " + std::to_string(v.size()));
     for (double x : v)
       if (!std::isfinite(x)) throw IoError(path, lineno, "non-finite value in pose");
     poses.push_back(pose_from_kitti_row(v.data()));
-  }
+  });
   return poses;
 }
 
@@ -106,18 +108,11 @@ void write_kitti_poses(const std::string& path,
 }
 
 std::vector<double> read_times(const std::string& path) {
-  auto f = open_text(path);
   std::vector<double> t;
-  std::string line;
-  long lineno = 0;
-  while (std::getline(f, line)) {
-    ++lineno;
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    const auto v = detail::parse_numbers(line, path, lineno);
-    if (v.size() != 1 || !std::isfinite(v[0]))
-      throw IoError(path, lineno, "expected one finite timestamp per line");
+  for_each_number_line(path, false, [&](const std::vector<double>& v, long lineno) {
+    if (v.size() != 1 || !std::isfinite(v[0])) throw IoError(path, lineno, "expected one finite timestamp per line");
     t.push_back(v[0]);
-  }
+  });
   return t;
 }
 
