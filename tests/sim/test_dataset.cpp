@@ -77,9 +77,10 @@ TEST(SimDataset, SameSeedByteIdenticalOtherSeedDifferent) {
     ASSERT_EQ(slurp(e.path()), slurp(fs::path(b) / rel)) << rel << " differs between two runs";
     ++files;
   }
-  EXPECT_EQ(files, 1 + 3 * (2 + 2 * 4));  // manifest + per sequence poses, times, 4 bins, 4 labels
+  EXPECT_EQ(files, 1 + 3 * (3 + 2 * 4));  // manifest + per sequence poses, times, odometry, 4 bins, 4 labels
   EXPECT_NE(slurp(fs::path(a) / "train_00" / "velodyne" / "000000.bin"),
             slurp(fs::path(c) / "train_00" / "velodyne" / "000000.bin"));
+  EXPECT_NE(slurp(fs::path(a) / "train_00" / "odometry.txt"), slurp(fs::path(c) / "train_00" / "odometry.txt"));
   for (const auto& d : {a, b, c}) fs::remove_all(d);
 }
 
