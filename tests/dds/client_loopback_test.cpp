@@ -1,16 +1,24 @@
 // The client library against an in-process responder on a private domain: replies reach only
-// their robot, timeouts resolve, a request with no reply is re-sent to a restarted server, and
-// request ids are random, not a counter.
+// their robot, timeouts resolve, a request with no reply is re-sent to a restarted server,
+// request ids are random, not a counter, and `reloc_client replay --rate 0` keeps up to
+// --max-in-flight requests outstanding (issue #15).
 #include <LocalizationPubSubTypes.h>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <mutex>
 #include <set>
+#include <thread>
 #include <vector>
 
 #include "dds_test_util.hpp"
 #include "reloc/client/client.hpp"
+#include "reloc/io/cloud_io.hpp"
+#include "reloc/io/dataset.hpp"
+#include "reloc/io/results_csv.hpp"
 
 using namespace reloc;
 namespace fdds = eprosima::fastdds::dds;
@@ -169,4 +177,140 @@ TEST(ClientLoopback, RequestIdsAreRandom64BitValuesNotACounter) {
   }
   EXPECT_GE(high, 28);  // P(top 16 bits all zero) = 2^-16 per random id
   EXPECT_EQ(steps_alike, 0) << "ids advance by a constant step";
+}
+
+namespace {
+
+// A server without compute that takes 40 ms per request, one at a time, declares scene "s" in its
+// heartbeat, and records how many requests were outstanding (received, not yet answered) at most.
+struct PacedServer : fdds::DataReaderListener {
+  std::unique_ptr<reloc::dds::Participant> p;
+  fdds::DataWriter *writer = nullptr, *status = nullptr;
+  std::mutex mu;
+  std::condition_variable cv;
+  std::deque<std::pair<std::string, uint64_t>> queue;
+  std::size_t outstanding = 0, max_outstanding = 0, answered = 0;
+  bool stop = false;
+  std::thread worker, heartbeat;
+
+  explicit PacedServer(int domain) {
+    reloc::dds::DdsConfig c;
+    c.domain = domain;
+    p = std::make_unique<reloc::dds::Participant>(c, "paced_server");
+    auto* rq = p->topic<msg::ScanRequestPubSubType>(reloc::dds::kScanRequestTopic);
+    auto* rp = p->topic<msg::PoseReplyPubSubType>(reloc::dds::kPoseReplyTopic);
+    auto* st = p->topic<msg::ServerStatusPubSubType>(reloc::dds::kServerStatusTopic);
+    writer = p->writer(rp, reloc::dds::kReplyWriterQos);
+    status = p->writer(st, reloc::dds::kStatusWriterQos);
+    p->reader(rq, reloc::dds::kRequestReaderQos, this, fdds::StatusMask::data_available());
+    worker = std::thread([this] { serve(); });
+    heartbeat = std::thread([this] { beat(); });
+  }
+  ~PacedServer() override {
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      stop = true;
+    }
+    cv.notify_all();
+    worker.join();
+    heartbeat.join();
+    p->shutdown();
+  }
+  void beat() {
+    msg::ServerStatus s;
+    s.server_id("paced");
+    msg::SceneEntry e;
+    e.scene("s");
+    e.version("v1");
+    e.voxel_size(0.25f);
+    s.scenes().push_back(e);
+    s.max_points(100000);
+    for (uint64_t seq = 0;; ++seq) {
+      s.seq(seq);
+      status->write(&s);
+      std::unique_lock<std::mutex> lock(mu);
+      if (cv.wait_for(lock, std::chrono::milliseconds(100), [this] { return stop; })) return;
+    }
+  }
+  void serve() {
+    for (;;) {
+      std::pair<std::string, uint64_t> job;
+      {
+        std::unique_lock<std::mutex> lock(mu);
+        cv.wait(lock, [this] { return stop || !queue.empty(); });
+        if (stop) return;
+        job = queue.front();
+        queue.pop_front();
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(40));
+      msg::PoseReply rep;
+      rep.robot_id(job.first);
+      rep.request_id(job.second);
+      rep.status(msg::STATUS_OK);
+      rep.server_id("paced");
+      rep.orientation({0, 0, 0, 1});
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        --outstanding;  // before the write: the client may send the next one as soon as it reads it
+        ++answered;
+      }
+      writer->write(&rep);
+    }
+  }
+  void on_data_available(fdds::DataReader* r) override {
+    msg::ScanRequest req;
+    fdds::SampleInfo info;
+    while (r->take_next_sample(&req, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      std::lock_guard<std::mutex> lock(mu);
+      queue.emplace_back(req.robot_id(), req.request_id());
+      max_outstanding = std::max(max_outstanding, ++outstanding);
+      cv.notify_all();
+    }
+  }
+};
+
+// A native dataset of n small scans (one sequence, "seq").
+std::filesystem::path write_small_dataset(const std::filesystem::path& root, int n) {
+  const auto seq = root / "seq";
+  std::filesystem::create_directories(seq / "velodyne");
+  std::vector<Pose, Eigen::aligned_allocator<Pose>> poses;
+  std::vector<double> times;
+  for (int i = 0; i < n; ++i) {
+    PointCloud c;
+    for (int k = 0; k < 300; ++k) c.push_back({float(k % 17) - 8.f, float(k % 23) - 11.f, float(k % 5) * 0.4f}, 0.5f);
+    char name[32];
+    std::snprintf(name, sizeof name, "%06d.bin", i);
+    write_kitti_bin((seq / "velodyne" / name).string(), c);
+    poses.push_back(Pose::Identity());
+    times.push_back(0.1 * i);
+  }
+  write_kitti_poses((seq / "poses.txt").string(), poses);
+  write_times((seq / "times.txt").string(), times);
+  write_manifest(root.string(), {{"name", "small"}, {"sequences", {{{"name", "seq"}, {"role", "test"}}}}});
+  return root;
+}
+
+}  // namespace
+
+TEST(ClientLoopback, ReplayAtRateZeroKeepsMaxInFlightRequestsOutstanding) {
+  const int domain = test::test_domain();
+  const auto dir = test::make_temp_dir("in_flight");
+  write_small_dataset(dir / "data", 24);
+  for (const int in_flight : {1, 4}) {
+    PacedServer server(domain);
+    const auto out = dir / ("replay_" + std::to_string(in_flight) + ".csv");
+    test::Process replay({test::build_dir() + "/client/reloc_client", "replay", (dir / "data").string(), "--scene", "s",
+                          "--rate", "0", "--max-in-flight", std::to_string(in_flight), "--robot-id", "robot_f",
+                          "--domain", std::to_string(domain), "--out", out.string(), "--no-progress"},
+                         (dir / ("replay_" + std::to_string(in_flight) + ".log")).string());
+    ASSERT_TRUE(replay.started());
+    ASSERT_EQ(replay.wait(60), 0) << replay.log();
+    std::lock_guard<std::mutex> lock(server.mu);
+    EXPECT_EQ(server.answered, 24u) << "in flight " << in_flight;
+    // Never more than allowed, and the allowance is used: a one-at-a-time replay would stay at 1.
+    EXPECT_EQ(server.max_outstanding, static_cast<std::size_t>(in_flight)) << replay.log();
+    EXPECT_EQ(read_results_csv(out.string()).size(), 24u);
+  }
+  std::filesystem::remove_all(dir);
 }
