@@ -111,10 +111,10 @@ std::vector<Row> run_ping(const reloc::dds::DdsConfig& cfg, const std::vector<in
     double mean = 0;
     for (double v : lat) mean += v;
     mean /= lat.size();
-    rows.push_back({cfg.profile, n, static_cast<std::size_t>(n) * 12, pct(lat, 0.5), pct(lat, 0.9),
-                    pct(lat, 0.99), mean, static_cast<int>(lat.size()), failed});
-    spdlog::info("{} {} points: median {:.3f} ms p99 {:.3f} ms ({} failed)", cfg.profile, n,
-                 rows.back().median, rows.back().p99, failed);
+    rows.push_back({cfg.profile, n, static_cast<std::size_t>(n) * 12, pct(lat, 0.5), pct(lat, 0.9), pct(lat, 0.99),
+                    mean, static_cast<int>(lat.size()), failed});
+    spdlog::info("{} {} points: median {:.3f} ms p99 {:.3f} ms ({} failed)", cfg.profile, n, rows.back().median,
+                 rows.back().p99, failed);
   }
   return rows;
 }
@@ -158,8 +158,7 @@ int main(int argc, char** argv) {
         pid_t child = fork();
         if (child == 0) {
           std::string dom = std::to_string(pc.domain);
-          std::vector<std::string> args = {argv[0], "--role", "echo", "--domain", dom,
-                                           "--dds-profile", prof};
+          std::vector<std::string> args = {argv[0], "--role", "echo", "--domain", dom, "--dds-profile", prof};
           if (!cfg.profiles_file.empty()) {
             args.push_back("--dds-profiles-file");
             args.push_back(cfg.profiles_file);
@@ -185,8 +184,8 @@ int main(int argc, char** argv) {
     std::printf("| profile | points | request bytes | median ms | p90 ms | p99 ms | mean ms | n | failed |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|\n");
     for (const auto& r : rows)
-      std::printf("| %s | %d | %zu | %.3f | %.3f | %.3f | %.3f | %d | %d |\n", r.profile.c_str(),
-                  r.points, r.bytes, r.median, r.p90, r.p99, r.mean, r.n, r.failed);
+      std::printf("| %s | %d | %zu | %.3f | %.3f | %.3f | %.3f | %d | %d |\n", r.profile.c_str(), r.points, r.bytes,
+                  r.median, r.p90, r.p99, r.mean, r.n, r.failed);
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 1;

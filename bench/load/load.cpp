@@ -34,7 +34,10 @@ long rss_kib(int pid) {
 reloc::PointCloud synthetic_scan(int n) {
   reloc::PointCloud c;
   unsigned s = 7;
-  auto rnd = [&s] { s = s * 1664525u + 1013904223u; return (s >> 8) / float(1u << 24); };
+  auto rnd = [&s] {
+    s = s * 1664525u + 1013904223u;
+    return (s >> 8) / float(1u << 24);
+  };
   for (int i = 0; i < n; ++i) {
     const float u = rnd() * 60.f - 30.f;
     switch (i % 3) {
@@ -60,8 +63,12 @@ int main(int argc, char** argv) {
   double rate = 10, seconds = 60, timeout = 10;
   std::string scene = "town", scan_file, json_out, log_level = "warn";
   reloc::dds::DdsConfig dds;
-  app.add_option("--clients,-k", clients, "robots (one DDS participant each)")->capture_default_str()->check(CLI::Range(1, 256));
-  app.add_option("--rate,-r", rate, "requests per second per robot")->capture_default_str()->check(CLI::Range(0.1, 1000.0));
+  app.add_option("--clients,-k", clients, "robots (one DDS participant each)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
+  app.add_option("--rate,-r", rate, "requests per second per robot")
+      ->capture_default_str()
+      ->check(CLI::Range(0.1, 1000.0));
   app.add_option("--seconds,-t", seconds, "duration")->capture_default_str()->check(CLI::Range(0.1, 86400.0));
   app.add_option("--scene", scene, "scene to localize in")->capture_default_str();
   app.add_option("--scan", scan_file, "scan file (PCD/PLY/KITTI .bin); default a synthetic street");
@@ -107,7 +114,8 @@ int main(int argc, char** argv) {
       threads.emplace_back([&, c = robot.get()] {
         std::deque<std::future<reloc::client::ClientResult>> flight;
         auto collect = [&](bool all) {
-          while (!flight.empty() && (all || flight.front().wait_for(std::chrono::seconds(0)) == std::future_status::ready)) {
+          while (!flight.empty() &&
+                 (all || flight.front().wait_for(std::chrono::seconds(0)) == std::future_status::ready)) {
             auto r = flight.front().get();
             flight.pop_front();
             std::lock_guard<std::mutex> lock(mutex);
@@ -141,13 +149,14 @@ int main(int argc, char** argv) {
     rep["sent"] = sent.load();
     rep["statuses"] = statuses;
     uint64_t replied = 0;
-    for (const auto& [s, n] : statuses) if (s != "timeout" && s != "send_failed" && s != "cancelled") replied += n;
+    for (const auto& [s, n] : statuses)
+      if (s != "timeout" && s != "send_failed" && s != "cancelled") replied += n;
     rep["replied"] = replied;
     rep["lost"] = sent.load() - replied;
     rep["duplicates"] = dup;
     rep["foreign_replies"] = foreign;
-    rep["latency_ms"] = {{"p50", percentile(latencies, 0.5)}, {"p99", percentile(latencies, 0.99)},
-                         {"max", percentile(latencies, 1.0)}};
+    rep["latency_ms"] = {
+        {"p50", percentile(latencies, 0.5)}, {"p99", percentile(latencies, 0.99)}, {"max", percentile(latencies, 1.0)}};
     rep["wall_s"] = std::chrono::duration<double>(Clock::now() - t0).count();
     nlohmann::json r = nlohmann::json::array();
     for (const auto& [t, k] : rss) r.push_back({std::round(t * 10) / 10, k});

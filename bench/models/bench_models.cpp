@@ -236,27 +236,52 @@ void BM_Localize(benchmark::State& st, std::string profile) {
 int main(int argc, char** argv) {
   std::vector<char*> rest{argv[0]};
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) g_threads = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--voxels") && i + 1 < argc) g_voxels = std::atol(argv[++i]);
-    else if (!std::strcmp(argv[i], "--scan") && i + 1 < argc) g_scan = argv[++i];
-    else rest.push_back(argv[i]);
+    if (!std::strcmp(argv[i], "--threads") && i + 1 < argc)
+      g_threads = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--voxels") && i + 1 < argc)
+      g_voxels = std::atol(argv[++i]);
+    else if (!std::strcmp(argv[i], "--scan") && i + 1 < argc)
+      g_scan = argv[++i];
+    else
+      rest.push_back(argv[i]);
   }
   int n = int(rest.size());
-  benchmark::RegisterBenchmark("gemm_f32", BM_Gemm)->ArgNames({"n", "blas_threads"})->Args({1024, 1})->Args({1024, g_threads})->UseRealTime()->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("gemm_f32", BM_Gemm)
+      ->ArgNames({"n", "blas_threads"})
+      ->Args({1024, 1})
+      ->Args({1024, g_threads})
+      ->UseRealTime()
+      ->Unit(benchmark::kMillisecond);
   for (const std::string p : {"cpu", "paper"}) {
-    for (const char* c : {"conv1", "conv2", "conv3", "conv4", "res1a", "res1b", "res1c", "res2a", "res2b", "res2c", "res2skip"})
+    for (const char* c :
+         {"conv1", "conv2", "conv3", "conv4", "res1a", "res1b", "res1c", "res2a", "res2b", "res2c", "res2skip"})
       benchmark::RegisterBenchmark(("conv/" + p + "/" + c).c_str(), BM_Conv, p, std::string(c))
-          ->UseRealTime()->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("kernel_maps/" + p).c_str(), BM_KernelMaps, p)->UseRealTime()->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("backbone_fused/" + p).c_str(), BM_Backbone, p, true)->UseRealTime()->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("backbone_autograd_path/" + p).c_str(), BM_Backbone, p, false)->UseRealTime()->Unit(benchmark::kMillisecond);
+          ->UseRealTime()
+          ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("kernel_maps/" + p).c_str(), BM_KernelMaps, p)
+        ->UseRealTime()
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("backbone_fused/" + p).c_str(), BM_Backbone, p, true)
+        ->UseRealTime()
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("backbone_autograd_path/" + p).c_str(), BM_Backbone, p, false)
+        ->UseRealTime()
+        ->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("global/" + p).c_str(), BM_Global, p)->UseRealTime()->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("lfe/" + p).c_str(), BM_Lfe, p)->UseRealTime()->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("lfe_train_all_cells/" + p).c_str(), BM_LfeTrain, p, false)->UseRealTime()->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("lfe_train_256_cells/" + p).c_str(), BM_LfeTrain, p, true)->UseRealTime()->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("regressor/" + p).c_str(), BM_Regressor, p)->UseRealTime()->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("lfe_train_all_cells/" + p).c_str(), BM_LfeTrain, p, false)
+        ->UseRealTime()
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("lfe_train_256_cells/" + p).c_str(), BM_LfeTrain, p, true)
+        ->UseRealTime()
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("regressor/" + p).c_str(), BM_Regressor, p)
+        ->UseRealTime()
+        ->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("network/" + p).c_str(), BM_Network, p)->UseRealTime()->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("localize/" + p).c_str(), BM_Localize, p)->UseRealTime()->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("localize/" + p).c_str(), BM_Localize, p)
+        ->UseRealTime()
+        ->Unit(benchmark::kMillisecond);
   }
   benchmark::Initialize(&n, rest.data());
   benchmark::RunSpecifiedBenchmarks();

@@ -27,8 +27,7 @@ constexpr double kMaxT = 0.5, kMaxR = 1.0;
 constexpr double kSigma = 0.05;
 
 bool success(const reloc::SolverResult& r, const Eigen::Isometry3d& gt) {
-  return r.valid && reloc::testing::t_error(gt, r.pose) < kMaxT &&
-         reloc::testing::r_error_deg(gt, r.pose) < kMaxR;
+  return r.valid && reloc::testing::t_error(gt, r.pose) < kMaxT && reloc::testing::r_error_deg(gt, r.pose) < kMaxR;
 }
 
 void BM_Sc2Pcr(benchmark::State& state) {
@@ -111,9 +110,10 @@ double ransac_rate(int n, double ratio) {
 }
 
 int sweep(int trials) {
-  std::printf("| N | outliers | SC2-PCR success | SC2-PCR t / r err (median) | SC2-PCR wall ms (median) "
-              "| SC2-PCR CPU ms (median) | RANSAC same-wall success | RANSAC same-wall iters (median) "
-              "| RANSAC same-CPU success | RANSAC same-CPU iters (median) | RANSAC t / r err |\n");
+  std::printf(
+      "| N | outliers | SC2-PCR success | SC2-PCR t / r err (median) | SC2-PCR wall ms (median) "
+      "| SC2-PCR CPU ms (median) | RANSAC same-wall success | RANSAC same-wall iters (median) "
+      "| RANSAC same-CPU success | RANSAC same-CPU iters (median) | RANSAC t / r err |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (int n : {500, 2000, 8000}) {
     for (double ratio : {0.5, 0.7, 0.8, 0.9, 0.95}) {
@@ -121,8 +121,8 @@ int sweep(int trials) {
       std::vector<double> iters, iters_cpu, cpu;
       const double rate = ransac_rate(n, ratio);
       for (int t = 0; t < trials; ++t) {
-        const unsigned seed = 1000u * static_cast<unsigned>(n) + static_cast<unsigned>(ratio * 100) * 100u +
-                              static_cast<unsigned>(t);
+        const unsigned seed =
+            1000u * static_cast<unsigned>(n) + static_cast<unsigned>(ratio * 100) * 100u + static_cast<unsigned>(t);
         const auto s = make_synthetic(n, ratio, kSigma, seed);
         const double c0 = process_cpu_ms();
         const reloc::SolverResult a = reloc::solve_sc2pcr(s.src, s.dst);
@@ -141,11 +141,12 @@ int sweep(int trials) {
         ran_cpu.add(c, s.gt);
         iters_cpu.push_back(c.iterations);
       }
-      std::printf("| %d | %.0f %% | %.1f %% | %.3f m / %.3f deg | %.2f | %.2f | %.1f %% | %.0f | %.1f %% | %.0f "
-                  "| %.3f m / %.3f deg |\n",
-                  n, ratio * 100, 100.0 * sc2.ok / sc2.total, med(sc2.t_err), med(sc2.r_err), med(sc2.ms), med(cpu),
-                  100.0 * ran.ok / ran.total, med(iters), 100.0 * ran_cpu.ok / ran_cpu.total, med(iters_cpu),
-                  med(ran_cpu.t_err), med(ran_cpu.r_err));
+      std::printf(
+          "| %d | %.0f %% | %.1f %% | %.3f m / %.3f deg | %.2f | %.2f | %.1f %% | %.0f | %.1f %% | %.0f "
+          "| %.3f m / %.3f deg |\n",
+          n, ratio * 100, 100.0 * sc2.ok / sc2.total, med(sc2.t_err), med(sc2.r_err), med(sc2.ms), med(cpu),
+          100.0 * ran.ok / ran.total, med(iters), 100.0 * ran_cpu.ok / ran_cpu.total, med(iters_cpu),
+          med(ran_cpu.t_err), med(ran_cpu.r_err));
       std::fflush(stdout);
     }
   }

@@ -48,7 +48,6 @@ struct StatusOptions {
 CLI::App* add_status_command(CLI::App& app, StatusOptions& o);
 int run_status(const StatusOptions& o);
 
-int run_live(const CommonOptions& o, int port, const std::string& pcap, const std::string& model,
-             int max_in_flight);
+int run_live(const CommonOptions& o, int port, const std::string& pcap, const std::string& model, int max_in_flight);
 
 }  // namespace reloc::client::cli

@@ -28,8 +28,7 @@ namespace {
 bool valid_robot_id(const std::string& id) {
   if (id.empty() || id.size() > 64) return false;
   for (char c : id)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.'))
-      return false;
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.')) return false;
   return true;
 }
 
@@ -72,8 +71,7 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
 
   explicit Impl(ClientOptions o) : opt(std::move(o)) {
     if (!valid_robot_id(opt.robot_id))
-      throw std::invalid_argument("robot id '" + opt.robot_id +
-                                  "' must be 1-64 characters of [A-Za-z0-9_.-]");
+      throw std::invalid_argument("robot id '" + opt.robot_id + "' must be 1-64 characters of [A-Za-z0-9_.-]");
     if (!(opt.timeout_s > 0)) throw std::invalid_argument("client timeout must be > 0");
     participant = std::make_unique<dds::Participant>(opt.dds, "reloc_client/" + opt.robot_id);
     auto* req_topic = participant->topic<msg::ScanRequestPubSubType>(dds::kScanRequestTopic);
@@ -81,8 +79,7 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
     auto* st_topic = participant->topic<msg::ServerStatusPubSubType>(dds::kServerStatusTopic);
     writer = participant->writer(req_topic, dds::kRequestWriterQos, this);
     fdds::TopicDescription* rep_desc = participant->filtered_topic(
-        rep_topic, std::string(dds::kPoseReplyTopic) + "/" + opt.robot_id, "robot_id = %0",
-        {"'" + opt.robot_id + "'"});
+        rep_topic, std::string(dds::kPoseReplyTopic) + "/" + opt.robot_id, "robot_id = %0", {"'" + opt.robot_id + "'"});
     filtered = rep_desc != nullptr;
     if (!filtered) {
       spdlog::warn("content filter on robot_id unavailable; filtering replies in the reader");
@@ -177,8 +174,7 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
         }
         // A newly matched server (a restart) never saw what was written before it matched: that
         // delivery is not a retry, so max_retries does not limit it.
-        const bool retry_due = opt.retry_interval_s > 0 &&
-                               ms_between(p.last_sent, now) > opt.retry_interval_s * 1e3 &&
+        const bool retry_due = opt.retry_interval_s > 0 && ms_between(p.last_sent, now) > opt.retry_interval_s * 1e3 &&
                                p.attempts <= opt.max_retries;
         if (all || retry_due) {
           spdlog::debug("re-sending request {} (attempt {})", it->first, p.attempts + 1);
@@ -190,8 +186,7 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
       }
       if (!resend.empty()) {
         lock.unlock();
-        std::stable_sort(resend.begin(), resend.end(),
-                         [](const auto& a, const auto& b) { return a.first < b.first; });
+        std::stable_sort(resend.begin(), resend.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
         for (const auto& r : resend) write(r.second);
         lock.lock();
       }
@@ -277,8 +272,7 @@ Client::Client(ClientOptions options) : impl_(std::make_unique<Impl>(std::move(o
 Client::~Client() = default;
 
 bool Client::wait_for_server(double timeout_s) {
-  const auto end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                      std::chrono::duration<double>(timeout_s));
+  const auto end = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(timeout_s));
   {
     std::unique_lock<std::mutex> lock(impl_->mutex);
     if (!impl_->cv.wait_until(lock, end, [&] { return impl_->matched_servers > 0; })) return false;
@@ -321,8 +315,7 @@ std::optional<msg::ServerStatus> Client::latest_status() const {
   return *best;
 }
 
-std::future<ClientResult> Client::localize(const PointCloud& scan, const std::string& scene,
-                                           const ScanOptions& o) {
+std::future<ClientResult> Client::localize(const PointCloud& scan, const std::string& scene, const ScanOptions& o) {
   msg::ScanRequest req;
   req.scene(scene);
   req.frame_id(o.frame_id);
@@ -335,8 +328,7 @@ std::future<ClientResult> Client::localize(const PointCloud& scan, const std::st
     if (!(voxel > 0)) {
       auto decl = wait_for_scene(scene, 0.0);
       if (!decl)
-        throw std::runtime_error("no server declares scene '" + scene +
-                                 "' (wait_for_scene first, or send raw points)");
+        throw std::runtime_error("no server declares scene '" + scene + "' (wait_for_scene first, or send raw points)");
       voxel = decl->voxel_size;
     }
   }
@@ -344,9 +336,7 @@ std::future<ClientResult> Client::localize(const PointCloud& scan, const std::st
   return impl_->send(std::move(req));
 }
 
-std::future<ClientResult> Client::send(msg::ScanRequest request) {
-  return impl_->send(std::move(request));
-}
+std::future<ClientResult> Client::send(msg::ScanRequest request) { return impl_->send(std::move(request)); }
 
 const std::string& Client::robot_id() const { return impl_->opt.robot_id; }
 uint64_t Client::foreign_replies() const { return impl_->foreign.load(); }

@@ -28,17 +28,16 @@ struct LiveState {
   std::string sequence;
   std::optional<VelodyneModel> model;  // nullopt: from each packet's factory byte
   int max_in_flight;
-  bool drop_when_busy;                 // a live sensor cannot wait; a pcap can
+  bool drop_when_busy;  // a live sensor cannot wait; a pcap can
   RevolutionAssembler assembler;
   std::deque<std::pair<int, std::future<ClientResult>>> flight;
   Summary summary;
   int revolutions = 0, dropped = 0, bad_packets = 0;
   Clock::time_point t0 = Clock::now();
 
-  LiveState(const CommonOptions& o_, Client& c, std::string seq, std::optional<VelodyneModel> m,
-            int in_flight, bool drop)
-      : o(o_), client(c), sequence(std::move(seq)), model(m), max_in_flight(in_flight),
-        drop_when_busy(drop) {}
+  LiveState(const CommonOptions& o_, Client& c, std::string seq, std::optional<VelodyneModel> m, int in_flight,
+            bool drop)
+      : o(o_), client(c), sequence(std::move(seq)), model(m), max_in_flight(in_flight), drop_when_busy(drop) {}
 
   void finish_ready(bool wait_all) {
     while (!flight.empty() &&
@@ -48,10 +47,11 @@ struct LiveState {
       ClientResult r = fut.get();
       summary.add(r);
       if (!o.out_csv.empty())
-        append_result_row(o.out_csv, to_row(r, sequence, idx, std::chrono::duration<double>(Clock::now() - t0).count()));
+        append_result_row(o.out_csv,
+                          to_row(r, sequence, idx, std::chrono::duration<double>(Clock::now() - t0).count()));
       const auto& t = r.result.solve.pose.translation();
-      spdlog::info("revolution {}: {} ({:.2f}, {:.2f}, {:.2f}) {} inliers, {:.1f} ms", idx, r.status,
-                   t.x(), t.y(), t.z(), r.result.solve.num_inliers, r.latency_ms);
+      spdlog::info("revolution {}: {} ({:.2f}, {:.2f}, {:.2f}) {} inliers, {:.1f} ms", idx, r.status, t.x(), t.y(),
+                   t.z(), r.result.solve.num_inliers, r.latency_ms);
     }
   }
 
@@ -78,8 +78,10 @@ struct LiveState {
   void packet(const uint8_t* data, std::size_t size) {
     if (size != kVelodynePacketSize) return;  // position packets (512 B) and noise
     VelodyneModel m = VelodyneModel::kHdl32e;
-    if (model) m = *model;
-    else if (auto guess = velodyne_model_from_product(data[kVelodynePacketSize - 1])) m = *guess;
+    if (model)
+      m = *model;
+    else if (auto guess = velodyne_model_from_product(data[kVelodynePacketSize - 1]))
+      m = *guess;
     VelodynePacket p = decode_velodyne_packet(data, size, m);
     if (!p.ok || p.bad_blocks == kVelodyneBlocks) {
       ++bad_packets;
@@ -91,8 +93,7 @@ struct LiveState {
 
 }  // namespace
 
-int run_live(const CommonOptions& o, int port, const std::string& pcap, const std::string& model,
-             int max_in_flight) {
+int run_live(const CommonOptions& o, int port, const std::string& pcap, const std::string& model, int max_in_flight) {
   std::optional<VelodyneModel> m;
   if (model != "auto") m = parse_velodyne_model(model);
   auto client = connect(o);

@@ -10,14 +10,18 @@ namespace reloc::client::cli {
 void add_common_options(CLI::App& cmd, CommonOptions& o) {
   cmd.add_option("--scene", o.scene, "scene (mapped area) to localize in")->required();
   cmd.add_option("--robot-id", o.client.robot_id, "robot id (replies are routed by it)")->capture_default_str();
-  cmd.add_option("--timeout", o.client.timeout_s, "seconds before a request counts as 'timeout'")->capture_default_str();
-  cmd.add_option("--retry-interval", o.client.retry_interval_s, "re-send an unanswered request after (s)")->capture_default_str();
+  cmd.add_option("--timeout", o.client.timeout_s, "seconds before a request counts as 'timeout'")
+      ->capture_default_str();
+  cmd.add_option("--retry-interval", o.client.retry_interval_s, "re-send an unanswered request after (s)")
+      ->capture_default_str();
   cmd.add_option("--max-retries", o.client.max_retries, "re-sends per request")->capture_default_str();
   cmd.add_option("--server-timeout", o.client.server_timeout_s,
-                 "no heartbeat for this long (s): the server is gone, fail over")->capture_default_str();
+                 "no heartbeat for this long (s): the server is gone, fail over")
+      ->capture_default_str();
   cmd.add_flag("--raw", o.raw, "send raw points (default: voxelize at the scene's declared voxel size)");
   cmd.add_option("--voxel-size", o.voxel_size, "voxelize at this size instead of the declared one");
-  cmd.add_option("--wait-server", o.wait_server_s, "seconds to wait for a server declaring the scene")->capture_default_str();
+  cmd.add_option("--wait-server", o.wait_server_s, "seconds to wait for a server declaring the scene")
+      ->capture_default_str();
   cmd.add_option("--out", o.out_csv, "results CSV (appended row by row; reloc_eval reads it)");
   dds::add_dds_options(cmd, o.client.dds);
 }
@@ -26,13 +30,12 @@ std::unique_ptr<Client> connect(const CommonOptions& o) {
   auto client = std::make_unique<Client>(o.client);
   auto decl = client->wait_for_scene(o.scene, o.wait_server_s);
   if (!decl)
-    throw std::runtime_error("no server on domain " + std::to_string(o.client.dds.domain) +
-                             " declared scene '" + o.scene + "' within " +
-                             std::to_string(o.wait_server_s) + " s");
+    throw std::runtime_error("no server on domain " + std::to_string(o.client.dds.domain) + " declared scene '" +
+                             o.scene + "' within " + std::to_string(o.wait_server_s) + " s");
   if (!client->wait_for_server(o.wait_server_s))
     throw std::runtime_error("server " + decl->server_id + " seen but its request reader never matched");
-  spdlog::info("server {} serves '{}' version {} (voxel {} m)", decl->server_id, decl->scene,
-               decl->version, decl->voxel_size);
+  spdlog::info("server {} serves '{}' version {} (voxel {} m)", decl->server_id, decl->scene, decl->version,
+               decl->voxel_size);
   return client;
 }
 
@@ -75,8 +78,8 @@ void Summary::print(const Client& client, double wall_s) const {
   j["hz"] = wall_s > 0 ? requests / wall_s : 0.0;
   std::string counts;
   for (const auto& [s, n] : statuses) counts += " " + s + "=" + std::to_string(n);
-  spdlog::info("{} request(s) in {:.1f} s ({:.1f} Hz):{}", requests, wall_s,
-               wall_s > 0 ? requests / wall_s : 0.0, counts);
+  spdlog::info("{} request(s) in {:.1f} s ({:.1f} Hz):{}", requests, wall_s, wall_s > 0 ? requests / wall_s : 0.0,
+               counts);
   std::printf("summary: %s\n", j.dump().c_str());
   std::fflush(stdout);
 }
@@ -98,11 +101,15 @@ int main(int argc, char** argv) {
 
   auto* replay = app.add_subcommand("replay", "replay a recorded sequence and write a results CSV");
   replay->add_option("dataset", dataset, "dataset root (dataset.json), a sequence dir, or a dir of files")
-      ->required()->check(CLI::ExistingDirectory);
+      ->required()
+      ->check(CLI::ExistingDirectory);
   replay->add_option("--sequence", sequence, "sequence name (default: the first test sequence)");
   replay->add_option("--format", format, "native | kitti | pcd | nclt | oxford")->capture_default_str();
   replay->add_option("--rate", rate, "scans per second; 0 = as fast as the server answers")->capture_default_str();
-  replay->add_option("--max-in-flight", in_flight, "requests outstanding at a time, at any rate (1: one round trip per scan)")->capture_default_str()
+  replay
+      ->add_option("--max-in-flight", in_flight,
+                   "requests outstanding at a time, at any rate (1: one round trip per scan)")
+      ->capture_default_str()
       ->check(CLI::PositiveNumber);
   replay->add_option("--limit", limit, "replay only the first N scans (0 = all)");
   replay->add_flag("--no-progress", no_progress, "no progress bar");
@@ -118,7 +125,8 @@ int main(int argc, char** argv) {
   live->add_option("--pcap", pcap, "read the packets from a pcap capture instead")->check(CLI::ExistingFile);
   live->add_option("--model", model, "auto | vlp16 | hdl32e (auto: from the factory byte)")->capture_default_str();
   live->add_option("--max-in-flight", live_in_flight, "revolutions outstanding; more are dropped")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   add_common_options(*live, live_o);
 
   StatusOptions status_o;
@@ -127,8 +135,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   reloc::setup_logging(log_level, "reloc_client");
   try {
-    if (*replay)
-      return run_replay(replay_o, dataset, sequence, format, rate, in_flight, limit, !no_progress);
+    if (*replay) return run_replay(replay_o, dataset, sequence, format, rate, in_flight, limit, !no_progress);
     if (*once) return run_once(once_o, once_file, once_format);
     if (*status) return run_status(status_o);
     if (*live) {

@@ -21,8 +21,8 @@ uint16_t be16(const uint8_t* p) { return static_cast<uint16_t>((p[0] << 8) | p[1
 constexpr uint32_t kLinkEthernet = 1, kLinkLinuxSll = 113, kLinkRaw = 101;
 
 // Returns the UDP payload inside one captured frame, or false.
-bool udp_payload(const uint8_t* f, std::size_t n, uint32_t link, uint16_t dst_port,
-                 const uint8_t*& payload, std::size_t& len) {
+bool udp_payload(const uint8_t* f, std::size_t n, uint32_t link, uint16_t dst_port, const uint8_t*& payload,
+                 std::size_t& len) {
   std::size_t off = 0;
   uint16_t ethertype = 0x0800;
   if (link == kLinkEthernet) {
@@ -70,9 +70,12 @@ PcapStats read_pcap_udp(const std::string& path, uint16_t dst_port,
   uint32_t magic;
   std::memcpy(&magic, gh, 4);
   bool swap = false;
-  if (magic == 0xa1b2c3d4 || magic == 0xa1b23c4d) swap = false;
-  else if (magic == 0xd4c3b2a1 || magic == 0x4d3cb2a1) swap = true;
-  else throw IoError(path, 0, "not a pcap file (pcapng is not supported; convert with editcap -F pcap)");
+  if (magic == 0xa1b2c3d4 || magic == 0xa1b23c4d)
+    swap = false;
+  else if (magic == 0xd4c3b2a1 || magic == 0x4d3cb2a1)
+    swap = true;
+  else
+    throw IoError(path, 0, "not a pcap file (pcapng is not supported; convert with editcap -F pcap)");
   const uint32_t snaplen = rd32(gh + 16, swap);
   const uint32_t link = rd32(gh + 20, swap);
   if (link != kLinkEthernet && link != kLinkLinuxSll && link != kLinkRaw)
@@ -84,8 +87,8 @@ PcapStats read_pcap_udp(const std::string& path, uint16_t dst_port,
   uint8_t rh[16];
   while (in.read(reinterpret_cast<char*>(rh), 16)) {
     const uint32_t incl = rd32(rh + 8, swap);
-    if (incl > max_rec) throw IoError(path, 0, "record " + std::to_string(st.records) +
-                                                   " claims " + std::to_string(incl) + " bytes");
+    if (incl > max_rec)
+      throw IoError(path, 0, "record " + std::to_string(st.records) + " claims " + std::to_string(incl) + " bytes");
     buf.resize(incl);
     if (!in.read(reinterpret_cast<char*>(buf.data()), incl)) break;  // truncated last record
     ++st.records;

@@ -74,8 +74,8 @@ ScanList list_native(const std::string& dir, const std::string& sequence) {
 
 int run_replay(const CommonOptions& o, const std::string& dataset, const std::string& sequence,
                const std::string& format, double rate, int max_in_flight, int limit, bool progress) {
-  ScanList scans = (format == "native" || format == "kitti") ? list_native(dataset, sequence)
-                                                              : list_files(dataset, format);
+  ScanList scans =
+      (format == "native" || format == "kitti") ? list_native(dataset, sequence) : list_files(dataset, format);
   if (scans.paths.empty()) throw std::runtime_error(dataset + ": no scans found");
   const std::size_t n = limit > 0 ? std::min<std::size_t>(limit, scans.paths.size()) : scans.paths.size();
   if (!o.out_csv.empty() && fs::exists(o.out_csv)) fs::remove(o.out_csv);  // a fresh run
@@ -105,13 +105,13 @@ int run_replay(const CommonOptions& o, const std::string& dataset, const std::st
   };
   const auto t0 = Clock::now();
   for (std::size_t i = 0; i < n; ++i) {
-    if (rate > 0) std::this_thread::sleep_until(t0 + std::chrono::duration_cast<Clock::duration>(
-                                                         std::chrono::duration<double>(i / rate)));
+    if (rate > 0)
+      std::this_thread::sleep_until(
+          t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(i / rate)));
     // Up to max_in_flight requests outstanding at any rate, --rate 0 included: the robot's rate is
     // then bounded by the server's throughput, not by one round trip (issue #15).
-    while (!flight.empty() &&
-           (flight.size() >= static_cast<std::size_t>(max_in_flight) ||
-            flight.front().fut.wait_for(std::chrono::seconds(0)) == std::future_status::ready))
+    while (!flight.empty() && (flight.size() >= static_cast<std::size_t>(max_in_flight) ||
+                               flight.front().fut.wait_for(std::chrono::seconds(0)) == std::future_status::ready))
       finish_front();
     PointCloud cloud = read_cloud(scans.paths[i], scans.format);
     so.stamp = scans.times.at(i);
@@ -138,11 +138,10 @@ int run_once(const CommonOptions& o, const std::string& file, const std::string&
   if (r.replied && (r.code == msg::STATUS_OK || r.code == msg::STATUS_LOW_CONFIDENCE)) {
     std::printf("position: %.4f %.4f %.4f\n", T.translation().x(), T.translation().y(), T.translation().z());
     std::printf("orientation (xyzw): %.6f %.6f %.6f %.6f\n", q.x(), q.y(), q.z(), q.w());
-    std::printf("inliers: %d / %d (ratio %.3f)\n", r.result.solve.num_inliers,
-                r.result.num_correspondences, r.result.solve.inlier_ratio);
+    std::printf("inliers: %d / %d (ratio %.3f)\n", r.result.solve.num_inliers, r.result.num_correspondences,
+                r.result.solve.inlier_ratio);
     std::printf("model: %s %s on %s, latency %.1f ms (server %.1f ms)\n", r.result.scene.c_str(),
-                r.result.model_version.c_str(), r.server_id.c_str(), r.latency_ms,
-                r.result.timings.total_ms);
+                r.result.model_version.c_str(), r.server_id.c_str(), r.latency_ms, r.result.timings.total_ms);
   }
   return r.ok() ? 0 : (r.replied ? 3 : 4);
 }

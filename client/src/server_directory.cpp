@@ -19,8 +19,7 @@ uint64_t fnv1a(const std::string& s) {
 
 }  // namespace
 
-ServerDirectory::ServerDirectory(double timeout_s, std::string salt)
-    : timeout_s_(timeout_s), salt_(std::move(salt)) {
+ServerDirectory::ServerDirectory(double timeout_s, std::string salt) : timeout_s_(timeout_s), salt_(std::move(salt)) {
   if (!(timeout_s_ > 0)) throw std::invalid_argument("server timeout must be > 0 s");
 }
 

@@ -75,10 +75,12 @@ int run_status(const StatusOptions& o) {
       }
       auto [it, fresh] = first_seq.emplace(st.server_id(), st.seq());
       if (fresh || it->second == st.seq()) continue;
-      if (o.json) std::printf("%s\n", to_json(st).dump().c_str());
-      else std::printf("healthy: server %s heartbeat %llu, %zu scene(s), queue %u/%u\n",
-                       st.server_id().c_str(), static_cast<unsigned long long>(st.seq()),
-                       st.scenes().size(), st.queue_depth(), st.queue_capacity());
+      if (o.json)
+        std::printf("%s\n", to_json(st).dump().c_str());
+      else
+        std::printf("healthy: server %s heartbeat %llu, %zu scene(s), queue %u/%u\n", st.server_id().c_str(),
+                    static_cast<unsigned long long>(st.seq()), st.scenes().size(), st.queue_depth(),
+                    st.queue_capacity());
       std::fflush(stdout);
       participant.shutdown();
       return 0;
@@ -86,8 +88,7 @@ int run_status(const StatusOptions& o) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   participant.shutdown();
-  spdlog::error("no live heartbeat{}{}{} on domain {} within {} s{}",
-                o.server_id.empty() ? "" : " from " + o.server_id,
+  spdlog::error("no live heartbeat{}{}{} on domain {} within {} s{}", o.server_id.empty() ? "" : " from " + o.server_id,
                 o.server_prefix.empty() ? "" : " from " + o.server_prefix + "*",
                 o.scene.empty() ? "" : " serving " + o.scene, participant.config().domain, o.timeout_s,
                 seen.empty() ? std::string() : " (heard:" + seen + ")");

@@ -9,24 +9,23 @@ namespace {
 
 uint16_t le16(const uint8_t* p) { return static_cast<uint16_t>(p[0] | (p[1] << 8)); }
 uint32_t le32(const uint8_t* p) {
-  return static_cast<uint32_t>(p[0]) | (static_cast<uint32_t>(p[1]) << 8) |
-         (static_cast<uint32_t>(p[2]) << 16) | (static_cast<uint32_t>(p[3]) << 24);
+  return static_cast<uint32_t>(p[0]) | (static_cast<uint32_t>(p[1]) << 8) | (static_cast<uint32_t>(p[2]) << 16) |
+         (static_cast<uint32_t>(p[3]) << 24);
 }
 
 constexpr std::size_t kBlockBytes = 100;  // flag 2 + azimuth 2 + 32 * 3
-constexpr double kDistanceUnit = 0.002;   // metres per distance count (both models)
+constexpr double kDistanceUnit = 0.002;  // metres per distance count (both models)
 constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
 
 }  // namespace
 
 const std::vector<double>& velodyne_elevations(VelodyneModel model) {
   // Laser id order as fired (the manuals' tables).
-  static const std::vector<double> vlp16 = {-15, 1, -13, 3, -11, 5, -9, 7,
-                                            -7,  9, -5,  11, -3, 13, -1, 15};
-  static const std::vector<double> hdl32 = {
-      -30.67, -9.33, -29.33, -8.00, -28.00, -6.67, -26.67, -5.33, -25.33, -4.00, -24.00,
-      -2.67,  -22.67, -1.33, -21.33, 0.00,  -20.00, 1.33,  -18.67, 2.67,  -17.33, 4.00,
-      -16.00, 5.33,  -14.67, 6.67,  -13.33, 8.00,  -12.00, 9.33,  -10.67, 10.67};
+  static const std::vector<double> vlp16 = {-15, 1, -13, 3, -11, 5, -9, 7, -7, 9, -5, 11, -3, 13, -1, 15};
+  static const std::vector<double> hdl32 = {-30.67, -9.33, -29.33, -8.00, -28.00, -6.67, -26.67, -5.33,
+                                            -25.33, -4.00, -24.00, -2.67, -22.67, -1.33, -21.33, 0.00,
+                                            -20.00, 1.33,  -18.67, 2.67,  -17.33, 4.00,  -16.00, 5.33,
+                                            -14.67, 6.67,  -13.33, 8.00,  -12.00, 9.33,  -10.67, 10.67};
   return model == VelodyneModel::kVlp16 ? vlp16 : hdl32;
 }
 
@@ -42,12 +41,11 @@ std::optional<VelodyneModel> velodyne_model_from_product(uint8_t id) {
   return std::nullopt;
 }
 
-VelodynePacket decode_velodyne_packet(const uint8_t* data, std::size_t size, VelodyneModel model,
-                                      float min_range_m) {
+VelodynePacket decode_velodyne_packet(const uint8_t* data, std::size_t size, VelodyneModel model, float min_range_m) {
   VelodynePacket out;
   if (data == nullptr || size != kVelodynePacketSize) {
-    out.error = "Velodyne data packet must be " + std::to_string(kVelodynePacketSize) +
-                " bytes, got " + std::to_string(size);
+    out.error =
+        "Velodyne data packet must be " + std::to_string(kVelodynePacketSize) + " bytes, got " + std::to_string(size);
     return out;
   }
   const auto& elev = velodyne_elevations(model);
@@ -73,8 +71,10 @@ VelodynePacket decode_velodyne_packet(const uint8_t* data, std::size_t size, Vel
     first = false;
     out.last_azimuth = static_cast<uint16_t>(az[b]);
     int gap = 0;  // azimuth step to the neighbouring block (centidegrees), wrap-aware
-    if (b + 1 < kVelodyneBlocks && az[b + 1] >= 0) gap = (az[b + 1] - az[b] + 36000) % 36000;
-    else if (b > 0 && az[b - 1] >= 0) gap = (az[b] - az[b - 1] + 36000) % 36000;
+    if (b + 1 < kVelodyneBlocks && az[b + 1] >= 0)
+      gap = (az[b + 1] - az[b] + 36000) % 36000;
+    else if (b > 0 && az[b - 1] >= 0)
+      gap = (az[b] - az[b - 1] + 36000) % 36000;
     if (gap > 1000) gap = 0;  // implausible (dropped blocks): do not extrapolate
     const uint8_t* ch = data + b * kBlockBytes + 4;
     for (int c = 0; c < kVelodyneChannels; ++c, ch += 3) {

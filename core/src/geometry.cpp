@@ -46,15 +46,12 @@ void pose_to_kitti_row(const Pose& pose, double r[12]) {
 }
 
 Eigen::Matrix3d rotation_from_rpy(double roll, double pitch, double yaw) {
-  return (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
-          Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+  return (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
           Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
       .toRotationMatrix();
 }
 
-double translation_error(const Pose& gt, const Pose& est) {
-  return (gt.translation() - est.translation()).norm();
-}
+double translation_error(const Pose& gt, const Pose& est) { return (gt.translation() - est.translation()).norm(); }
 
 double rotation_error_deg(const Pose& gt, const Pose& est) {
   const Eigen::Quaterniond a(gt.linear()), b(est.linear());
@@ -85,8 +82,7 @@ ErrorSummary summarize_errors(const std::vector<double>& t, const std::vector<do
   return s;
 }
 
-double recall_at(const std::vector<double>& t, const std::vector<double>& r, double t_max,
-                 double r_max, int total) {
+double recall_at(const std::vector<double>& t, const std::vector<double>& r, double t_max, double r_max, int total) {
   const std::size_t n = total >= 0 ? static_cast<std::size_t>(total) : t.size();
   if (n == 0) return 0.0;
   std::size_t hits = 0;

@@ -121,12 +121,14 @@ void PoseTracker::predict(const std::optional<OdometryStep>& odometry) {
   }
   Matrix6d q = finite(odometry->covariance) ? odometry->covariance : Matrix6d::Zero();
   for (int i = 0; i < 6; ++i)
-    q(i, i) += i < 3 ? params_.process_sigma_r * params_.process_sigma_r : params_.process_sigma_t * params_.process_sigma_t;
+    q(i, i) +=
+        i < 3 ? params_.process_sigma_r * params_.process_sigma_r : params_.process_sigma_t * params_.process_sigma_t;
   const OdometryStep moved = compose_odometry({T_world_lidar_, covariance_}, {odometry->T_prev_curr, q});
   T_world_lidar_ = moved.T_prev_curr;
   covariance_ = moved.covariance;
   if (has_candidate_) {
-    const OdometryStep c = compose_odometry({candidate_T_world_lidar_, candidate_covariance_}, {odometry->T_prev_curr, q});
+    const OdometryStep c =
+        compose_odometry({candidate_T_world_lidar_, candidate_covariance_}, {odometry->T_prev_curr, q});
     candidate_T_world_lidar_ = c.T_prev_curr;
     candidate_covariance_ = c.covariance;
   }
@@ -147,8 +149,8 @@ namespace {
 
 // Kalman update of (pose, covariance) by a scan pose with covariance r; false (nothing changed) when
 // the innovation fails the gate. mahalanobis2: the innovation's squared distance.
-bool gated_update(Eigen::Isometry3d& pose, Matrix6d& covariance, const Eigen::Isometry3d& measured,
-                  const Matrix6d& r, double gate_chi2, double* mahalanobis2) {
+bool gated_update(Eigen::Isometry3d& pose, Matrix6d& covariance, const Eigen::Isometry3d& measured, const Matrix6d& r,
+                  double gate_chi2, double* mahalanobis2) {
   const Vector6d y = pose_difference(pose, measured);
   const Eigen::LDLT<Matrix6d> s_ldlt(covariance + r);
   const double d2 = y.dot(s_ldlt.solve(y));
@@ -165,8 +167,8 @@ bool gated_update(Eigen::Isometry3d& pose, Matrix6d& covariance, const Eigen::Is
 }  // namespace
 
 void PoseTracker::update_candidate(const ScanPose& scan, const Matrix6d& r) {
-  if (has_candidate_ &&
-      gated_update(candidate_T_world_lidar_, candidate_covariance_, scan.T_world_lidar, r, params_.gate_chi2, nullptr)) {
+  if (has_candidate_ && gated_update(candidate_T_world_lidar_, candidate_covariance_, scan.T_world_lidar, r,
+                                     params_.gate_chi2, nullptr)) {
     ++candidate_support_;
     return;
   }

@@ -33,20 +33,17 @@ std::string Sc2PcrParams::validate() const {
   if (!(seed_ratio > 0 && seed_ratio <= 1)) return field_error("seed_ratio", "in (0, 1]", seed_ratio);
   if (k1 < 3) return field_error("k1", ">= 3", k1);
   if (k2 < 3 || k2 > k1) return field_error("k2", "in [3, k1]", k2);
-  if (!finite_pos(inlier_threshold))
-    return field_error("inlier_threshold", "finite and > 0", inlier_threshold);
+  if (!finite_pos(inlier_threshold)) return field_error("inlier_threshold", "finite and > 0", inlier_threshold);
   // The compatibility bit matrices grow as N^2; 20000 is ~150 MB of bits.
   if (max_correspondences < 3 || max_correspondences > 20000)
     return field_error("max_correspondences", "in [3, 20000]", max_correspondences);
-  if (!std::isfinite(nms_radius) || nms_radius < 0)
-    return field_error("nms_radius", "finite and >= 0", nms_radius);
+  if (!std::isfinite(nms_radius) || nms_radius < 0) return field_error("nms_radius", "finite and >= 0", nms_radius);
   if (num_threads < 0) return field_error("num_threads", ">= 0", num_threads);
   return {};
 }
 
 std::string RansacParams::validate() const {
-  if (!finite_pos(inlier_threshold))
-    return field_error("inlier_threshold", "finite and > 0", inlier_threshold);
+  if (!finite_pos(inlier_threshold)) return field_error("inlier_threshold", "finite and > 0", inlier_threshold);
   if (max_iterations < 1) return field_error("max_iterations", ">= 1", max_iterations);
   if (!(confidence > 0 && confidence < 1)) return field_error("confidence", "in (0, 1)", confidence);
   if (!std::isfinite(time_budget_ms) || time_budget_ms < 0)
@@ -68,8 +65,7 @@ std::vector<int> select_by_prior(const std::vector<Eigen::Vector3d>& src, const 
 }
 
 bool weighted_kabsch(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
-                     const std::vector<int>& idx, const std::vector<double>* weights,
-                     Eigen::Isometry3d& out) {
+                     const std::vector<int>& idx, const std::vector<double>* weights, Eigen::Isometry3d& out) {
   // idx empty = all points; weights (optional) has one entry per used point.
   if (src.size() != dst.size()) return false;
   const size_t m = idx.empty() ? src.size() : idx.size();
@@ -83,8 +79,7 @@ bool weighted_kabsch(const std::vector<Eigen::Vector3d>& src, const std::vector<
     if (!s[k].allFinite() || !d[k].allFinite()) return false;
     if (weights && !(std::isfinite((*weights)[k]) && (*weights)[k] >= 0)) return false;
   }
-  return solver_detail::kabsch(s.data(), d.data(), weights ? weights->data() : nullptr,
-                               static_cast<int>(m), out);
+  return solver_detail::kabsch(s.data(), d.data(), weights ? weights->data() : nullptr, static_cast<int>(m), out);
 }
 
 namespace solver_detail {
@@ -98,8 +93,7 @@ int thread_count(int requested) {
 #endif
 }
 
-std::string sanitize(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
-                     CleanSet& out) {
+std::string sanitize(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst, CleanSet& out) {
   // clear(), not reassignment: a reused CleanSet keeps its capacity (no page faults per call).
   out.src.clear();
   out.dst.clear();
@@ -134,7 +128,8 @@ std::string sanitize(const std::vector<Eigen::Vector3d>& src, const std::vector<
     for (const auto& p : pts) scatter += (p - mean) * (p - mean).transpose();
     scatter /= static_cast<double>(pts.size());
     const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter,
-                                   Eigen::EigenvaluesOnly).eigenvalues();  // ascending
+                                                                              Eigen::EigenvaluesOnly)
+                                   .eigenvalues();  // ascending
     const char* name = side == 0 ? "source" : "target";
     if (ev(2) <= 1e-12) return std::string("degenerate input: all ") + name + " points coincide";
     if (ev(1) <= 1e-10 * ev(2)) return std::string("degenerate input: all ") + name + " points are collinear";
@@ -202,8 +197,7 @@ int count_inliers(const FloatSet& fs, const Eigen::Isometry3d& pose, double thr)
   return count;
 }
 
-bool kabsch(const Eigen::Vector3d* src, const Eigen::Vector3d* dst, const double* w, int m,
-            Eigen::Isometry3d& out) {
+bool kabsch(const Eigen::Vector3d* src, const Eigen::Vector3d* dst, const double* w, int m, Eigen::Isometry3d& out) {
   if (m < 3) return false;
   double wsum = 0;
   Eigen::Vector3d cs = Eigen::Vector3d::Zero(), cd = Eigen::Vector3d::Zero();
@@ -233,8 +227,7 @@ bool kabsch(const Eigen::Vector3d* src, const Eigen::Vector3d* dst, const double
   return true;
 }
 
-Eigen::Isometry3d refine_pose(const CleanSet& set, const Eigen::Isometry3d& init, double thr,
-                              int max_iterations) {
+Eigen::Isometry3d refine_pose(const CleanSet& set, const Eigen::Isometry3d& init, double thr, int max_iterations) {
   Eigen::Isometry3d pose = init;
   // Per-thread scratch reused across calls (the caller's thread; never inside a parallel region).
   thread_local std::vector<Eigen::Vector3d> s, d;

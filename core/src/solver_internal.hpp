@@ -18,8 +18,7 @@ struct CleanSet {
 
 // Fills `out` with the finite pairs. Returns an empty string, or why the input cannot be solved
 // (size mismatch, fewer than 3 finite pairs, all source or all target points collinear/duplicated).
-std::string sanitize(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
-                     CleanSet& out);
+std::string sanitize(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst, CleanSet& out);
 
 // The subsampling rule: if n <= max_n, all of 0..n-1; else a uniform random subset of size max_n
 // without replacement (partial Fisher-Yates driven by splitmix64 seeded with `seed`, so the subset
@@ -54,13 +53,11 @@ struct FloatSet {
 int count_inliers(const FloatSet& fs, const Eigen::Isometry3d& pose, double thr);
 
 // Kabsch on raw arrays (no allocation): pts/weights of length m; weights may be null (uniform).
-bool kabsch(const Eigen::Vector3d* src, const Eigen::Vector3d* dst, const double* w, int m,
-            Eigen::Isometry3d& out);
+bool kabsch(const Eigen::Vector3d* src, const Eigen::Vector3d* dst, const double* w, int m, Eigen::Isometry3d& out);
 
 // Iterated weighted Kabsch on all pairs of `set` (the reference post-refinement: inliers of the
 // current pose, weights 1 / (1 + (r/thr)^2), stop when the inlier count no longer changes).
-Eigen::Isometry3d refine_pose(const CleanSet& set, const Eigen::Isometry3d& init, double thr,
-                              int max_iterations = 20);
+Eigen::Isometry3d refine_pose(const CleanSet& set, const Eigen::Isometry3d& init, double thr, int max_iterations = 20);
 
 // Evaluates `pose` on all pairs of `set` and fills inliers, counts, ratio, mean residual, the
 // covariance and validity (>= 3 inliers whose geometry constrains all 6 DOF).

@@ -15,8 +15,7 @@ namespace reloc {
 
 SolverResult solve_ransac(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
                           const RansacParams& params) {
-  if (const std::string err = params.validate(); !err.empty())
-    throw std::invalid_argument("RansacParams: " + err);
+  if (const std::string err = params.validate(); !err.empty()) throw std::invalid_argument("RansacParams: " + err);
   const auto t0 = std::chrono::steady_clock::now();
   SolverResult res;
   res.num_correspondences = static_cast<int>(src.size());
@@ -49,8 +48,10 @@ SolverResult solve_ransac(const std::vector<Eigen::Vector3d>& src, const std::ve
     for (int k = 0; k < b; ++k) {  // three distinct indices
       int* s = samples[k];
       s[0] = static_cast<int>(rng.below(n));
-      do s[1] = static_cast<int>(rng.below(n)); while (s[1] == s[0]);
-      do s[2] = static_cast<int>(rng.below(n)); while (s[2] == s[0] || s[2] == s[1]);
+      do s[1] = static_cast<int>(rng.below(n));
+      while (s[1] == s[0]);
+      do s[2] = static_cast<int>(rng.below(n));
+      while (s[2] == s[0] || s[2] == s[1]);
     }
 #pragma omp parallel for schedule(static) num_threads(threads)
     for (int k = 0; k < b; ++k) {

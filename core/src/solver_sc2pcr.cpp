@@ -247,9 +247,8 @@ bool seed_hypothesis(const Workspace& ws, const CleanSet& set, const std::vector
     const int v = key(sc.cand[a]);
     if (v > tau || (v == tau && take_eq-- > 0)) sc.cand[filled++] = sc.cand[a];
   }
-  std::sort(sc.cand.begin(), sc.cand.begin() + k1, [](const Sc2Candidate& x, const Sc2Candidate& y) {
-    return x.sc2 != y.sc2 ? x.sc2 > y.sc2 : x.j < y.j;
-  });
+  std::sort(sc.cand.begin(), sc.cand.begin() + k1,
+            [](const Sc2Candidate& x, const Sc2Candidate& y) { return x.sc2 != y.sc2 ? x.sc2 > y.sc2 : x.j < y.j; });
   sc.set1.resize(k1);
   for (int a = 0; a < k1; ++a) sc.set1[a] = sc.cand[a].j;
   // Stage 2: rank by the number of hard-compatible members of the set (the reference's
@@ -269,9 +268,8 @@ bool seed_hypothesis(const Workspace& ws, const CleanSet& set, const std::vector
   const int k2 = std::min(p.k2, k1);
   sc.set2.resize(k1);
   for (int b = 0; b < k1; ++b) sc.set2[b] = b;
-  std::partial_sort(sc.set2.begin(), sc.set2.begin() + k2, sc.set2.end(), [&](int a, int b) {
-    return sc.local[a] != sc.local[b] ? sc.local[a] > sc.local[b] : a < b;
-  });
+  std::partial_sort(sc.set2.begin(), sc.set2.begin() + k2, sc.set2.end(),
+                    [&](int a, int b) { return sc.local[a] != sc.local[b] ? sc.local[a] > sc.local[b] : a < b; });
   // Soft compatibility of the final set, zero diagonal; its leading eigenvector gives weights.
   sc.m.assign(static_cast<size_t>(k2) * k2, 0.f);
   const float inv_d2 = static_cast<float>(1.0 / (p.d_thre * p.d_thre));
@@ -311,8 +309,7 @@ bool seed_hypothesis(const Workspace& ws, const CleanSet& set, const std::vector
 
 SolverResult solve_sc2pcr(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
                           const Sc2PcrParams& params) {
-  if (const std::string err = params.validate(); !err.empty())
-    throw std::invalid_argument("Sc2PcrParams: " + err);
+  if (const std::string err = params.validate(); !err.empty()) throw std::invalid_argument("Sc2PcrParams: " + err);
   const auto t0 = std::chrono::steady_clock::now();
   SolverResult res;
   res.num_correspondences = static_cast<int>(src.size());
@@ -323,8 +320,8 @@ SolverResult solve_sc2pcr(const std::vector<Eigen::Vector3d>& src, const std::ve
     res.time_ms = solver_detail::elapsed_ms(t0);
     return res;
   }
-  const std::vector<int> used = solver_detail::subsample_indices(
-      static_cast<int>(set.src.size()), params.max_correspondences, params.seed);
+  const std::vector<int> used =
+      solver_detail::subsample_indices(static_cast<int>(set.src.size()), params.max_correspondences, params.seed);
   res.num_used = static_cast<int>(used.size());
 
   // Reused across calls from the same thread: avoids re-faulting megabytes of bit rows.
@@ -357,8 +354,8 @@ SolverResult solve_sc2pcr(const std::vector<Eigen::Vector3d>& src, const std::ve
     if (fitness[k] > (best < 0 ? -1 : fitness[best])) best = k;
   }
   if (best < 0 || fitness[best] < 3) {
-    res.reason = best < 0 ? "no seed produced a hypothesis (consensus sets degenerate)"
-                          : "no hypothesis with >= 3 inliers";
+    res.reason =
+        best < 0 ? "no seed produced a hypothesis (consensus sets degenerate)" : "no hypothesis with >= 3 inliers";
     res.time_ms = solver_detail::elapsed_ms(t0);
     return res;
   }

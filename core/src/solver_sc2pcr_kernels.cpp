@@ -134,9 +134,8 @@ __attribute__((always_inline)) inline int seed_sc2_body(const BitMatrix& hard, c
 }
 
 #ifdef RELOC_X86_DISPATCH
-__attribute__((target("avx512f,avx512vpopcntdq"))) int seed_sc2_vpopcnt(const BitMatrix& hard,
-                                                                         const BitMatrix& tight, int s,
-                                                                         Sc2Candidate* out) {
+__attribute__((target("avx512f,avx512vpopcntdq"))) int seed_sc2_vpopcnt(const BitMatrix& hard, const BitMatrix& tight,
+                                                                        int s, Sc2Candidate* out) {
   return seed_sc2_body(hard, tight, s, out);
 }
 __attribute__((target("popcnt"))) int seed_sc2_popcnt(const BitMatrix& hard, const BitMatrix& tight, int s,
@@ -160,11 +159,12 @@ void transpose64(uint64_t a[64]) {
 
 }  // namespace
 
-void compat_row(const FloatSet& fs, int i, float d, float d_tight, float r2, uint64_t* hard,
-                uint64_t* tight, uint64_t* nearby, float* cbuf) {
+void compat_row(const FloatSet& fs, int i, float d, float d_tight, float r2, uint64_t* hard, uint64_t* tight,
+                uint64_t* nearby, float* cbuf) {
   const int words = (fs.n + 63) / 64;
-  const RowArgs a{fs.px.data(), fs.py.data(), fs.pz.data(), fs.qx.data(), fs.qy.data(), fs.qz.data(),
-                  i, i >> 6, words, d, d_tight, r2, hard, tight, nearby, cbuf};
+  const RowArgs a{
+      fs.px.data(), fs.py.data(), fs.pz.data(), fs.qx.data(), fs.qy.data(), fs.qz.data(), i, i >> 6, words, d,
+      d_tight,      r2,           hard,         tight,        nearby,       cbuf};
 #if defined(RELOC_X86_DISPATCH)
   if (kHasAvx512)
     compat_row_avx512(a);

@@ -26,8 +26,8 @@ struct BitMatrix {
 // Row i of the cross-distance test for columns j > i, c_ij = | ‖p_i-p_j‖ - ‖q_i-q_j‖ |: sets
 // words >= i/64 of hard (c < d), tight (c < d_tight) and nearby (‖p_i-p_j‖^2 < r2) and writes
 // c_ij into cbuf[j] (cbuf has fs.padded entries). Columns <= i and padding are left zero.
-void compat_row(const FloatSet& fs, int i, float d, float d_tight, float r2, uint64_t* hard,
-                uint64_t* tight, uint64_t* nearby, float* cbuf);
+void compat_row(const FloatSet& fs, int i, float d, float d_tight, float r2, uint64_t* hard, uint64_t* tight,
+                uint64_t* nearby, float* cbuf);
 
 // Completes a symmetric bit matrix from its strict upper triangle (lower = upper^T) and sets the
 // diagonal. Parallel over block rows with `threads` threads.

@@ -172,8 +172,7 @@ PooledCells pool_to_stride(const std::vector<Eigen::Vector3i>& fine, int stride)
   return p;
 }
 
-std::vector<Eigen::Vector3f> pool_mean(const PooledCells& cells,
-                                       const std::vector<Eigen::Vector3f>& values) {
+std::vector<Eigen::Vector3f> pool_mean(const PooledCells& cells, const std::vector<Eigen::Vector3f>& values) {
   if (values.size() != cells.fine_to_coarse.size())
     throw std::invalid_argument("pool_mean: " + std::to_string(values.size()) + " values for " +
                                 std::to_string(cells.fine_to_coarse.size()) + " fine voxels");

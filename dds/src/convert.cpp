@@ -37,8 +37,7 @@ int layout_stride(msg::PointLayout layout) {
   return 0;
 }
 
-void fill_scan_points(const PointCloud& cloud, float voxel_size, bool with_intensity,
-                      msg::ScanRequest& req) {
+void fill_scan_points(const PointCloud& cloud, float voxel_size, bool with_intensity, msg::ScanRequest& req) {
   std::vector<float>& out = req.points();
   out.clear();
   if (voxel_size > 0) {
@@ -94,8 +93,7 @@ std::optional<ValidationError> validate_scan_request(
     return bad("scene name of " + std::to_string(req.scene().size()) + " characters (max " +
                std::to_string(limits.max_scene_name) + ")");
   const int stride = layout_stride(req.layout());
-  if (stride == 0)
-    return bad("unknown point layout " + std::to_string(static_cast<int>(req.layout())));
+  if (stride == 0) return bad("unknown point layout " + std::to_string(static_cast<int>(req.layout())));
   // Counts first: both the declared count and the sequence length, before touching the data.
   const std::size_t floats = req.points().size();
   const std::size_t n = floats / static_cast<std::size_t>(stride);
@@ -104,33 +102,29 @@ std::optional<ValidationError> validate_scan_request(
     return bad("too many points: " + std::to_string(std::max(declared, n)) + " (max " +
                std::to_string(limits.max_points) + ")");
   if (floats % static_cast<std::size_t>(stride) != 0 || n != declared)
-    return bad(std::to_string(floats) + " floats inconsistent with layout " +
-               layout_name(req.layout()) + " and num_points " + std::to_string(declared));
+    return bad(std::to_string(floats) + " floats inconsistent with layout " + layout_name(req.layout()) +
+               " and num_points " + std::to_string(declared));
   if (n == 0) return bad("empty scan");
   if (n < limits.min_points)
-    return bad("too few points: " + std::to_string(n) + " (min " +
-               std::to_string(limits.min_points) + ")");
+    return bad("too few points: " + std::to_string(n) + " (min " + std::to_string(limits.min_points) + ")");
   const bool voxels = req.layout() == msg::LAYOUT_VOXELS_XYZ_F32;
   if (voxels && !(req.voxel_size() > 0))
     return bad("voxelized layout with voxel_size " + std::to_string(req.voxel_size()));
   if (!voxels && req.voxel_size() != 0.f)
-    return bad("raw layout " + std::string(layout_name(req.layout())) +
-               " must declare voxel_size 0, got " + std::to_string(req.voxel_size()));
+    return bad("raw layout " + std::string(layout_name(req.layout())) + " must declare voxel_size 0, got " +
+               std::to_string(req.voxel_size()));
   std::optional<float> model_voxel = scene_voxel_size(req.scene());
-  if (!model_voxel)
-    return ValidationError{msg::STATUS_UNKNOWN_SCENE, "unknown scene '" + req.scene() + "'"};
+  if (!model_voxel) return ValidationError{msg::STATUS_UNKNOWN_SCENE, "unknown scene '" + req.scene() + "'"};
   if (voxels && std::fabs(req.voxel_size() - *model_voxel) > limits.voxel_tolerance)
-    return bad("voxel size mismatch: request " + std::to_string(req.voxel_size()) +
-               " m, scene '" + req.scene() + "' model " + std::to_string(*model_voxel) + " m");
+    return bad("voxel size mismatch: request " + std::to_string(req.voxel_size()) + " m, scene '" + req.scene() +
+               "' model " + std::to_string(*model_voxel) + " m");
   const float* p = req.points().data();
   for (std::size_t i = 0; i < n; ++i, p += stride) {
     for (int k = 0; k < 3; ++k) {
-      if (!std::isfinite(p[k]))
-        return bad("non-finite coordinate at point " + std::to_string(i));
+      if (!std::isfinite(p[k])) return bad("non-finite coordinate at point " + std::to_string(i));
       if (std::fabs(p[k]) > limits.max_abs_coordinate)
-        return bad("absurd coordinate " + std::to_string(p[k]) + " m at point " +
-                   std::to_string(i) + " (limit " + std::to_string(limits.max_abs_coordinate) +
-                   " m)");
+        return bad("absurd coordinate " + std::to_string(p[k]) + " m at point " + std::to_string(i) + " (limit " +
+                   std::to_string(limits.max_abs_coordinate) + " m)");
     }
   }
   return std::nullopt;

@@ -105,19 +105,20 @@ Participant::Participant(const DdsConfig& cfg, const std::string& name) : config
   apply_security(qos, sec);
   participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(config_.domain), qos);
   if (!participant_)
-    throw DdsError("cannot create DDS participant (domain " + std::to_string(config_.domain) +
-                   ", profile " + config_.profile + ")" +
+    throw DdsError("cannot create DDS participant (domain " + std::to_string(config_.domain) + ", profile " +
+                   config_.profile + ")" +
                    (enabled(sec) ? "; DDS Security identity '" + sec.identity +
                                        "': check its certificate and permissions, RELOC_DDS_VERBOSE=1 "
-                                       "shows Fast DDS's reason" : ""));
+                                       "shows Fast DDS's reason"
+                                 : ""));
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
   if (!publisher_ || !subscriber_) {
     shutdown();
     throw DdsError("cannot create DDS publisher/subscriber");
   }
-  spdlog::debug("DDS participant '{}' domain {} profile {} ({})", name, config_.domain,
-                config_.profile, config_.profiles_file);
+  spdlog::debug("DDS participant '{}' domain {} profile {} ({})", name, config_.domain, config_.profile,
+                config_.profiles_file);
 }
 
 Participant::~Participant() { shutdown(); }
@@ -160,22 +161,16 @@ fdds::ContentFilteredTopic* Participant::filtered_topic(fdds::Topic* topic, cons
 }
 
 fdds::DataWriter* Participant::writer(fdds::Topic* topic, const std::string& qos_profile,
-                                      fdds::DataWriterListener* listener,
-                                      const fdds::StatusMask& mask) {
+                                      fdds::DataWriterListener* listener, const fdds::StatusMask& mask) {
   auto* w = publisher_->create_datawriter_with_profile(topic, qos_profile, listener, mask);
-  if (!w)
-    throw DdsError("cannot create DDS writer on " + topic->get_name() + " with QoS profile " +
-                   qos_profile);
+  if (!w) throw DdsError("cannot create DDS writer on " + topic->get_name() + " with QoS profile " + qos_profile);
   return w;
 }
 
 fdds::DataReader* Participant::reader(fdds::TopicDescription* topic, const std::string& qos_profile,
-                                      fdds::DataReaderListener* listener,
-                                      const fdds::StatusMask& mask) {
+                                      fdds::DataReaderListener* listener, const fdds::StatusMask& mask) {
   auto* r = subscriber_->create_datareader_with_profile(topic, qos_profile, listener, mask);
-  if (!r)
-    throw DdsError("cannot create DDS reader on " + topic->get_name() + " with QoS profile " +
-                   qos_profile);
+  if (!r) throw DdsError("cannot create DDS reader on " + topic->get_name() + " with QoS profile " + qos_profile);
   return r;
 }
 

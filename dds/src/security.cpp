@@ -39,9 +39,9 @@ SecurityConfig resolve_security_config(SecurityConfig c, const std::string& part
 void apply_security(eprosima::fastdds::dds::DomainParticipantQos& qos, const SecurityConfig& c) {
   if (!enabled(c)) return;
   // The identity names a sub-directory: a name with separators or dots could point anywhere.
-  if (c.identity.empty() || c.identity.find_first_not_of(
-                                "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-") !=
-                                std::string::npos)
+  if (c.identity.empty() ||
+      c.identity.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-") !=
+          std::string::npos)
     throw DdsError("bad DDS Security identity '" + c.identity + "' (letters, digits, _ and - only)");
   std::error_code ec;
   const fs::path dir = fs::absolute(c.dir, ec);
@@ -50,11 +50,10 @@ void apply_security(eprosima::fastdds::dds::DomainParticipantQos& qos, const Sec
                             id / "permissions.p7s"};
   for (const auto& f : files)
     if (!fs::is_regular_file(f, ec))
-      throw DdsError("DDS Security file missing: " + f.string() + " (scripts/make-pki --out " +
-                     dir.string() + " creates the fleet PKI)");
+      throw DdsError("DDS Security file missing: " + f.string() + " (scripts/make-pki --out " + dir.string() +
+                     " creates the fleet PKI)");
   // Fast DDS reports security failures only through its own log, off by default.
-  if (std::getenv("RELOC_DDS_VERBOSE"))
-    eprosima::fastdds::dds::Log::SetVerbosity(eprosima::fastdds::dds::Log::Warning);
+  if (std::getenv("RELOC_DDS_VERBOSE")) eprosima::fastdds::dds::Log::SetVerbosity(eprosima::fastdds::dds::Log::Warning);
   // Fast DDS strips "file://" and opens the rest: "file://" + an absolute path.
   auto uri = [](const fs::path& p) { return "file://" + p.string(); };
   auto& props = qos.properties().properties();

@@ -24,12 +24,12 @@ void CorrespondenceCsvWriter::write(const CorrespondenceRecord& r) {
     throw std::invalid_argument("correspondence record: sequence name '" + r.sequence +
                                 "' contains a comma or newline");
   if (!r.cell.allFinite() || !r.pred.allFinite())
-    throw std::invalid_argument("correspondence record: non-finite coordinate in " + r.sequence +
-                                " #" + std::to_string(r.index));
+    throw std::invalid_argument("correspondence record: non-finite coordinate in " + r.sequence + " #" +
+                                std::to_string(r.index));
   char buf[256];
   // %.9g keeps float32 inputs exact and millimetres at kilometre scale.
-  std::snprintf(buf, sizeof(buf), ",%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d\n", r.index, r.cell.x(),
-                r.cell.y(), r.cell.z(), r.pred.x(), r.pred.y(), r.pred.z(), r.inlier ? 1 : 0);
+  std::snprintf(buf, sizeof(buf), ",%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d\n", r.index, r.cell.x(), r.cell.y(), r.cell.z(),
+                r.pred.x(), r.pred.y(), r.pred.z(), r.inlier ? 1 : 0);
   out_ << r.sequence << buf;
   if (!out_) throw std::runtime_error(path_ + ": write failed");
 }
@@ -64,8 +64,7 @@ std::vector<CorrespondenceRecord> read_correspondences_csv(const std::string& pa
     ++ln;
     if (line.empty() || line == "\r") continue;
     const auto f = detail::split_csv(line);
-    if (f.size() != 9)
-      throw IoError(path, ln, "expected 9 columns, got " + std::to_string(f.size()));
+    if (f.size() != 9) throw IoError(path, ln, "expected 9 columns, got " + std::to_string(f.size()));
     CorrespondenceRecord r;
     r.sequence = f[0];
     if (r.sequence.empty()) throw IoError(path, ln, "empty sequence name");
@@ -75,9 +74,12 @@ std::vector<CorrespondenceRecord> read_correspondences_csv(const std::string& pa
     for (int k = 0; k < 3; ++k) r.cell[k] = parse_double(f[2 + k], path, ln, names[k]);
     for (int k = 0; k < 3; ++k) r.pred[k] = parse_double(f[5 + k], path, ln, names[3 + k]);
     if (!r.cell.allFinite() || !r.pred.allFinite()) throw IoError(path, ln, "non-finite coordinate");
-    if (f[8] == "1") r.inlier = true;
-    else if (f[8] == "0") r.inlier = false;
-    else throw IoError(path, ln, "inlier must be 0 or 1, got '" + f[8] + "'");
+    if (f[8] == "1")
+      r.inlier = true;
+    else if (f[8] == "0")
+      r.inlier = false;
+    else
+      throw IoError(path, ln, "inlier must be 0 or 1, got '" + f[8] + "'");
     out.push_back(std::move(r));
   }
   return out;

@@ -122,8 +122,7 @@ GateFit calibrate_gate(const std::vector<GateSample>& samples, double target) {
     if (meets(c, target)) {
       bool better = !fit.reachable || c.passed > fit.counts.passed;
       if (fit.reachable && c.passed == fit.counts.passed)
-        better = c.correct > fit.counts.correct ||
-                 (c.correct == fit.counts.correct && larger_thresholds(g, fit.gate));
+        better = c.correct > fit.counts.correct || (c.correct == fit.counts.correct && larger_thresholds(g, fit.gate));
       if (better) fit.reachable = true, fit.gate = g, fit.counts = c;
     }
     bool best = !fit.has_best;
@@ -270,7 +269,8 @@ std::string gate_report_markdown(const GateReportInput& in, const std::string& t
        "°); coverage = queries passed as `ok` / all queries (no pose = not passed).\n\n";
   if (in.loo) {
     s += "Held out (each sequence gated by the thresholds fitted on the others):\n\n";
-    s += "| sequence | gate (fitted on the others) | precision | coverage | passed / queries |\n|---|---|---|---|---|\n";
+    s +=
+        "| sequence | gate (fitted on the others) | precision | coverage | passed / queries |\n|---|---|---|---|---|\n";
     for (const auto& fold : in.loo->folds) {
       s += "| " + fold.sequence + " | " + (fold.fit.reachable ? gate_str(fold.fit.gate) : "none reaches the target") +
            " | " + pct(fold.held_out.precision()) + " | " + pct(fold.held_out.coverage()) + " | " +

@@ -38,24 +38,19 @@ double percentile(std::vector<double> v, double p) {
   return v[lo] + (pos - double(lo)) * (v[hi] - v[lo]);
 }
 
-std::vector<QueryEval> match_to_ground_truth(const std::vector<ResultRow>& rows,
-                                             const Dataset& dataset, const std::string& source,
-                                             bool score_low_confidence) {
+std::vector<QueryEval> match_to_ground_truth(const std::vector<ResultRow>& rows, const Dataset& dataset,
+                                             const std::string& source, bool score_low_confidence) {
   std::vector<QueryEval> out;
   out.reserve(rows.size());
   std::set<std::pair<std::string, int>> seen;
   for (const auto& row : rows) {
     const Sequence* seq = find_sequence(dataset, row.sequence);
-    if (!seq)
-      throw std::runtime_error(source + ": sequence '" + row.sequence + "' is not in dataset " +
-                               dataset.root);
+    if (!seq) throw std::runtime_error(source + ": sequence '" + row.sequence + "' is not in dataset " + dataset.root);
     if (row.index < 0 || std::size_t(row.index) >= seq->poses.size())
       throw std::runtime_error(source + ": " + row.sequence + " index " + std::to_string(row.index) +
-                               " out of range (sequence has " + std::to_string(seq->poses.size()) +
-                               " poses)");
+                               " out of range (sequence has " + std::to_string(seq->poses.size()) + " poses)");
     if (!seen.insert({row.sequence, row.index}).second)
-      throw std::runtime_error(source + ": " + row.sequence + " index " + std::to_string(row.index) +
-                               " appears twice");
+      throw std::runtime_error(source + ": " + row.sequence + " index " + std::to_string(row.index) + " appears twice");
     QueryEval q;
     q.sequence = row.sequence;
     q.index = row.index;
@@ -67,8 +62,10 @@ std::vector<QueryEval> match_to_ground_truth(const std::vector<ResultRow>& rows,
     const bool usable = row.has_pose() && row.q.norm() > 1e-6;
     const bool scored = row.status == "ok" || (score_low_confidence && row.status == "low_confidence");
     q.failed = !usable || !scored;
-    if (usable) q.est_position = row.t;
-    else q.est_position.setConstant(kNaN);
+    if (usable)
+      q.est_position = row.t;
+    else
+      q.est_position.setConstant(kNaN);
     if (q.failed) {
       q.t_err = q.r_err = kNaN;
     } else {
@@ -102,9 +99,8 @@ SequenceMetrics compute_metrics(const std::string& sequence, const std::vector<Q
     m.mean_t = s.mean_t, m.median_t = s.median_t, m.mean_r = s.mean_r, m.median_r = s.median_r;
   }
   for (std::size_t k = 0; k < kRecallThresholds.size(); ++k)
-    m.recall[k] = qs.empty() ? kNaN
-                             : recall_at(te, re, kRecallThresholds[k].t_m,
-                                         kRecallThresholds[k].r_deg, m.queries);
+    m.recall[k] =
+        qs.empty() ? kNaN : recall_at(te, re, kRecallThresholds[k].t_m, kRecallThresholds[k].r_deg, m.queries);
   m.latency_p50 = percentile(lat, 50);
   m.latency_p90 = percentile(lat, 90);
   m.latency_p99 = percentile(lat, 99);
@@ -135,9 +131,8 @@ SequenceMetrics average_metrics(const std::vector<SequenceMetrics>& per_sequence
   return a;
 }
 
-MethodEval evaluate_method(const std::string& method, const std::vector<ResultRow>& rows,
-                           const Dataset& dataset, const std::string& source,
-                           bool score_low_confidence) {
+MethodEval evaluate_method(const std::string& method, const std::vector<ResultRow>& rows, const Dataset& dataset,
+                           const std::string& source, bool score_low_confidence) {
   MethodEval me;
   me.method = method;
   auto all = match_to_ground_truth(rows, dataset, source, score_low_confidence);

@@ -12,8 +12,8 @@
 
 namespace reloc::eval {
 
-CellClassifier::CellClassifier(const PointCloud& cloud, const std::vector<PointLabel>& labels,
-                               float voxel_size, int stride)
+CellClassifier::CellClassifier(const PointCloud& cloud, const std::vector<PointLabel>& labels, float voxel_size,
+                               int stride)
     : voxel_size_(voxel_size), stride_(stride) {
   if (labels.size() != cloud.size())
     throw std::invalid_argument("CellClassifier: " + std::to_string(labels.size()) + " labels for " +
@@ -65,8 +65,8 @@ const CellLabel* CellClassifier::classify(const Eigen::Vector3d& p) const {
   return best;
 }
 
-std::vector<ClassifiedCorrespondence> classify_records(
-    const std::vector<CorrespondenceRecord>& records, const CellClassifier& cells, const Pose& gt) {
+std::vector<ClassifiedCorrespondence> classify_records(const std::vector<CorrespondenceRecord>& records,
+                                                       const CellClassifier& cells, const Pose& gt) {
   std::vector<ClassifiedCorrespondence> out;
   out.reserve(records.size());
   for (const auto& r : records) {
@@ -102,8 +102,8 @@ std::vector<ClassStats> class_stats(const std::vector<ClassifiedCorrespondence>&
     s.name = name;
     s.count = int(a.err.size());
     s.median_error = a.err.empty() ? std::numeric_limits<double>::quiet_NaN() : median(a.err);
-    s.inlier_ratio = a.err.empty() ? std::numeric_limits<double>::quiet_NaN()
-                                   : double(a.inliers) / double(a.err.size());
+    s.inlier_ratio =
+        a.err.empty() ? std::numeric_limits<double>::quiet_NaN() : double(a.inliers) / double(a.err.size());
     return s;
   };
   std::vector<ClassStats> out;
@@ -114,8 +114,8 @@ std::vector<ClassStats> class_stats(const std::vector<ClassifiedCorrespondence>&
   return out;
 }
 
-PerClassResult evaluate_per_class(const std::vector<CorrespondenceRecord>& records,
-                                  const Dataset& dataset, float voxel_size, int stride) {
+PerClassResult evaluate_per_class(const std::vector<CorrespondenceRecord>& records, const Dataset& dataset,
+                                  float voxel_size, int stride) {
   std::map<std::pair<std::string, int>, std::vector<CorrespondenceRecord>> by_scan;
   for (const auto& r : records) by_scan[{r.sequence, r.index}].push_back(r);
   PerClassResult res;
@@ -129,17 +129,14 @@ PerClassResult evaluate_per_class(const std::vector<CorrespondenceRecord>& recor
       throw std::runtime_error("correspondences: sequence '" + name + "' is not in the dataset");
     const Sequence& seq = *it;
     if (index < 0 || std::size_t(index) >= seq.size() || std::size_t(index) >= seq.poses.size())
-      throw std::runtime_error("correspondences: " + name + " index " + std::to_string(index) +
-                               " out of range");
+      throw std::runtime_error("correspondences: " + name + " index " + std::to_string(index) + " out of range");
     if (seq.label_paths.size() != seq.size())
-      throw std::runtime_error("correspondences: sequence " + name +
-                               " has no per-point labels (labels/NNNNNN.label)");
+      throw std::runtime_error("correspondences: sequence " + name + " has no per-point labels (labels/NNNNNN.label)");
     const PointCloud cloud = seq.scan(std::size_t(index));
     const auto labels = read_labels(seq.label_paths[std::size_t(index)]);
     if (labels.size() != cloud.size())
-      throw std::runtime_error(seq.label_paths[std::size_t(index)] + ": " +
-                               std::to_string(labels.size()) + " labels for " +
-                               std::to_string(cloud.size()) + " points in " +
+      throw std::runtime_error(seq.label_paths[std::size_t(index)] + ": " + std::to_string(labels.size()) +
+                               " labels for " + std::to_string(cloud.size()) + " points in " +
                                seq.scan_paths[std::size_t(index)]);
     const CellClassifier cells(cloud, labels, voxel_size, stride);
     auto cs = classify_records(recs, cells, seq.poses[std::size_t(index)]);

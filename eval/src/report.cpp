@@ -25,9 +25,12 @@ std::string pct(double ratio) { return std::isfinite(ratio) ? fixed(100.0 * rati
 std::string md_escape(const std::string& s) {
   std::string out;
   for (char c : s) {
-    if (c == '|') out += "\\|";
-    else if (c == '\n' || c == '\r') out += ' ';
-    else out += c;
+    if (c == '|')
+      out += "\\|";
+    else if (c == '\n' || c == '\r')
+      out += ' ';
+    else
+      out += c;
   }
   return out;
 }
@@ -102,8 +105,7 @@ std::string markdown_mean_table(const std::vector<MethodEval>& methods) {
       const double br = column_best(methods, col, [](const SequenceMetrics& s) { return s.mean_r; });
       const bool is_bt = mark && std::isfinite(c->mean_t) && std::round(c->mean_t * 100) / 100 == bt;
       const bool is_br = mark && std::isfinite(c->mean_r) && std::round(c->mean_r * 100) / 100 == br;
-      out += " " + bold_if(fixed(c->mean_t, 2), is_bt) + " m / " + bold_if(fixed(c->mean_r, 2), is_br) +
-             "° |";
+      out += " " + bold_if(fixed(c->mean_t, 2), is_bt) + " m / " + bold_if(fixed(c->mean_r, 2), is_br) + "° |";
     }
     out += "\n";
   }
@@ -122,8 +124,8 @@ std::string markdown_median_recall_table(const std::vector<MethodEval>& methods)
         out += std::string(" ") + kDash + " |";
         continue;
       }
-      out += " " + fixed(c->median_t, 2) + " m / " + fixed(c->median_r, 2) + "° · " +
-             pct(c->recall[0]) + "/" + pct(c->recall[1]) + "/" + pct(c->recall[2]) + " % |";
+      out += " " + fixed(c->median_t, 2) + " m / " + fixed(c->median_r, 2) + "° · " + pct(c->recall[0]) + "/" +
+             pct(c->recall[1]) + "/" + pct(c->recall[2]) + " % |";
     }
     out += "\n";
   }
@@ -135,9 +137,8 @@ std::string markdown_failure_latency_table(const std::vector<MethodEval>& method
       "| Method | queries | failures | latency p50 (ms) | p90 (ms) | p99 (ms) |\n|---|---|---|---|---|---|\n";
   for (const auto& m : methods) {
     const auto& a = m.average;
-    out += "| " + md_escape(m.method) + " | " + std::to_string(a.queries) + " | " +
-           std::to_string(a.failures) + " | " + fixed(a.latency_p50, 1) + " | " +
-           fixed(a.latency_p90, 1) + " | " + fixed(a.latency_p99, 1) + " |\n";
+    out += "| " + md_escape(m.method) + " | " + std::to_string(a.queries) + " | " + std::to_string(a.failures) + " | " +
+           fixed(a.latency_p50, 1) + " | " + fixed(a.latency_p90, 1) + " | " + fixed(a.latency_p99, 1) + " |\n";
   }
   return out;
 }
@@ -174,13 +175,13 @@ std::string markdown_per_class_table(const std::vector<std::string>& methods,
   return out;
 }
 
-std::string markdown_report(const std::vector<MethodEval>& methods,
-                            const std::vector<std::string>& class_methods,
+std::string markdown_report(const std::vector<MethodEval>& methods, const std::vector<std::string>& class_methods,
                             const std::vector<std::vector<ClassStats>>& class_stats) {
   std::string out;
   out += "## Mean position / orientation error (m / °)\n\n" + markdown_mean_table(methods);
-  out += "\nOver successful queries (status ok with a pose); best of each column in bold; Avg. = "
-         "mean of the per-sequence values.\n";
+  out +=
+      "\nOver successful queries (status ok with a pose); best of each column in bold; Avg. = "
+      "mean of the per-sequence values.\n";
   out += "\n## Median error (m / °) · recall at (0.5 m, 1°) / (1 m, 2°) / (2 m, 5°)\n\n" +
          markdown_median_recall_table(methods);
   out += "\nRecalls count failed queries as misses.\n";
@@ -189,8 +190,9 @@ std::string markdown_report(const std::vector<MethodEval>& methods,
   if (!class_methods.empty()) {
     out += "\n## Median regression error / inlier ratio by class (m / %)\n\n" +
            markdown_per_class_table(class_methods, class_stats);
-    out += "\nClass of a correspondence = majority label of the scan points in its stride-8 cell; "
-           "error = |pred - T_gt · cell|.\n";
+    out +=
+        "\nClass of a correspondence = majority label of the scan points in its stride-8 cell; "
+        "error = |pred - T_gt · cell|.\n";
   }
   return out;
 }
@@ -205,12 +207,11 @@ void write_metrics_csv(const std::string& path, const std::vector<MethodEval>& m
     for (const auto& s : m.sequences) rows.push_back(&s);
     rows.push_back(&m.average);
     for (const auto* s : rows) {
-      f << csv_field(m.method) << ',' << csv_field(s->sequence) << ',' << s->queries << ','
-        << s->failures << ',' << csv_num(s->mean_t) << ',' << csv_num(s->median_t) << ','
-        << csv_num(s->mean_r) << ',' << csv_num(s->median_r);
+      f << csv_field(m.method) << ',' << csv_field(s->sequence) << ',' << s->queries << ',' << s->failures << ','
+        << csv_num(s->mean_t) << ',' << csv_num(s->median_t) << ',' << csv_num(s->mean_r) << ','
+        << csv_num(s->median_r);
       for (double r : s->recall) f << ',' << csv_num(r);
-      f << ',' << csv_num(s->latency_p50) << ',' << csv_num(s->latency_p90) << ','
-        << csv_num(s->latency_p99) << '\n';
+      f << ',' << csv_num(s->latency_p50) << ',' << csv_num(s->latency_p90) << ',' << csv_num(s->latency_p99) << '\n';
     }
   }
   if (!f) throw std::runtime_error(path + ": write failed");
@@ -223,8 +224,8 @@ void write_per_class_csv(const std::string& path, const std::vector<std::string>
   f << "method,class,count,median_error_m,inlier_ratio\n";
   for (std::size_t i = 0; i < methods.size() && i < stats.size(); ++i)
     for (const auto& c : stats[i])
-      f << csv_field(methods[i]) << ',' << csv_field(c.name) << ',' << c.count << ','
-        << csv_num(c.median_error) << ',' << csv_num(c.inlier_ratio) << '\n';
+      f << csv_field(methods[i]) << ',' << csv_field(c.name) << ',' << c.count << ',' << csv_num(c.median_error) << ','
+        << csv_num(c.inlier_ratio) << '\n';
   if (!f) throw std::runtime_error(path + ": write failed");
 }
 
@@ -236,9 +237,8 @@ void write_queries_csv(const std::string& path, const std::vector<MethodEval>& m
   for (const auto& m : methods)
     for (const auto& seq : m.queries)
       for (const auto& q : seq) {
-        f << csv_field(m.method) << ',' << csv_field(q.sequence) << ',' << q.index << ','
-          << csv_field(q.status) << ',' << (q.failed ? 1 : 0) << ',' << csv_num(q.t_err) << ','
-          << csv_num(q.r_err);
+        f << csv_field(m.method) << ',' << csv_field(q.sequence) << ',' << q.index << ',' << csv_field(q.status) << ','
+          << (q.failed ? 1 : 0) << ',' << csv_num(q.t_err) << ',' << csv_num(q.r_err);
         for (int k = 0; k < 3; ++k) f << ',' << csv_num(q.gt_position[k]);
         for (int k = 0; k < 3; ++k) f << ',' << csv_num(q.est_position[k]);
         f << ',' << csv_num(q.latency_ms) << '\n';
@@ -255,8 +255,8 @@ void write_ground_truth_csv(const std::string& path, const Dataset& dataset,
     const Sequence& s = dataset.sequence(name);
     for (std::size_t i = 0; i < s.poses.size(); ++i) {
       const Eigen::Vector3d t = s.poses[i].translation();
-      f << csv_field(name) << ',' << i << ',' << csv_num(t.x()) << ',' << csv_num(t.y()) << ','
-        << csv_num(t.z()) << '\n';
+      f << csv_field(name) << ',' << i << ',' << csv_num(t.x()) << ',' << csv_num(t.y()) << ',' << csv_num(t.z())
+        << '\n';
     }
   }
   if (!f) throw std::runtime_error(path + ": write failed");

@@ -84,8 +84,8 @@ EvalOutput run_eval(const EvalOptions& opt) {
     if (!corr.empty()) {
       const auto recs = read_correspondences_csv(corr);
       const auto pc = evaluate_per_class(recs, ds, opt.voxel_size, opt.stride);
-      spdlog::info("{}: {} correspondences over {} scans, {} without a labelled cell", corr,
-                   pc.records, pc.scans, pc.unmatched);
+      spdlog::info("{}: {} correspondences over {} scans, {} without a labelled cell", corr, pc.records, pc.scans,
+                   pc.unmatched);
       class_methods.push_back(in.name);
       class_stats.push_back(pc.stats);
     }
@@ -96,8 +96,7 @@ EvalOutput run_eval(const EvalOptions& opt) {
     for (const auto& m : out.methods)
       for (const auto& s : m.sequences)
         if (s.sequence == seq) by_count[s.queries].push_back(m.method);
-    if (by_count.size() > 1)
-      spdlog::warn("sequence {}: methods answered different numbers of queries", seq);
+    if (by_count.size() > 1) spdlog::warn("sequence {}: methods answered different numbers of queries", seq);
   }
 
   out.table_markdown = markdown_report(out.methods, class_methods, class_stats);

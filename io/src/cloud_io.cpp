@@ -32,13 +32,11 @@ T load(const uint8_t* p) {  // unaligned little-endian load (x86/ARM hosts are L
   return v;
 }
 
-void check_record_size(std::size_t size, std::size_t record, const std::string& name,
-                       const char* layout) {
+void check_record_size(std::size_t size, std::size_t record, const std::string& name, const char* layout) {
   if (size % record != 0)
     throw IoError(name, 0,
                   "truncated or not a " + std::string(layout) + " file: " + std::to_string(size) +
-                      " bytes is not a multiple of the " + std::to_string(record) +
-                      "-byte point record");
+                      " bytes is not a multiple of the " + std::to_string(record) + "-byte point record");
 }
 
 }  // namespace
@@ -79,8 +77,7 @@ PointCloud decode_nclt_bin(const uint8_t* data, std::size_t size, const std::str
   auto m = [](uint16_t v) { return static_cast<float>(v * 0.005 - 100.0); };
   for (std::size_t i = 0; i < n; ++i) {
     const uint8_t* p = data + 8 * i;
-    c.push_back({m(load<uint16_t>(p)), m(load<uint16_t>(p + 2)), m(load<uint16_t>(p + 4))},
-                static_cast<float>(p[6]));
+    c.push_back({m(load<uint16_t>(p)), m(load<uint16_t>(p + 2)), m(load<uint16_t>(p + 4))}, static_cast<float>(p[6]));
   }
   return c;
 }
@@ -159,8 +156,7 @@ CloudFormat parse_cloud_format(const std::string& n) {
   if (n == "oxford") return CloudFormat::kOxfordBin;
   if (n == "pcd") return CloudFormat::kPcd;
   if (n == "ply") return CloudFormat::kPly;
-  throw std::invalid_argument("unknown point cloud format '" + n +
-                              "' (use kitti, nclt, oxford, pcd, ply)");
+  throw std::invalid_argument("unknown point cloud format '" + n + "' (use kitti, nclt, oxford, pcd, ply)");
 }
 
 PointCloud read_cloud(const std::string& path, CloudFormat f) {

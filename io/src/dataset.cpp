@@ -54,8 +54,8 @@ std::vector<OdometryStep> read_odometry(const std::string& path) {
   std::vector<OdometryStep> steps;
   for_each_number_line(path, true, [&](const std::vector<double>& v, long lineno) {
     if (v.size() != 14)
-      throw IoError(path, lineno, "expected 14 numbers (3x4 relative pose, sigma_r, sigma_t), got " +
-                                      std::to_string(v.size()));
+      throw IoError(path, lineno,
+                    "expected 14 numbers (3x4 relative pose, sigma_r, sigma_t), got " + std::to_string(v.size()));
     for (double x : v)
       if (!std::isfinite(x)) throw IoError(path, lineno, "non-finite value in odometry");
     if (v[12] < 0 || v[13] < 0) throw IoError(path, lineno, "negative odometry sigma");
@@ -76,8 +76,8 @@ void write_odometry(const std::string& path, const std::vector<OdometryStep>& st
     pose_to_kitti_row(step.T_prev_curr, r);
     for (int i = 0; i < 12; ++i) s << (i ? " " : "") << r[i];
     const Eigen::Matrix<double, 6, 1> d = step.covariance.diagonal();
-    s << ' ' << std::sqrt(std::max(0.0, d.head<3>().maxCoeff())) << ' ' << std::sqrt(std::max(0.0, d.tail<3>().maxCoeff()))
-      << "\n";
+    s << ' ' << std::sqrt(std::max(0.0, d.head<3>().maxCoeff())) << ' '
+      << std::sqrt(std::max(0.0, d.tail<3>().maxCoeff())) << "\n";
   }
   write_file_atomic(path, s.str());
 }
@@ -85,8 +85,7 @@ void write_odometry(const std::string& path, const std::vector<OdometryStep>& st
 std::vector<Pose, Eigen::aligned_allocator<Pose>> read_kitti_poses(const std::string& path) {
   std::vector<Pose, Eigen::aligned_allocator<Pose>> poses;
   for_each_number_line(path, false, [&](const std::vector<double>& v, long lineno) {
-    if (v.size() != 12)
-      throw IoError(path, lineno, "expected 12 numbers (3x4 pose), got " + std::to_string(v.size()));
+    if (v.size() != 12) throw IoError(path, lineno, "expected 12 numbers (3x4 pose), got " + std::to_string(v.size()));
     for (double x : v)
       if (!std::isfinite(x)) throw IoError(path, lineno, "non-finite value in pose");
     poses.push_back(pose_from_kitti_row(v.data()));
@@ -94,8 +93,7 @@ std::vector<Pose, Eigen::aligned_allocator<Pose>> read_kitti_poses(const std::st
   return poses;
 }
 
-void write_kitti_poses(const std::string& path,
-                       const std::vector<Pose, Eigen::aligned_allocator<Pose>>& poses) {
+void write_kitti_poses(const std::string& path, const std::vector<Pose, Eigen::aligned_allocator<Pose>>& poses) {
   std::ostringstream s;
   s << std::setprecision(9);
   for (const auto& p : poses) {
@@ -123,8 +121,7 @@ void write_times(const std::string& path, const std::vector<double>& times) {
   write_file_atomic(path, s.str());
 }
 
-Sequence load_native_sequence(const std::string& dir, const std::string& name,
-                              const std::string& role) {
+Sequence load_native_sequence(const std::string& dir, const std::string& name, const std::string& role) {
   const fs::path d(dir);
   if (!fs::is_directory(d)) throw IoError(dir, 0, "sequence directory does not exist");
   if (!fs::is_directory(d / "velodyne")) throw IoError((d / "velodyne").string(), 0, "missing scan directory");
@@ -136,8 +133,8 @@ Sequence load_native_sequence(const std::string& dir, const std::string& name,
   s.poses = read_kitti_poses((d / "poses.txt").string());
   if (s.poses.size() != s.scan_paths.size())
     throw IoError((d / "poses.txt").string(), 0,
-                  std::to_string(s.poses.size()) + " poses for " + std::to_string(s.scan_paths.size()) +
-                      " scans in " + (d / "velodyne").string());
+                  std::to_string(s.poses.size()) + " poses for " + std::to_string(s.scan_paths.size()) + " scans in " +
+                      (d / "velodyne").string());
   if (fs::exists(d / "times.txt")) {
     s.times = read_times((d / "times.txt").string());
     if (s.times.size() != s.scan_paths.size())
@@ -149,14 +146,16 @@ Sequence load_native_sequence(const std::string& dir, const std::string& name,
   if (fs::exists(d / "odometry.txt")) {
     s.odometry = read_odometry((d / "odometry.txt").string());
     if (s.odometry.size() != s.scan_paths.size())
-      throw IoError((d / "odometry.txt").string(), 0,
-                    std::to_string(s.odometry.size()) + " odometry steps for " + std::to_string(s.scan_paths.size()) + " scans");
+      throw IoError(
+          (d / "odometry.txt").string(), 0,
+          std::to_string(s.odometry.size()) + " odometry steps for " + std::to_string(s.scan_paths.size()) + " scans");
   }
   if (fs::is_directory(d / "labels")) {
     s.label_paths = sorted_files(d / "labels", ".label");
     if (s.label_paths.size() != s.scan_paths.size())
-      throw IoError((d / "labels").string(), 0,
-                    std::to_string(s.label_paths.size()) + " label files for " + std::to_string(s.scan_paths.size()) + " scans");
+      throw IoError(
+          (d / "labels").string(), 0,
+          std::to_string(s.label_paths.size()) + " label files for " + std::to_string(s.scan_paths.size()) + " scans");
   }
   return s;
 }
@@ -182,8 +181,9 @@ Dataset load_dataset(const std::string& root) {
       throw IoError(mpath, 0, "sequence name '" + name + "' must not contain '/' or '..'");
     Sequence s = load_native_sequence((r / name).string(), name, role);
     if (sj.contains("scans") && sj["scans"].get<std::size_t>() != s.size())
-      throw IoError(mpath, 0, "sequence '" + name + "' declares " + sj["scans"].dump() + " scans, found " +
-                                  std::to_string(s.size()));
+      throw IoError(
+          mpath, 0,
+          "sequence '" + name + "' declares " + sj["scans"].dump() + " scans, found " + std::to_string(s.size()));
     ds.sequences.push_back(std::move(s));
   }
   return ds;

@@ -57,9 +57,9 @@ void read_csv(const std::string& path, std::size_t columns, RowFn fn) {
   }
 }
 
-Sequence match(const std::vector<std::pair<int64_t, std::string>>& scans, const StampedPoses& gt,
-               double ts_to_s, const std::string& name, const std::string& role, CloudFormat fmt,
-               double max_dt_s, const std::string& csv) {
+Sequence match(const std::vector<std::pair<int64_t, std::string>>& scans, const StampedPoses& gt, double ts_to_s,
+               const std::string& name, const std::string& role, CloudFormat fmt, double max_dt_s,
+               const std::string& csv) {
   if (gt.empty()) throw IoError(csv, 0, "no pose rows");
   Sequence s;
   s.name = name;
@@ -67,8 +67,7 @@ Sequence match(const std::vector<std::pair<int64_t, std::string>>& scans, const 
   s.format = fmt;
   for (const auto& [ts, path] : scans) {
     const double t = ts * ts_to_s;
-    auto it = std::lower_bound(gt.begin(), gt.end(), t,
-                               [](const StampedPose& p, double x) { return p.t < x; });
+    auto it = std::lower_bound(gt.begin(), gt.end(), t, [](const StampedPose& p, double x) { return p.t < x; });
     const StampedPose* best = nullptr;
     if (it != gt.end()) best = &*it;
     if (it != gt.begin() && (!best || t - std::prev(it)->t < best->t - t)) best = &*std::prev(it);
@@ -82,8 +81,7 @@ Sequence match(const std::vector<std::pair<int64_t, std::string>>& scans, const 
 
 }  // namespace
 
-Sequence load_nclt_sequence(const std::string& dir, const std::string& csv, const std::string& role,
-                            double max_dt_s) {
+Sequence load_nclt_sequence(const std::string& dir, const std::string& csv, const std::string& role, double max_dt_s) {
   StampedPoses gt;
   read_csv(csv, 7, [&](const std::vector<double>& v) {
     bool ok = true;
@@ -97,8 +95,7 @@ Sequence load_nclt_sequence(const std::string& dir, const std::string& csv, cons
   });
   std::sort(gt.begin(), gt.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
   const auto scans = stamped_scans(fs::path(dir) / "velodyne_sync");
-  return match(scans, gt, 1e-6, fs::path(dir).filename().string(), role, CloudFormat::kNcltBin,
-               max_dt_s, csv);
+  return match(scans, gt, 1e-6, fs::path(dir).filename().string(), role, CloudFormat::kNcltBin, max_dt_s, csv);
 }
 
 Sequence load_oxford_sequence(const std::string& dir, const std::string& csv, const std::string& role,
@@ -113,8 +110,7 @@ Sequence load_oxford_sequence(const std::string& dir, const std::string& csv, co
   });
   std::sort(gt.begin(), gt.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
   const auto scans = stamped_scans(fs::path(dir) / "velodyne_left");
-  return match(scans, gt, 1e-6, fs::path(dir).filename().string(), role, CloudFormat::kOxfordBin,
-               max_dt_s, csv);
+  return match(scans, gt, 1e-6, fs::path(dir).filename().string(), role, CloudFormat::kOxfordBin, max_dt_s, csv);
 }
 
 }  // namespace reloc

@@ -19,8 +19,7 @@ void setup_logging(const std::string& level, const std::string& name) {
   const auto parsed = spdlog::level::from_str(lvl);
   logger->set_level(parsed);
   spdlog::set_default_logger(logger);
-  if (parsed == spdlog::level::off && lvl != "off")
-    spdlog::warn("unknown log level '{}', logging off", lvl);
+  if (parsed == spdlog::level::off && lvl != "off") spdlog::warn("unknown log level '{}', logging off", lvl);
 }
 
 std::string utc_now(const char* strftime_format) {

@@ -20,7 +20,6 @@ std::vector<std::string> split(const std::string& line) {
   return out;
 }
 
-
 }  // namespace
 
 void validate_pcd_file(const std::string& path, std::size_t max_points) {
@@ -42,17 +41,25 @@ void validate_pcd_file(const std::string& path, std::size_t max_points) {
     const std::string key = tok[0];
     tok.erase(tok.begin());
     if (key == "VERSION" || key == "VIEWPOINT") continue;
-    if (key == "FIELDS") fields = tok;
-    else if (key == "SIZE") sizes = tok;
-    else if (key == "TYPE") types = tok;
-    else if (key == "COUNT") counts = tok;
-    else if (key == "WIDTH" && tok.size() == 1) width = parse_long(tok[0], path, line, "a PCD header count", 0);
-    else if (key == "HEIGHT" && tok.size() == 1) height = parse_long(tok[0], path, line, "a PCD header count", 0);
-    else if (key == "POINTS" && tok.size() == 1) points = parse_long(tok[0], path, line, "a PCD header count", 0);
+    if (key == "FIELDS")
+      fields = tok;
+    else if (key == "SIZE")
+      sizes = tok;
+    else if (key == "TYPE")
+      types = tok;
+    else if (key == "COUNT")
+      counts = tok;
+    else if (key == "WIDTH" && tok.size() == 1)
+      width = parse_long(tok[0], path, line, "a PCD header count", 0);
+    else if (key == "HEIGHT" && tok.size() == 1)
+      height = parse_long(tok[0], path, line, "a PCD header count", 0);
+    else if (key == "POINTS" && tok.size() == 1)
+      points = parse_long(tok[0], path, line, "a PCD header count", 0);
     else if (key == "DATA" && tok.size() == 1) {
       data = tok[0];
       break;
-    } else throw IoError(path, line, "unexpected PCD header line '" + l + "'");
+    } else
+      throw IoError(path, line, "unexpected PCD header line '" + l + "'");
   }
   if (data.empty()) throw IoError(path, line, "not a PCD file (no DATA line)");
   if (fields.empty()) throw IoError(path, 0, "PCD header has no FIELDS");
@@ -64,7 +71,8 @@ void validate_pcd_file(const std::string& path, std::size_t max_points) {
     const long sz = parse_long(sizes[i], path, 0, "a PCD field SIZE", 0),
                cnt = parse_long(counts[i], path, 0, "a PCD field COUNT", 0);
     if (sz != 1 && sz != 2 && sz != 4 && sz != 8) throw IoError(path, 0, "PCD header: bad SIZE " + sizes[i]);
-    if (types[i] != "F" && types[i] != "I" && types[i] != "U") throw IoError(path, 0, "PCD header: bad TYPE " + types[i]);
+    if (types[i] != "F" && types[i] != "I" && types[i] != "U")
+      throw IoError(path, 0, "PCD header: bad TYPE " + types[i]);
     // PCL has no 1- or 2-byte float: it would take the field as unknown and mis-size the point.
     if (types[i] == "F" && sz != 4 && sz != 8) throw IoError(path, 0, "PCD header: a float field of SIZE " + sizes[i]);
     if (cnt < 1 || cnt > 4096) throw IoError(path, 0, "PCD header: bad COUNT " + counts[i]);
@@ -73,8 +81,9 @@ void validate_pcd_file(const std::string& path, std::size_t max_points) {
   if (height < 0) height = 1;
   if (width < 0 || points < 0) throw IoError(path, 0, "PCD header needs WIDTH and POINTS");
   if (width * height != points)
-    throw IoError(path, 0, "PCD header: WIDTH x HEIGHT (" + std::to_string(width * height) +
-                               ") != POINTS (" + std::to_string(points) + ")");
+    throw IoError(path, 0,
+                  "PCD header: WIDTH x HEIGHT (" + std::to_string(width * height) + ") != POINTS (" +
+                      std::to_string(points) + ")");
   if (static_cast<std::size_t>(points) > max_points)
     throw IoError(path, 0, "PCD declares " + std::to_string(points) + " points, more than the limit");
   if (data == "binary") {
@@ -82,8 +91,9 @@ void validate_pcd_file(const std::string& path, std::size_t max_points) {
     f.seekg(0, std::ios::end);
     const long avail = static_cast<long>(f.tellg() - start);
     if (avail < points * step)
-      throw IoError(path, 0, "PCD binary data truncated: " + std::to_string(avail) + " bytes for " +
-                                 std::to_string(points) + " points of " + std::to_string(step) + " bytes");
+      throw IoError(path, 0,
+                    "PCD binary data truncated: " + std::to_string(avail) + " bytes for " + std::to_string(points) +
+                        " points of " + std::to_string(step) + " bytes");
   } else if (data == "ascii") {
     long rows = 0;
     while (std::getline(f, l) && rows < points)
@@ -93,8 +103,8 @@ void validate_pcd_file(const std::string& path, std::size_t max_points) {
         ++rows;
       }
     if (rows < points)
-      throw IoError(path, 0, "PCD ascii data has " + std::to_string(rows) + " rows, header says " +
-                                 std::to_string(points));
+      throw IoError(path, 0,
+                    "PCD ascii data has " + std::to_string(rows) + " rows, header says " + std::to_string(points));
   } else if (data != "binary_compressed") {
     throw IoError(path, 0, "PCD header: unknown DATA '" + data + "'");
   }

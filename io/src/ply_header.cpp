@@ -15,8 +15,8 @@ namespace {
 struct Element {
   std::string name;
   long count = 0;
-  long min_bytes = 0;    // binary: fixed properties + one count byte per list
-  long min_values = 0;   // ascii: one value per property (a list needs at least its count)
+  long min_bytes = 0;  // binary: fixed properties + one count byte per list
+  long min_values = 0;  // ascii: one value per property (a list needs at least its count)
 };
 
 long type_size(const std::string& t) {
@@ -26,7 +26,6 @@ long type_size(const std::string& t) {
   if (t == "double" || t == "float64") return 8;
   return 0;
 }
-
 
 }  // namespace
 
@@ -91,15 +90,17 @@ void validate_ply_file(const std::string& path, std::size_t max_points) {
   long need = 0;
   for (const auto& e : elements) {
     if (static_cast<std::size_t>(e.count) > max_points)
-      throw IoError(path, 0, "PLY declares " + std::to_string(e.count) + " '" + e.name + "' elements, more than the limit");
+      throw IoError(path, 0,
+                    "PLY declares " + std::to_string(e.count) + " '" + e.name + "' elements, more than the limit");
     // PCL walks every element even without properties: a huge empty element is a hang.
     if (e.count > 0 && e.min_values == 0)
       throw IoError(path, 0, "PLY element '" + e.name + "' has a count but no properties");
     // Each value takes its bytes (binary) or at least a digit and a separator (ascii).
     const long per = format == "ascii" ? 2 * e.min_values : e.min_bytes;
     if (per > 0 && e.count > (avail - need) / per)
-      throw IoError(path, 0, "PLY data truncated: " + std::to_string(avail) + " bytes cannot hold " +
-                                 std::to_string(e.count) + " '" + e.name + "' elements");
+      throw IoError(path, 0,
+                    "PLY data truncated: " + std::to_string(avail) + " bytes cannot hold " + std::to_string(e.count) +
+                        " '" + e.name + "' elements");
     need += e.count * per;
   }
 }

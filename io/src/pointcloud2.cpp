@@ -7,9 +7,13 @@ namespace reloc {
 
 std::size_t pc2_type_size(uint8_t datatype) {
   switch (static_cast<Pc2Type>(datatype)) {
-    case Pc2Type::kInt8: case Pc2Type::kUint8: return 1;
-    case Pc2Type::kInt16: case Pc2Type::kUint16: return 2;
-    case Pc2Type::kInt32: case Pc2Type::kUint32: case Pc2Type::kFloat32: return 4;
+    case Pc2Type::kInt8:
+    case Pc2Type::kUint8: return 1;
+    case Pc2Type::kInt16:
+    case Pc2Type::kUint16: return 2;
+    case Pc2Type::kInt32:
+    case Pc2Type::kUint32:
+    case Pc2Type::kFloat32: return 4;
     case Pc2Type::kFloat64: return 8;
   }
   return 0;
@@ -30,14 +34,42 @@ double read_value(const uint8_t* p, uint8_t datatype, bool swap) {
   const std::size_t n = pc2_type_size(datatype);
   for (std::size_t i = 0; i < n; ++i) b[i] = swap ? p[n - 1 - i] : p[i];
   switch (static_cast<Pc2Type>(datatype)) {
-    case Pc2Type::kInt8: { int8_t v; std::memcpy(&v, b, 1); return v; }
+    case Pc2Type::kInt8: {
+      int8_t v;
+      std::memcpy(&v, b, 1);
+      return v;
+    }
     case Pc2Type::kUint8: return b[0];
-    case Pc2Type::kInt16: { int16_t v; std::memcpy(&v, b, 2); return v; }
-    case Pc2Type::kUint16: { uint16_t v; std::memcpy(&v, b, 2); return v; }
-    case Pc2Type::kInt32: { int32_t v; std::memcpy(&v, b, 4); return v; }
-    case Pc2Type::kUint32: { uint32_t v; std::memcpy(&v, b, 4); return v; }
-    case Pc2Type::kFloat32: { float v; std::memcpy(&v, b, 4); return v; }
-    case Pc2Type::kFloat64: { double v; std::memcpy(&v, b, 8); return v; }
+    case Pc2Type::kInt16: {
+      int16_t v;
+      std::memcpy(&v, b, 2);
+      return v;
+    }
+    case Pc2Type::kUint16: {
+      uint16_t v;
+      std::memcpy(&v, b, 2);
+      return v;
+    }
+    case Pc2Type::kInt32: {
+      int32_t v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case Pc2Type::kUint32: {
+      uint32_t v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case Pc2Type::kFloat32: {
+      float v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case Pc2Type::kFloat64: {
+      double v;
+      std::memcpy(&v, b, 8);
+      return v;
+    }
   }
   return 0;
 }

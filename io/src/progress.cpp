@@ -7,8 +7,12 @@
 namespace reloc {
 
 ProgressBar::ProgressBar(std::string label, long total, bool enabled)
-    : label_(std::move(label)), total_(total), enabled_(enabled), tty_(isatty(STDERR_FILENO) != 0),
-      start_(std::chrono::steady_clock::now()), last_(start_ - std::chrono::seconds(10)) {}
+    : label_(std::move(label)),
+      total_(total),
+      enabled_(enabled),
+      tty_(isatty(STDERR_FILENO) != 0),
+      start_(std::chrono::steady_clock::now()),
+      last_(start_ - std::chrono::seconds(10)) {}
 
 void ProgressBar::update(long done, const std::string& suffix) {
   if (!enabled_) return;
@@ -23,9 +27,8 @@ void ProgressBar::update(long done, const std::string& suffix) {
   const int width = 30, fill = static_cast<int>(frac * width);
   std::string bar(fill, '#');
   bar.resize(width, '.');
-  std::fprintf(stderr, "%s%s [%s] %ld/%ld %3.0f%% %.0fs eta %.0fs %s%s", tty_ ? "\r" : "",
-               label_.c_str(), bar.c_str(), done, total_, 100 * frac, el, eta, suffix.c_str(),
-               tty_ ? "\033[K" : "\n");
+  std::fprintf(stderr, "%s%s [%s] %ld/%ld %3.0f%% %.0fs eta %.0fs %s%s", tty_ ? "\r" : "", label_.c_str(), bar.c_str(),
+               done, total_, 100 * frac, el, eta, suffix.c_str(), tty_ ? "\033[K" : "\n");
   std::fflush(stderr);
 }
 

@@ -16,13 +16,11 @@ constexpr const char* kHeader =
 
 std::string format_row(const ResultRow& r) {
   std::ostringstream s;
-  s << std::setprecision(10) << r.sequence << ',' << r.index << ',' << r.timestamp << ',' << r.status
-    << ',' << r.t.x() << ',' << r.t.y() << ',' << r.t.z() << ',' << r.q.x() << ',' << r.q.y() << ','
-    << r.q.z() << ',' << r.q.w() << ',' << r.inliers << ',' << r.correspondences << ','
-    << r.inlier_ratio << ',' << r.latency_ms << '\n';
+  s << std::setprecision(10) << r.sequence << ',' << r.index << ',' << r.timestamp << ',' << r.status << ',' << r.t.x()
+    << ',' << r.t.y() << ',' << r.t.z() << ',' << r.q.x() << ',' << r.q.y() << ',' << r.q.z() << ',' << r.q.w() << ','
+    << r.inliers << ',' << r.correspondences << ',' << r.inlier_ratio << ',' << r.latency_ms << '\n';
   return s.str();
 }
-
 
 }  // namespace
 

@@ -94,8 +94,7 @@ std::unique_ptr<MapLocalizer> MapLocalizer::load(const std::string& path, const 
   auto impl = std::make_unique<Impl>();
   impl->params = p;
   impl->map.reset(new Cloud);
-  if (pcl::io::loadPCDFile(path, *impl->map) != 0 || impl->map->empty())
-    throw IoError(path, 0, "cannot read map PCD");
+  if (pcl::io::loadPCDFile(path, *impl->map) != 0 || impl->map->empty()) throw IoError(path, 0, "cannot read map PCD");
   impl->features = fpfh(impl->map, p);
   return std::unique_ptr<MapLocalizer>(new MapLocalizer(std::move(impl)));
 }

@@ -53,8 +53,8 @@ void BackboneImpl::set_fused(bool on) {
 }
 
 std::vector<std::pair<std::string, SparseConv3d>> BackboneImpl::convs() {
-  return {{"conv1", conv1}, {"conv2", conv2}, {"conv3", conv3}, {"conv4", conv4},
-          {"res1a", res1a}, {"res1b", res1b}, {"res1c", res1c}, {"res2a", res2a},
+  return {{"conv1", conv1}, {"conv2", conv2}, {"conv3", conv3},      {"conv4", conv4},
+          {"res1a", res1a}, {"res1b", res1b}, {"res1c", res1c},      {"res2a", res2a},
           {"res2b", res2b}, {"res2c", res2c}, {"res2skip", res2skip}};
 }
 

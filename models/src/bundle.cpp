@@ -16,9 +16,7 @@ namespace {
 constexpr std::size_t kMaxHeader = 64u << 20;  // the reference implementation uses 100 MB
 constexpr int kMaxJsonDepth = 32;
 
-[[noreturn]] void fail(const std::string& name, const std::string& what) {
-  throw BundleError(name + ": " + what);
-}
+[[noreturn]] void fail(const std::string& name, const std::string& what) { throw BundleError(name + ": " + what); }
 
 std::string shape_str(const std::vector<int64_t>& s) {
   std::string out = "[";
@@ -28,8 +26,7 @@ std::string shape_str(const std::vector<int64_t>& s) {
 
 bool parse_dtype(const std::string& s, DType& t) {
   static const std::array<std::pair<const char*, DType>, 5> k = {
-      {{"F32", DType::kF32}, {"F64", DType::kF64}, {"I32", DType::kI32}, {"I64", DType::kI64},
-       {"U8", DType::kU8}}};
+      {{"F32", DType::kF32}, {"F64", DType::kF64}, {"I32", DType::kI32}, {"I64", DType::kI64}, {"U8", DType::kU8}}};
   for (const auto& [n, v] : k)
     if (s == n) {
       t = v;
@@ -45,8 +42,10 @@ bool depth_ok(const char* p, std::size_t n) {
   for (std::size_t i = 0; i < n; ++i) {
     const char c = p[i];
     if (in_str) {
-      if (c == '\\') ++i;
-      else if (c == '"') in_str = false;
+      if (c == '\\')
+        ++i;
+      else if (c == '"')
+        in_str = false;
     } else if (c == '"') {
       in_str = true;
     } else if (c == '{' || c == '[') {
@@ -85,8 +84,10 @@ const char* dtype_name(DType t) {
 
 std::size_t dtype_size(DType t) {
   switch (t) {
-    case DType::kF32: case DType::kI32: return 4;
-    case DType::kF64: case DType::kI64: return 8;
+    case DType::kF32:
+    case DType::kI32: return 4;
+    case DType::kF64:
+    case DType::kI64: return 8;
     case DType::kU8: return 1;
   }
   return 1;
@@ -104,8 +105,8 @@ SafetensorsFile decode_safetensors(const uint8_t* bytes, std::size_t size, const
   for (int i = 7; i >= 0; --i) hlen = (hlen << 8) | bytes[i];
   if (hlen > kMaxHeader) fail(name, "header length " + std::to_string(hlen) + " exceeds the limit");
   if (hlen > size - 8)
-    fail(name, "truncated: header length " + std::to_string(hlen) + " but only " +
-                   std::to_string(size - 8) + " bytes follow");
+    fail(name, "truncated: header length " + std::to_string(hlen) + " but only " + std::to_string(size - 8) +
+                   " bytes follow");
   const char* hp = reinterpret_cast<const char*>(bytes + 8);
   if (!depth_ok(hp, hlen)) fail(name, "header JSON nested too deeply");
   json h = json::parse(hp, hp + hlen, nullptr, /*allow_exceptions=*/false);
@@ -150,8 +151,8 @@ SafetensorsFile decode_safetensors(const uint8_t* bytes, std::size_t size, const
       fail(name, where + "data_offsets must be non-negative integers");
     const uint64_t b = (*of)[0].get<uint64_t>(), en = (*of)[1].get<uint64_t>();
     if (b > en || en > data_size)
-      fail(name, where + "data_offsets [" + std::to_string(b) + ", " + std::to_string(en) +
-                     "] outside the " + std::to_string(data_size) + "-byte data section (truncated?)");
+      fail(name, where + "data_offsets [" + std::to_string(b) + ", " + std::to_string(en) + "] outside the " +
+                     std::to_string(data_size) + "-byte data section (truncated?)");
     if (en - b != numel * dtype_size(e.dtype))
       fail(name, where + "shape " + shape_str(e.shape) + " x " + dtype_name(e.dtype) + " needs " +
                      std::to_string(numel * dtype_size(e.dtype)) + " bytes, data_offsets give " +
@@ -270,8 +271,8 @@ SolverThresholds solver_from_json(const json& j, const std::string& file) {
     if (!dst) throw BundleError(file + ": unknown manifest field " + name);
     const double v = it->is_number() ? it->get<double>() : std::numeric_limits<double>::quiet_NaN();
     if (!(v >= kMinSolverThreshold && v <= kMaxSolverThreshold))
-      throw BundleError(file + ": manifest field " + name + " must be a number in [" + num(kMinSolverThreshold) +
-                        ", " + num(kMaxSolverThreshold) + "] m, got " + shown(*it));
+      throw BundleError(file + ": manifest field " + name + " must be a number in [" + num(kMinSolverThreshold) + ", " +
+                        num(kMaxSolverThreshold) + "] m, got " + shown(*it));
     *dst = v;
   }
   return t;
@@ -294,7 +295,8 @@ double gate_number(const json& j, const std::string& file, const char* key, doub
   if (it == j.end()) throw BundleError(file + ": gate field '" + key + "' missing");
   const double v = it->is_number() ? it->get<double>() : std::numeric_limits<double>::quiet_NaN();
   const bool ok = (open_lo ? v > lo : v >= lo) && v <= hi;
-  if (!ok) gate_fail(file, key, std::string("a number in ") + (open_lo ? "(" : "[") + num(lo) + ", " + num(hi) + "]", *it);
+  if (!ok)
+    gate_fail(file, key, std::string("a number in ") + (open_lo ? "(" : "[") + num(lo) + ", " + num(hi) + "]", *it);
   return v;
 }
 
@@ -313,8 +315,8 @@ json ConfidenceGate::to_json() const {
 
 ConfidenceGate ConfidenceGate::from_json(const json& j, const std::string& file) {
   if (!j.is_object()) throw BundleError(file + ": gate must be a JSON object, got " + shown(j));
-  static const char* const kKeys[] = {"min_inliers", "min_inlier_ratio", "target_precision", "precision",
-                                      "coverage",    "date",             "sequences"};
+  static const char* const kKeys[] = {"min_inliers", "min_inlier_ratio", "target_precision", "precision", "coverage",
+                                      "date",        "sequences"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (std::find_if(std::begin(kKeys), std::end(kKeys), [&](const char* k) { return it.key() == k; }) ==
         std::end(kKeys))
@@ -409,8 +411,8 @@ BundleManifest BundleManifest::from_json(const json& j, const std::string& file)
   try {
     m.format_version = field("format_version").get<int>();
     if (m.format_version != kBundleFormatVersion)
-      throw BundleError(file + ": bundle format version " + std::to_string(m.format_version) +
-                        ", this build reads " + std::to_string(kBundleFormatVersion));
+      throw BundleError(file + ": bundle format version " + std::to_string(m.format_version) + ", this build reads " +
+                        std::to_string(kBundleFormatVersion));
     m.kind = field("kind").get<std::string>();
     if (m.kind != "backbone" && m.kind != "scene")
       throw BundleError(file + ": manifest kind '" + m.kind + "' (expected backbone or scene)");
@@ -422,20 +424,18 @@ BundleManifest BundleManifest::from_json(const json& j, const std::string& file)
       throw BundleError(file + ": global_head '" + m.global_head + "' (expected reloc or lightloc)");
     m.lfe = field("lfe").get<bool>();
     m.num_clusters = field("num_clusters").get<int>();
-    if (m.num_clusters < 0 || m.num_clusters > 100000)
-      throw BundleError(file + ": num_clusters out of range");
+    if (m.num_clusters < 0 || m.num_clusters > 100000) throw BundleError(file + ": num_clusters out of range");
     if (m.kind == "backbone") {
       m.voxel_size = field("voxel_size").get<float>();
-      if (!(m.voxel_size > 0.f && m.voxel_size < 100.f))
-        throw BundleError(file + ": voxel_size must be in (0, 100) m");
+      if (!(m.voxel_size > 0.f && m.voxel_size < 100.f)) throw BundleError(file + ": voxel_size must be in (0, 100) m");
     } else if (const auto v = j.find("voxel_size"); v == j.end()) {
       m.voxel_size = 0.f;  // the backbone's (load_scene resolves it)
     } else {
       // A scene's own voxel size: bounded so a hostile manifest cannot ask for absurd grids.
       const double vs = v->is_number() ? v->get<double>() : std::numeric_limits<double>::quiet_NaN();
       if (!(vs >= kMinSceneVoxelSize && vs <= kMaxSceneVoxelSize))
-        throw BundleError(file + ": manifest field 'voxel_size' must be a number in [" +
-                          num(kMinSceneVoxelSize) + ", " + num(kMaxSceneVoxelSize) + "] m, got " + shown(*v));
+        throw BundleError(file + ": manifest field 'voxel_size' must be a number in [" + num(kMinSceneVoxelSize) +
+                          ", " + num(kMaxSceneVoxelSize) + "] m, got " + shown(*v));
       m.voxel_size = static_cast<float>(vs);
     }
     if (const auto sv = j.find("solver"); sv != j.end()) m.solver = solver_from_json(*sv, file);
@@ -446,7 +446,8 @@ BundleManifest BundleManifest::from_json(const json& j, const std::string& file)
       m.backbone_sha256 = h->get<std::string>();
     }
     if (const auto g = j.find("gate"); g != j.end()) {
-      if (m.kind != "scene") throw BundleError(file + ": manifest field 'gate' in a " + m.kind + " bundle (scenes only)");
+      if (m.kind != "scene")
+        throw BundleError(file + ": manifest field 'gate' in a " + m.kind + " bundle (scenes only)");
       m.gate = ConfidenceGate::from_json(*g, file);
     }
     const json& cm = field("coord_mean");
@@ -471,14 +472,11 @@ BundleManifest manifest_of(const SafetensorsFile& f, const std::string& name) {
   BundleManifest m = BundleManifest::from_json(j, name);
   const std::string got = checksum_string(f.data);
   if (m.checksum != got)
-    fail(name, "checksum mismatch: manifest says " + m.checksum + ", data is " + got +
-                   " (corrupt or modified file)");
+    fail(name, "checksum mismatch: manifest says " + m.checksum + ", data is " + got + " (corrupt or modified file)");
   return m;
 }
 
-BundleManifest read_manifest(const std::string& path) {
-  return manifest_of(read_safetensors(path), path);
-}
+BundleManifest read_manifest(const std::string& path) { return manifest_of(read_safetensors(path), path); }
 
 void write_bundle_with_gate(const std::string& in, const std::string& out, const ConfidenceGate& gate) {
   // Checked by the manifest's rules before anything is written.
@@ -493,7 +491,8 @@ void write_bundle_with_gate(const std::string& in, const std::string& out, const
   // checksum of the data as it will be written.
   std::vector<uint8_t> data;
   data.reserve(f.data.size());
-  for (const auto& [k, e] : f.tensors) data.insert(data.end(), f.data.begin() + long(e.begin), f.data.begin() + long(e.end));
+  for (const auto& [k, e] : f.tensors)
+    data.insert(data.end(), f.data.begin() + long(e.begin), f.data.begin() + long(e.end));
   j["checksum"] = checksum_string(data);
   f.metadata["manifest"] = j.dump();
   write_safetensors(out, f);

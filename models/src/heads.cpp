@@ -81,7 +81,7 @@ torch::Tensor GlobalEmbeddingImpl::forward(const torch::Tensor& feats, const Off
     }
     const torch::Tensor f = feats.narrow(0, off[b], n);
     const torch::Tensor a = torch::softmax(tokens.mm(f.t()) * scale, 1);  // [K, n]
-    per_scan.push_back(a.mm(f));                                        // [K, d]
+    per_scan.push_back(a.mm(f));  // [K, d]
   }
   torch::Tensor z = torch::stack(per_scan);  // [B, K, d]
   // MLP-Mixer: token mixing (across the K tokens) then channel mixing.
@@ -120,11 +120,10 @@ torch::Tensor ProjectionHeadImpl::forward(const torch::Tensor& g) { return fc2(t
 LightLocHeadImpl::LightLocHeadImpl(int d, std::array<int, 2> h, float dropout, int clusters) {
   if (clusters < 1) throw std::invalid_argument("LightLocHead: need at least one cluster");
   mlp = register_module(
-      "mlp", torch::nn::Sequential(torch::nn::Linear(d, h[0]), torch::nn::BatchNorm1d(h[0]),
-                                   torch::nn::ReLU(), torch::nn::Dropout(dropout),
-                                   torch::nn::Linear(h[0], h[1]), torch::nn::BatchNorm1d(h[1]),
-                                   torch::nn::ReLU(), torch::nn::Dropout(dropout),
-                                   torch::nn::Linear(h[1], clusters)));
+      "mlp",
+      torch::nn::Sequential(torch::nn::Linear(d, h[0]), torch::nn::BatchNorm1d(h[0]), torch::nn::ReLU(),
+                            torch::nn::Dropout(dropout), torch::nn::Linear(h[0], h[1]), torch::nn::BatchNorm1d(h[1]),
+                            torch::nn::ReLU(), torch::nn::Dropout(dropout), torch::nn::Linear(h[1], clusters)));
 }
 
 torch::Tensor LightLocHeadImpl::forward(const torch::Tensor& feats, const Offsets& off) {
@@ -185,7 +184,8 @@ std::vector<torch::Tensor> checked_rows(const std::vector<torch::Tensor>& rows, 
 }
 }  // namespace
 
-torch::Tensor LfeImpl::forward(const torch::Tensor& feats, const Offsets& off, const std::vector<torch::Tensor>& rows_in) {
+torch::Tensor LfeImpl::forward(const torch::Tensor& feats, const Offsets& off,
+                               const std::vector<torch::Tensor>& rows_in) {
   check(feats, off, ln1->options.normalized_shape()[0], "Lfe");
   const std::vector<torch::Tensor> rows = checked_rows(rows_in, off, feats.device(), "Lfe");
   std::vector<torch::Tensor> out;
@@ -221,9 +221,8 @@ torch::Tensor RegressorImpl::forward(const torch::Tensor& x_in) {
   });
 }
 
-torch::Tensor regressor_input(const torch::Tensor& global, const torch::Tensor& local,
-                              const Offsets& off, double noise_std, const torch::Tensor& cell_xyz,
-                              double gain) {
+torch::Tensor regressor_input(const torch::Tensor& global, const torch::Tensor& local, const Offsets& off,
+                              double noise_std, const torch::Tensor& cell_xyz, double gain) {
   if (global.dim() != 2 || global.size(0) + 1 != static_cast<int64_t>(off.size()))
     throw std::invalid_argument("regressor_input: one global row per scan expected");
   torch::Tensor g = F::normalize(global, F::NormalizeFuncOptions().dim(1));
@@ -248,8 +247,7 @@ torch::Tensor barlow_twins_loss(const torch::Tensor& z1, const torch::Tensor& z2
   return on + lambda * off;
 }
 
-torch::Tensor pose_loss(const PoseOutput& pred, const torch::Tensor& t, const torch::Tensor& logq,
-                        double beta) {
+torch::Tensor pose_loss(const PoseOutput& pred, const torch::Tensor& t, const torch::Tensor& logq, double beta) {
   return F::l1_loss(pred.t, t) + beta * F::l1_loss(pred.logq, logq);
 }
 
@@ -275,9 +273,8 @@ SceneModelImpl::SceneModelImpl(const Profile& p, const std::string& head, bool l
   }
   if (use_lfe) lfe = register_module("lfe", Lfe(p.d, p.lfe_heads, p.lfe_ffn_mult, p.lfe_dropout, p.lfe_beta));
   const int in = g_dim + p.d + (p.cell_xyz ? 3 : 0);
-  regressor = register_module("regressor",
-                              Regressor(in, p.regressor_width > 0 ? p.regressor_width : in, p.regressor_blocks,
-                                        p.block_form));
+  regressor = register_module(
+      "regressor", Regressor(in, p.regressor_width > 0 ? p.regressor_width : in, p.regressor_blocks, p.block_form));
 }
 
 torch::Tensor SceneModelImpl::descriptor(const torch::Tensor& feats, const Offsets& off) {
@@ -285,7 +282,7 @@ torch::Tensor SceneModelImpl::descriptor(const torch::Tensor& feats, const Offse
 }
 
 torch::Tensor SceneModelImpl::local(const torch::Tensor& feats, const Offsets& off,
-                                   const std::vector<torch::Tensor>& rows) {
+                                    const std::vector<torch::Tensor>& rows) {
   if (lfe) return lfe->forward(feats, off, rows);
   if (rows.empty()) return feats;
   std::vector<torch::Tensor> global_rows = checked_rows(rows, off, feats.device(), "local");
@@ -293,8 +290,8 @@ torch::Tensor SceneModelImpl::local(const torch::Tensor& feats, const Offsets& o
   return feats.index_select(0, torch::cat(global_rows));
 }
 
-torch::Tensor SceneModelImpl::regress(const torch::Tensor& global, const torch::Tensor& local_feats,
-                                      const Offsets& off, const torch::Tensor& cell_xyz, double noise_std) {
+torch::Tensor SceneModelImpl::regress(const torch::Tensor& global, const torch::Tensor& local_feats, const Offsets& off,
+                                      const torch::Tensor& cell_xyz, double noise_std) {
   torch::Tensor xyz;
   if (profile.cell_xyz) {
     if (!cell_xyz.defined() || cell_xyz.dim() != 2 || cell_xyz.size(1) != 3 || cell_xyz.size(0) != local_feats.size(0))

@@ -17,9 +17,7 @@ namespace reloc {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
+double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
 constexpr int kOutputStride = 8;
 constexpr int kMinCells = 3;  // fewer stride-8 cells cannot constrain a pose
@@ -293,8 +291,8 @@ std::vector<LocalizeResult> LocalizerImpl::localize(const std::vector<LocalizeQu
     const std::size_t expect = w.rows.empty() ? w.cells.coords.size() : w.rows.size();
     if (p.size(0) != static_cast<int64_t>(expect)) {
       r.status = LocalizeStatus::kInternal;
-      r.error = "internal: backbone produced " + std::to_string(p.size(0)) + " cells, expected " +
-                std::to_string(expect);
+      r.error =
+          "internal: backbone produced " + std::to_string(p.size(0)) + " cells, expected " + std::to_string(expect);
       continue;
     }
     const auto t = Clock::now();

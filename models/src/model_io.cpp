@@ -84,8 +84,7 @@ std::size_t save_module(const std::string& path, torch::nn::Module& m, BundleMan
 BundleManifest load_module(const std::string& path, torch::nn::Module& m, const std::string& expected_kind) {
   const SafetensorsFile f = read_safetensors(path);
   BundleManifest man = manifest_of(f, path);
-  if (man.kind != expected_kind)
-    throw BundleError(path + ": is a " + man.kind + " bundle, expected " + expected_kind);
+  if (man.kind != expected_kind) throw BundleError(path + ": is a " + man.kind + " bundle, expected " + expected_kind);
   fill_module(f, m, path);
   return man;
 }
@@ -132,9 +131,8 @@ SceneBundle load_scene(const std::string& path, const BundleManifest& backbone, 
   return s;
 }
 
-InitPaths init_random_bundles(const Profile& p, const std::string& dir, const std::string& scene,
-                              uint64_t seed, const std::string& global_head, bool lfe, int num_clusters,
-                              float voxel_size) {
+InitPaths init_random_bundles(const Profile& p, const std::string& dir, const std::string& scene, uint64_t seed,
+                              const std::string& global_head, bool lfe, int num_clusters, float voxel_size) {
   torch::manual_seed(seed);
   Backbone bb(p);
   SceneModel sm(p, global_head, lfe, global_head == "lightloc" ? num_clusters : 0);

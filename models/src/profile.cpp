@@ -86,8 +86,7 @@ std::string Profile::validate() const {
   if (bad(lfe_ffn_mult, 16)) return "lfe_ffn_mult must be in 1..16";
   if (regressor_width < 0 || regressor_width > 16384) return "regressor_width must be in 0..16384";
   if (regressor_blocks < 0 || regressor_blocks > 64) return "regressor_blocks must be in 0..64";
-  if (bad(lightloc_hidden[0], 16384) || bad(lightloc_hidden[1], 16384))
-    return "lightloc_hidden must be in 1..16384";
+  if (bad(lightloc_hidden[0], 16384) || bad(lightloc_hidden[1], 16384)) return "lightloc_hidden must be in 1..16384";
   for (float p : {pose_dropout, lfe_dropout, lightloc_dropout})
     if (!(p >= 0.f && p < 1.f)) return "dropout must be in [0, 1)";
   if (!(lfe_beta >= 0.f) || !(global_noise >= 0.f)) return "lfe_beta/global_noise must be >= 0";

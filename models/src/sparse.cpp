@@ -47,8 +47,7 @@ class CoordHash {
     }
   }
   int64_t find(int64_t b, int64_t x, int64_t y, int64_t z) const {
-    if (x < -kAxisBias || x >= kAxisBias || y < -kAxisBias || y >= kAxisBias || z < -kAxisBias ||
-        z >= kAxisBias)
+    if (x < -kAxisBias || x >= kAxisBias || y < -kAxisBias || y >= kAxisBias || z < -kAxisBias || z >= kAxisBias)
       return -1;
     const uint64_t k = pack(b, x, y, z);
     for (std::size_t s = slot(k);; s = (s + 1) & mask_) {
@@ -147,7 +146,8 @@ CoordContext::CoordContext(torch::Tensor coords1, int64_t batch_size, torch::Dev
     const int32_t* r = c + 4 * i;
     if (r[0] < 0 || r[0] >= batch_size) throw std::invalid_argument("CoordContext: batch index out of range");
     if (!in_range(r[1]) || !in_range(r[2]) || !in_range(r[3]))
-      throw std::invalid_argument("CoordContext: voxel coordinate beyond +-131071 (scan too large for the voxel size?)");
+      throw std::invalid_argument(
+          "CoordContext: voxel coordinate beyond +-131071 (scan too large for the voxel size?)");
     if (i > 0) {
       const int32_t* p = r - 4;
       if (pack(p[0], p[1], p[2], p[3]) >= pack(r[0], r[1], r[2], r[3]))
@@ -265,8 +265,8 @@ const KernelMap& CoordContext::kernel_map(int in_stride, int out_stride, int ksi
         const int32_t* r = oc + 4 * o;
         if (!col_of || r[0] != col_of[0] || r[1] != col_of[1] || r[2] != col_of[2]) {
           for (int j = 0; j < ksize * ksize; ++j) {
-            const auto [b0, e0] = cols.find(r[0], int64_t(r[1]) * scale + j / ksize - h,
-                                            int64_t(r[2]) * scale + j % ksize - h);
+            const auto [b0, e0] =
+                cols.find(r[0], int64_t(r[1]) * scale + j / ksize - h, int64_t(r[2]) * scale + j % ksize - h);
             beg[j] = b0;
             end[j] = e0;
           }
@@ -306,8 +306,8 @@ const KernelMap& CoordContext::kernel_map(int in_stride, int out_stride, int ksi
   return *slot;
 }
 
-KernelMap brute_force_kernel_map(const torch::Tensor& in_coords, const torch::Tensor& out_coords,
-                                 int ksize, bool strided) {
+KernelMap brute_force_kernel_map(const torch::Tensor& in_coords, const torch::Tensor& out_coords, int ksize,
+                                 bool strided) {
   KernelMap km;
   km.ksize = ksize;
   km.num_in = in_coords.size(0);
@@ -323,8 +323,8 @@ KernelMap brute_force_kernel_map(const torch::Tensor& in_coords, const torch::Te
     offset_of(k, ksize, dx, dy, dz);
     for (int64_t o = 0; o < km.num_out; ++o)
       for (int64_t i = 0; i < km.num_in; ++i)
-        if (ic[i][0] == oc[o][0] && ic[i][1] == oc[o][1] * scale + dx &&
-            ic[i][2] == oc[o][2] * scale + dy && ic[i][3] == oc[o][3] * scale + dz) {
+        if (ic[i][0] == oc[o][0] && ic[i][1] == oc[o][1] * scale + dx && ic[i][2] == oc[o][2] * scale + dy &&
+            ic[i][3] == oc[o][3] * scale + dz) {
           km.in_cpu[k].push_back(i);
           km.out_cpu[k].push_back(o);
         }
@@ -333,8 +333,7 @@ KernelMap brute_force_kernel_map(const torch::Tensor& in_coords, const torch::Te
   return km;
 }
 
-SparseTensor make_sparse(const std::vector<const std::vector<Eigen::Vector3i>*>& scans,
-                         torch::Tensor feats) {
+SparseTensor make_sparse(const std::vector<const std::vector<Eigen::Vector3i>*>& scans, torch::Tensor feats) {
   if (scans.empty()) throw std::invalid_argument("make_sparse: no scans");
   int64_t n = 0;
   for (const auto* s : scans) n += static_cast<int64_t>(s->size());
@@ -416,8 +415,6 @@ SparseTensor SparseConv3dImpl::forward(const SparseTensor& x) {
   return {y, out_stride, x.ctx};
 }
 
-int64_t SparseConv3dImpl::flops(const KernelMap& km) const {
-  return 2 * km.total_pairs * int64_t(cin) * cout;
-}
+int64_t SparseConv3dImpl::flops(const KernelMap& km) const { return 2 * km.total_pairs * int64_t(cin) * cout; }
 
 }  // namespace reloc::models

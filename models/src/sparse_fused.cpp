@@ -12,8 +12,8 @@
 
 namespace reloc::models {
 
-torch::Tensor sparse_conv_fused(const torch::Tensor& feats_in, const KernelMap& km,
-                                const torch::Tensor& weight, const torch::Tensor& bias) {
+torch::Tensor sparse_conv_fused(const torch::Tensor& feats_in, const KernelMap& km, const torch::Tensor& weight,
+                                const torch::Tensor& bias) {
   if (!feats_in.device().is_cpu() || feats_in.scalar_type() != torch::kFloat32)
     throw std::invalid_argument("sparse_conv_fused: CPU float32 features only");
   torch::NoGradGuard no_grad;

@@ -29,8 +29,7 @@ void keep_freed_memory() {
 #endif
 }
 
-at::Tensor map_rows(const at::Tensor& x, const std::function<at::Tensor(const at::Tensor&)>& f,
-                    int64_t min_rows) {
+at::Tensor map_rows(const at::Tensor& x, const std::function<at::Tensor(const at::Tensor&)>& f, int64_t min_rows) {
   const int64_t n = x.size(0);
   const int64_t parts = std::min<int64_t>(at::get_num_threads(), n / std::max<int64_t>(1, min_rows));
   if (parts < 2 || !x.device().is_cpu() || torch::GradMode::is_enabled()) return f(x);

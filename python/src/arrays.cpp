@@ -25,8 +25,8 @@ PointCloud from_buffer(const py::buffer& b, const char* what) {
   const py::buffer_info info = b.request();
   const char kind = float_kind(info.format);
   if (!kind)
-    throw py::type_error(std::string(what) + ": expected float32 or float64 values, got buffer format '" +
-                         info.format + "'");
+    throw py::type_error(std::string(what) + ": expected float32 or float64 values, got buffer format '" + info.format +
+                         "'");
   if (info.ndim != 2 || (info.shape[1] != 3 && info.shape[1] != 4)) {
     std::string shape;
     for (py::ssize_t s : info.shape) shape += (shape.empty() ? "" : ", ") + std::to_string(s);
@@ -91,8 +91,10 @@ PointCloud points_from_python(const py::handle& obj, const char* what) {
   if (PyObject_CheckBuffer(obj.ptr())) return from_buffer(py::reinterpret_borrow<py::buffer>(obj), what);
   if (py::isinstance<py::sequence>(obj) && !py::isinstance<py::str>(obj))
     return from_sequence(py::reinterpret_borrow<py::sequence>(obj), what);
-  throw py::type_error(std::string(what) + ": expected a buffer of shape (N, 3) or (N, 4), a list of (x, y, z[, i]) "
-                       "tuples or a reloc.PointCloud, got " + std::string(py::str(obj.get_type())));
+  throw py::type_error(std::string(what) +
+                       ": expected a buffer of shape (N, 3) or (N, 4), a list of (x, y, z[, i]) "
+                       "tuples or a reloc.PointCloud, got " +
+                       std::string(py::str(obj.get_type())));
 }
 
 Array pose_array(const Pose& T) {
@@ -129,8 +131,9 @@ void bind_buffers(py::module_& m) {
       .def_property_readonly("shape", [](const Array& a) { return py::tuple(py::cast(a.shape)); })
       .def_property_readonly("format", [](const Array& a) { return a.format; })
       .def("__len__", [](const Array& a) { return a.shape.empty() ? py::ssize_t(0) : a.shape[0]; })
-      .def("tolist", [](py::object self) { return py::memoryview(self).attr("tolist")(); },
-           "Nested Python lists (no numpy needed).")
+      .def(
+          "tolist", [](py::object self) { return py::memoryview(self).attr("tolist")(); },
+          "Nested Python lists (no numpy needed).")
       .def("__repr__", [](const Array& a) {
         std::string s;
         for (py::ssize_t d : a.shape) s += (s.empty() ? "" : ", ") + std::to_string(d);
@@ -154,17 +157,20 @@ void bind_buffers(py::module_& m) {
             return Array::of(c.intensity.data(), {static_cast<py::ssize_t>(c.intensity.size())});
           },
           "(N,) float32, or (0,) when the source had none.")
-      .def("xyzi", [](const PointCloud& c) {
-        std::vector<float> v(4 * c.size(), 0.f);
-        for (std::size_t i = 0; i < c.size(); ++i) {
-          for (int k = 0; k < 3; ++k) v[4 * i + k] = c.xyz[i][k];
-          if (!c.intensity.empty()) v[4 * i + 3] = c.intensity[i];
-        }
-        return Array::of(v.data(), {static_cast<py::ssize_t>(c.size()), py::ssize_t(4)});
-      }, "(N, 4) float32 copy: x, y, z, intensity (0 where the source had none).")
+      .def(
+          "xyzi",
+          [](const PointCloud& c) {
+            std::vector<float> v(4 * c.size(), 0.f);
+            for (std::size_t i = 0; i < c.size(); ++i) {
+              for (int k = 0; k < 3; ++k) v[4 * i + k] = c.xyz[i][k];
+              if (!c.intensity.empty()) v[4 * i + 3] = c.intensity[i];
+            }
+            return Array::of(v.data(), {static_cast<py::ssize_t>(c.size()), py::ssize_t(4)});
+          },
+          "(N, 4) float32 copy: x, y, z, intensity (0 where the source had none).")
       .def("__repr__", [](const PointCloud& c) {
-        return "reloc.PointCloud(" + std::to_string(c.size()) + " points" +
-               (c.intensity.empty() ? "" : ", intensity") + ")";
+        return "reloc.PointCloud(" + std::to_string(c.size()) + " points" + (c.intensity.empty() ? "" : ", intensity") +
+               ")";
       });
 }
 

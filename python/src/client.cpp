@@ -34,8 +34,8 @@ void bind_client(py::module_& m) {
       .def_readonly("attempts", &ClientResult::attempts)
       .def_readonly("result", &ClientResult::result, "The LocalizeResult the server sent back.")
       .def("__repr__", [](const ClientResult& x) {
-        return "reloc.ClientResult(status='" + x.status + "', server='" + x.server_id + "', inliers=" +
-               std::to_string(x.result.solve.num_inliers) + ")";
+        return "reloc.ClientResult(status='" + x.status + "', server='" + x.server_id +
+               "', inliers=" + std::to_string(x.result.solve.num_inliers) + ")";
       });
   def_pose_fields(r, [](const ClientResult& x) -> const LocalizeResult& { return x.result; });
 
@@ -62,22 +62,23 @@ void bind_client(py::module_& m) {
            py::call_guard<py::gil_scoped_release>(), "The scene's declaration once a server lists it; None on timeout.")
       .def("wait_for_server", &Client::wait_for_server, py::arg("timeout_s"), py::call_guard<py::gil_scoped_release>())
       .def_property_readonly("robot_id", &Client::robot_id)
-      .def("localize",
-           [](Client& c, const py::object& points, const std::string& scene, bool raw, float voxel_size,
-              bool with_intensity, double stamp, const std::string& frame_id) {
-             const PointCloud cloud = points_from_python(points);
-             client::ScanOptions o;
-             o.raw = raw;
-             o.voxel_size = voxel_size;
-             o.with_intensity = with_intensity;
-             o.stamp = stamp;
-             o.frame_id = frame_id;
-             py::gil_scoped_release release;
-             return c.localize(cloud, scene, o).get();
-           },
-           py::arg("points"), py::kw_only(), py::arg("scene"), py::arg("raw") = false, py::arg("voxel_size") = 0.f,
-           py::arg("with_intensity") = false, py::arg("stamp") = 0.0, py::arg("frame_id") = "lidar",
-           "Sends one scan (voxelized at the scene's declared voxel size unless raw) and waits for the reply.");
+      .def(
+          "localize",
+          [](Client& c, const py::object& points, const std::string& scene, bool raw, float voxel_size,
+             bool with_intensity, double stamp, const std::string& frame_id) {
+            const PointCloud cloud = points_from_python(points);
+            client::ScanOptions o;
+            o.raw = raw;
+            o.voxel_size = voxel_size;
+            o.with_intensity = with_intensity;
+            o.stamp = stamp;
+            o.frame_id = frame_id;
+            py::gil_scoped_release release;
+            return c.localize(cloud, scene, o).get();
+          },
+          py::arg("points"), py::kw_only(), py::arg("scene"), py::arg("raw") = false, py::arg("voxel_size") = 0.f,
+          py::arg("with_intensity") = false, py::arg("stamp") = 0.0, py::arg("frame_id") = "lidar",
+          "Sends one scan (voxelized at the scene's declared voxel size unless raw) and waits for the reply.");
 }
 
 }  // namespace reloc::python

@@ -62,33 +62,37 @@ void bind_localizer(py::module_& m) {
       .def_readonly("scene_thresholds", &SceneInfo::scene_thresholds)
       .def_readonly("bytes", &SceneInfo::bytes)
       .def_readonly("path", &SceneInfo::path)
-      .def("__repr__", [](const SceneInfo& s) {
-        return "reloc.SceneInfo('" + s.scene + "', version='" + s.version + "')";
-      });
+      .def("__repr__",
+           [](const SceneInfo& s) { return "reloc.SceneInfo('" + s.scene + "', version='" + s.version + "')"; });
 
   py::class_<LocalizeResult> r(m, "LocalizeResult", "One in-process query's outcome.");
   r.def_readonly("ok", &LocalizeResult::ok, "False: the pipeline could not run (see error).")
       .def_readonly("error", &LocalizeResult::error)
       .def_property_readonly("status", &status_of, "'ok' (a pose was solved) or 'failed'.")
-      .def_property_readonly("reason", [](const LocalizeResult& x) { return x.solve.reason; },
-                             "Why the solver found no pose (empty when it did).")
-      .def_property_readonly("timings", [](const LocalizeResult& x) {
-        const PhaseTimings& t = x.timings;
-        py::dict d;
-        d["voxelize_ms"] = t.voxelize_ms, d["backbone_ms"] = t.backbone_ms, d["global_ms"] = t.global_ms;
-        d["lfe_ms"] = t.lfe_ms, d["regressor_ms"] = t.regressor_ms, d["solver_ms"] = t.solver_ms;
-        d["total_ms"] = t.total_ms;
-        return d;
-      })
-      .def_property_readonly("corr_lidar", [](const LocalizeResult& x) { return points_array(x.corr_lidar); },
-                             "(K, 3) float32 LiDAR-side cell means (keep_correspondences=True).")
-      .def_property_readonly("corr_world", [](const LocalizeResult& x) { return points_array(x.corr_world); },
-                             "(K, 3) float32 predicted world points (keep_correspondences=True).")
+      .def_property_readonly(
+          "reason", [](const LocalizeResult& x) { return x.solve.reason; },
+          "Why the solver found no pose (empty when it did).")
+      .def_property_readonly("timings",
+                             [](const LocalizeResult& x) {
+                               const PhaseTimings& t = x.timings;
+                               py::dict d;
+                               d["voxelize_ms"] = t.voxelize_ms, d["backbone_ms"] = t.backbone_ms,
+                               d["global_ms"] = t.global_ms;
+                               d["lfe_ms"] = t.lfe_ms, d["regressor_ms"] = t.regressor_ms, d["solver_ms"] = t.solver_ms;
+                               d["total_ms"] = t.total_ms;
+                               return d;
+                             })
+      .def_property_readonly(
+          "corr_lidar", [](const LocalizeResult& x) { return points_array(x.corr_lidar); },
+          "(K, 3) float32 LiDAR-side cell means (keep_correspondences=True).")
+      .def_property_readonly(
+          "corr_world", [](const LocalizeResult& x) { return points_array(x.corr_world); },
+          "(K, 3) float32 predicted world points (keep_correspondences=True).")
       .def("__repr__", [](const LocalizeResult& x) {
         const Eigen::Vector3d t = x.solve.pose.translation();
         return "reloc.LocalizeResult(status='" + status_of(x) + "', t=(" + std::to_string(t.x()) + ", " +
-               std::to_string(t.y()) + ", " + std::to_string(t.z()) + "), inliers=" +
-               std::to_string(x.solve.num_inliers) + "/" + std::to_string(x.num_correspondences) + ")";
+               std::to_string(t.y()) + ", " + std::to_string(t.z()) +
+               "), inliers=" + std::to_string(x.solve.num_inliers) + "/" + std::to_string(x.num_correspondences) + ")";
       });
   def_pose_fields(r, [](const LocalizeResult& x) -> const LocalizeResult& { return x; });
 
@@ -112,20 +116,22 @@ void bind_localizer(py::module_& m) {
            py::arg("override_scene_thresholds") = false,
            "backbone: the shared backbone bundle; scenes: scene bundles to load (as reloc_localize's\n"
            "--backbone / --scene-bundle). threads: torch threads (0 = all cores).")
-      .def("load_scene", [](PyLocalizer& l, const std::string& path) { return l.impl->load_scene(path); },
-           py::arg("path"), "Loads (or replaces) a scene bundle; returns its SceneInfo.")
+      .def(
+          "load_scene", [](PyLocalizer& l, const std::string& path) { return l.impl->load_scene(path); },
+          py::arg("path"), "Loads (or replaces) a scene bundle; returns its SceneInfo.")
       .def("has_scene", [](const PyLocalizer& l, const std::string& s) { return l.impl->has_scene(s); })
       .def("scene_info", [](const PyLocalizer& l, const std::string& s) { return l.impl->scene_info(s); })
       .def_property_readonly("scenes", [](const PyLocalizer& l) { return l.impl->scenes(); })
-      .def("localize",
-           [](const PyLocalizer& l, const py::object& points, const std::string& scene, bool keep) {
-             py::list one;
-             one.append(points);
-             return l.run(one, scene, keep).front();
-           },
-           py::arg("points"), py::kw_only(), py::arg("scene") = "", py::arg("keep_correspondences") = false,
-           "Localizes one scan (LiDAR frame): a PointCloud, an (N, 3) / (N, 4) float buffer or a list of\n"
-           "tuples. scene: which scene (default: the only one loaded).")
+      .def(
+          "localize",
+          [](const PyLocalizer& l, const py::object& points, const std::string& scene, bool keep) {
+            py::list one;
+            one.append(points);
+            return l.run(one, scene, keep).front();
+          },
+          py::arg("points"), py::kw_only(), py::arg("scene") = "", py::arg("keep_correspondences") = false,
+          "Localizes one scan (LiDAR frame): a PointCloud, an (N, 3) / (N, 4) float buffer or a list of\n"
+          "tuples. scene: which scene (default: the only one loaded).")
       .def("localize_batch", &PyLocalizer::run, py::arg("clouds"), py::kw_only(), py::arg("scene") = "",
            py::arg("keep_correspondences") = false, "Several scans of one scene in one backbone pass.");
 }

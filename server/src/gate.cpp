@@ -19,12 +19,12 @@ SceneGate choose_gate(const ServerOptions& opt, const std::optional<models::Conf
   s.min_inlier_ratio = opt.min_inlier_ratio;
   if (!bundle_gate) {
     s.source = opt.min_inliers_given || opt.min_inlier_ratio_given ? "the command line's (the bundle has no gate)"
-                                                                    : "the server's defaults (the bundle has no gate)";
+                                                                   : "the server's defaults (the bundle has no gate)";
     return s;
   }
   const models::ConfidenceGate& b = *bundle_gate;
-  const std::string calibrated = "calibrated " + b.date + " for precision " + g(b.target_precision) +
-                                 ": precision " + g(b.precision) + ", coverage " + g(b.coverage);
+  const std::string calibrated = "calibrated " + b.date + " for precision " + g(b.target_precision) + ": precision " +
+                                 g(b.precision) + ", coverage " + g(b.coverage);
   if (!opt.min_inliers_given) s.min_inliers = b.min_inliers;
   if (!opt.min_inlier_ratio_given) s.min_inlier_ratio = b.min_inlier_ratio;
   if (opt.min_inliers_given && opt.min_inlier_ratio_given)
@@ -43,8 +43,8 @@ bool gate_passes(const SceneGate& gate, int inliers, double inlier_ratio) {
 }
 
 std::string describe(const SceneGate& gate) {
-  return "min_inliers " + std::to_string(gate.min_inliers) + ", min_inlier_ratio " + g(gate.min_inlier_ratio) +
-         ": " + gate.source;
+  return "min_inliers " + std::to_string(gate.min_inliers) + ", min_inlier_ratio " + g(gate.min_inlier_ratio) + ": " +
+         gate.source;
 }
 
 }  // namespace reloc::server

@@ -22,40 +22,49 @@ int main(int argc, char** argv) {
   app.add_option("--scenes", opt.scenes_dir,
                  "directory of scene bundles (*.safetensors); SIGHUP rescans it (none: start with 0 scenes)")
       ->check(CLI::ExistingDirectory);
-  app.add_option("--scene-bundle", opt.scene_bundles, "scene bundle file (repeatable)")
-      ->check(CLI::ExistingFile);
+  app.add_option("--scene-bundle", opt.scene_bundles, "scene bundle file (repeatable)")->check(CLI::ExistingFile);
   app.add_option("--model-root", opt.model_root,
                  "ModelReady bundles must lie under this directory (default: --scenes, else the "
-                 "backbone's directory)")->check(CLI::ExistingDirectory);
+                 "backbone's directory)")
+      ->check(CLI::ExistingDirectory);
   app.add_option("--server-id", opt.server_id, "id in replies and heartbeats (default host-pid)");
-  app.add_option("--workers", opt.workers, "worker threads (0 = one per core; torch threads default to cores / workers)")->capture_default_str();
+  app.add_option("--workers", opt.workers,
+                 "worker threads (0 = one per core; torch threads default to cores / workers)")
+      ->capture_default_str();
   app.add_option("--queue", opt.queue_capacity, "queued requests before 'overloaded' replies")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--max-batch", opt.max_batch, "requests that arrived together localized in one pass")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--max-robots", opt.max_robots,
                  "robots whose request ids are remembered (duplicates); the least recently seen is forgotten")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--duplicate-window", opt.duplicate_window, "request ids remembered per robot")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--max-points", opt.limits.max_points, "reject scans with more points")->capture_default_str();
   app.add_option("--min-points", opt.limits.min_points, "reject scans with fewer points")->capture_default_str();
-  app.add_option("--max-coordinate", opt.limits.max_abs_coordinate,
-                 "reject coordinates beyond this many metres")->capture_default_str();
+  app.add_option("--max-coordinate", opt.limits.max_abs_coordinate, "reject coordinates beyond this many metres")
+      ->capture_default_str();
   // The confidence gate: a scene bundle's calibrated gate (`reloc_model set-gate`) applies unless given here.
   auto* min_inliers = app.add_option("--min-inliers", opt.min_inliers,
                                      "below: low_confidence; given, it overrides every scene bundle's calibrated "
-                                     "gate (default: the bundle's gate, else this)")->capture_default_str();
+                                     "gate (default: the bundle's gate, else this)")
+                          ->capture_default_str();
   auto* min_ratio = app.add_option("--min-inlier-ratio", opt.min_inlier_ratio,
                                    "below: low_confidence; given, it overrides every scene bundle's calibrated "
-                                   "gate (default: the bundle's gate, else this)")->capture_default_str();
+                                   "gate (default: the bundle's gate, else this)")
+                        ->capture_default_str();
   app.add_option("--heartbeat", opt.heartbeat_s, "status heartbeat period (s)")->capture_default_str();
   app.add_option("--device", device, "cpu or cuda")->capture_default_str();
   app.add_option("--torch-threads", torch_threads, "torch threads per worker (0 = cores / workers)")
       ->capture_default_str();
   app.add_option("--max-cells", max_cells,
                  "stride-8 cells per scan through the LFE/regressor (-1 = the profile's, 0 = all)")
-      ->capture_default_str()->check(CLI::Range(-1, 10000000));
+      ->capture_default_str()
+      ->check(CLI::Range(-1, 10000000));
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error (default $RELOC_LOG_LEVEL or info)");
   std::vector<std::string> ros2_robots;
   app.add_option("--ros2-robot", ros2_robots,
@@ -67,11 +76,13 @@ int main(int argc, char** argv) {
                  "e.g. '/*/points' ('*' one namespace token, '**' one or more): its namespace NS is the topic "
                  "without the last token, poses on /NS/reloc/pose");
   app.add_option("--ros2-max-robots", opt.ros2_max_robots, "robots discovery may add")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--ros2-scene", opt.ros2_default_scene,
                  "scene of ROS 2 robots given without one (default: the only loaded scene)");
   app.add_option("--ros2-map-frame", opt.ros2_map_frame,
-                 "header.frame_id of ROS 2 poses; {scene} is replaced by the scene name")->capture_default_str();
+                 "header.frame_id of ROS 2 poses; {scene} is replaced by the scene name")
+      ->capture_default_str();
   app.add_flag("--ros2-low-confidence-poses", opt.ros2_low_confidence_poses,
                "also publish low_confidence poses to ROS 2 robots (their diagnostic is WARN)");
   reloc::dds::add_dds_options(app, opt.dds);
@@ -98,9 +109,10 @@ int main(int argc, char** argv) {
       std::filesystem::is_regular_file(std::filesystem::path(opt.model_root) / "backbone.safetensors"))
     opt.backbone_path = (std::filesystem::path(opt.model_root) / "backbone.safetensors").string();
   if (opt.backbone_path.empty()) {
-    spdlog::error("no backbone: give --backbone FILE or put backbone.safetensors into --model-root DIR (from "
-                  "`reloc_trainer run --stage 0`, or a shipped models/pretrained/backbone-<profile>.safetensors); "
-                  "scene bundles may come later, the backbone they are trained against must be there at start");
+    spdlog::error(
+        "no backbone: give --backbone FILE or put backbone.safetensors into --model-root DIR (from "
+        "`reloc_trainer run --stage 0`, or a shipped models/pretrained/backbone-<profile>.safetensors); "
+        "scene bundles may come later, the backbone they are trained against must be there at start");
     return 2;
   }
 

@@ -59,8 +59,7 @@ std::string Server::Impl::backbone_problem(const models::BundleManifest& m, cons
     spdlog::info("{}: no backbone hash in its manifest (an older or untrained bundle): backbone not checked", path);
     return "";
   }
-  spdlog::info("{}: no backbone hash in its manifest (an older bundle): comparing the announced backbone path",
-               path);
+  spdlog::info("{}: no backbone hash in its manifest (an older bundle): comparing the announced backbone path", path);
   std::error_code ec;
   if (fs::equivalent(event->backbone_path, opt.backbone_path, ec)) return "";
   return "needs backbone " + event->backbone_path + " but this server runs " + opt.backbone_path +
@@ -79,8 +78,8 @@ bool Server::Impl::try_load(const std::string& path, const std::string& reason, 
     if (event) {  // a ModelReady
       if (event->expect_version.empty()) throw std::runtime_error("the event announced no version");
       if (m.version != event->expect_version)
-        throw std::runtime_error("bundle is version '" + m.version + "', event announced '" +
-                                 event->expect_version + "'");
+        throw std::runtime_error("bundle is version '" + m.version + "', event announced '" + event->expect_version +
+                                 "'");
       // A network event may only move a scene forward; an operator rolls back with a rescan.
       // Versions of different forms have no order: the event is trusted then (and logged).
       if (localizer->has_scene(m.scene)) {
@@ -89,8 +88,8 @@ bool Server::Impl::try_load(const std::string& path, const std::string& reason, 
         if (order && *order <= 0)
           throw std::runtime_error("version '" + m.version + "' is not newer than the served '" + serving + "'");
         if (!order)
-          spdlog::info("{}: versions '{}' and the served '{}' have different forms: not ordered", path,
-                       m.version, serving);
+          spdlog::info("{}: versions '{}' and the served '{}' have different forms: not ordered", path, m.version,
+                       serving);
       }
     }
     const std::string why = backbone_problem(m, path, event);
@@ -108,12 +107,11 @@ bool Server::Impl::try_load(const std::string& path, const std::string& reason, 
       throw;
     }
     ++reloads_total;
-    spdlog::info("scene '{}' version {} loaded from {} ({}, {} bytes, voxel {} m)", info.scene,
-                 info.version, path, reason, info.bytes, info.voxel_size);
+    spdlog::info("scene '{}' version {} loaded from {} ({}, {} bytes, voxel {} m)", info.scene, info.version, path,
+                 reason, info.bytes, info.voxel_size);
     spdlog::info("scene '{}' confidence gate: {}", info.scene, describe(gate));
   } catch (const std::exception& e) {
-    note_failure("bundle " + shown + " rejected (" + reason + "): " + e.what() +
-                 "; the previous model keeps serving");
+    note_failure("bundle " + shown + " rejected (" + reason + "): " + e.what() + "; the previous model keeps serving");
     return false;
   }
   // A server that started with no scene warms up with its first one.
@@ -155,8 +153,7 @@ bool Server::Impl::enqueue_reload(ReloadJob job) {
 void Server::Impl::reloader_loop() {
   std::unique_lock<std::mutex> lock(reload_mutex);
   while (running) {
-    reload_cv.wait_for(lock, std::chrono::milliseconds(200),
-                       [&] { return !running || !reload_jobs.empty(); });
+    reload_cv.wait_for(lock, std::chrono::milliseconds(200), [&] { return !running || !reload_jobs.empty(); });
     while (running && !reload_jobs.empty()) {
       ReloadJob job = std::move(reload_jobs.front());
       reload_jobs.pop_front();
@@ -248,8 +245,8 @@ void Server::Impl::on_model_ready(const msg::ModelReady& ev) {
   job.backbone_path = ev.backbone_path();
   job.reason = "model-ready " + ev.version();
   if (!enqueue_reload(std::move(job)))
-    note_failure("bundle " + ev.path() + " rejected (model-ready " + ev.version() + "): " +
-                 std::to_string(kMaxReloadJobs) + " reloads already waiting; the previous model keeps serving");
+    note_failure("bundle " + ev.path() + " rejected (model-ready " + ev.version() +
+                 "): " + std::to_string(kMaxReloadJobs) + " reloads already waiting; the previous model keeps serving");
 }
 
 }  // namespace reloc::server

@@ -151,8 +151,10 @@ Ros2Front::Robot& Ros2Front::add_robot(const std::string& ns, const std::string&
   auto* pts_t = p.topic<ros_sensor::PointCloud2_PubSubType>(points_topic);
   robot->reader = p.reader(pts_t, kRos2PointsReaderQos, this, fdds::StatusMask::data_available());
   by_reader_[robot->reader] = robot.get();
-  spdlog::info("ROS 2 robot '{}': PointCloud2 on {} -> PoseWithCovarianceStamped on /{}/reloc/pose "
-               "(scene {}), /diagnostics", ns, points_topic.substr(2), ns, scene.empty() ? "default" : scene);
+  spdlog::info(
+      "ROS 2 robot '{}': PointCloud2 on {} -> PoseWithCovarianceStamped on /{}/reloc/pose "
+      "(scene {}), /diagnostics",
+      ns, points_topic.substr(2), ns, scene.empty() ? "default" : scene);
   Robot& r = *robot;
   robots_[ns] = std::move(robot);
   return r;
@@ -347,11 +349,11 @@ bool Ros2Front::answer(const msg::PoseReply& rep) {
                       {"inlier_ratio", fmt_num(rep.inlier_ratio())},
                       {"mean_residual_m", fmt_num(rep.mean_residual())},
                       {"total_ms", fmt_num(rep.timings().total_ms())},
-                     {"queue_ms", fmt_num(rep.timings().queue_ms())},
-                     {"voxelize_ms", fmt_num(rep.timings().voxelize_ms())},
-                     {"network_ms", fmt_num(rep.timings().backbone_ms() + rep.timings().global_ms() +
-                                            rep.timings().lfe_ms() + rep.timings().regressor_ms())},
-                     {"solver_ms", fmt_num(rep.timings().solver_ms())}});
+                      {"queue_ms", fmt_num(rep.timings().queue_ms())},
+                      {"voxelize_ms", fmt_num(rep.timings().voxelize_ms())},
+                      {"network_ms", fmt_num(rep.timings().backbone_ms() + rep.timings().global_ms() +
+                                             rep.timings().lfe_ms() + rep.timings().regressor_ms())},
+                      {"solver_ms", fmt_num(rep.timings().solver_ms())}});
   return true;
 }
 

@@ -69,7 +69,8 @@ class Ros2Front : public fdds::DataReaderListener {
   // they only queue the topic for discovery_loop.
   struct DiscoveryListener : fdds::DomainParticipantListener {
     explicit DiscoveryListener(Ros2Front& front) : front(front) {}
-    void on_publisher_discovery(fdds::DomainParticipant*, eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) override;
+    void on_publisher_discovery(fdds::DomainParticipant*,
+                                eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) override;
     Ros2Front& front;
   };
   // Writer, then reader (a cloud that arrives finds its pose writer). Caller holds robots_mutex_

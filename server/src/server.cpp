@@ -17,19 +17,19 @@ namespace reloc::server {
 using eprosima::fastrtps::types::ReturnCode_t;
 
 namespace {
-double ms_since(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
+double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 void set_stamp(msg::Time& t) {
-  const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                      std::chrono::system_clock::now().time_since_epoch()).count();
+  const auto ns =
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
   t.sec(static_cast<int32_t>(ns / 1000000000));
   t.nanosec(static_cast<uint32_t>(ns % 1000000000));
 }
 }  // namespace
 
 Server::Impl::Impl(ServerOptions o, std::shared_ptr<Localizer> l)
-    : opt(std::move(o)), localizer(std::move(l)), queue(opt.queue_capacity),
+    : opt(std::move(o)),
+      localizer(std::move(l)),
+      queue(opt.queue_capacity),
       duplicates(opt.max_robots, opt.duplicate_window) {}
 Server::Impl::~Impl() = default;
 
@@ -40,8 +40,7 @@ Server::Server(ServerOptions options, std::shared_ptr<Localizer> localizer) {
     gethostname(host, sizeof(host) - 1);
     options.server_id = std::string(host) + "-" + std::to_string(::getpid());
   }
-  if (options.workers <= 0)
-    options.workers = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  if (options.workers <= 0) options.workers = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   if (options.queue_capacity == 0) throw std::invalid_argument("queue capacity must be > 0");
   if (options.max_batch == 0) throw std::invalid_argument("max batch must be > 0");
   if (!(options.heartbeat_s > 0)) throw std::invalid_argument("heartbeat period must be > 0");
@@ -69,9 +68,11 @@ void Server::start() {
   if (loaded == 0 && found > 0)
     throw std::runtime_error("none of the " + std::to_string(found) + " scene bundle(s) could be loaded (see above)");
   if (loaded == 0)
-    spdlog::warn("serving 0 scenes: no scene bundle yet; requests get unknown_scene until one loads (a "
-                 "ModelReady from `reloc_trainer serve` for a bundle under the model root {}, or SIGHUP after "
-                 "adding bundles to --scenes)", s.opt.model_root);
+    spdlog::warn(
+        "serving 0 scenes: no scene bundle yet; requests get unknown_scene until one loads (a "
+        "ModelReady from `reloc_trainer serve` for a bundle under the model root {}, or SIGHUP after "
+        "adding bundles to --scenes)",
+        s.opt.model_root);
   s.warm_up();
   s.participant = std::make_unique<dds::Participant>(s.opt.dds, "reloc_server/" + s.opt.server_id);
   auto* req_t = s.participant->topic<msg::ScanRequestPubSubType>(dds::kScanRequestTopic);
@@ -94,9 +95,9 @@ void Server::start() {
   if (s.ros2) s.ros2->start();  // its writers, then its readers
   s.publish_status();
   s.heartbeat = std::thread([&s] { s.heartbeat_loop(); });
-  spdlog::info("server {} ready: domain {}, profile {}, {} scene(s), {} worker(s), queue {}, batch {}",
-               s.opt.server_id, s.participant->config().domain, s.participant->config().profile,
-               loaded, s.opt.workers, s.opt.queue_capacity, s.opt.max_batch);
+  spdlog::info("server {} ready: domain {}, profile {}, {} scene(s), {} worker(s), queue {}, batch {}", s.opt.server_id,
+               s.participant->config().domain, s.participant->config().profile, loaded, s.opt.workers,
+               s.opt.queue_capacity, s.opt.max_batch);
 }
 
 // One query on a synthetic street before the readers open: the first pass through libtorch
@@ -133,8 +134,7 @@ void Server::stop() {
   if (s.reloader.joinable()) s.reloader.join();
   if (s.heartbeat.joinable()) s.heartbeat.join();
   s.participant->shutdown();
-  spdlog::info("server {} stopped after {} request(s)", s.opt.server_id,
-               s.stats.snapshot().requests_total);
+  spdlog::info("server {} stopped after {} request(s)", s.opt.server_id, s.stats.snapshot().requests_total);
 }
 
 void Server::request_rescan() {
@@ -182,8 +182,8 @@ void Server::Impl::intake(msg::ScanRequest& req, bool from_ros2) {
   if (!req.target_server().empty() && req.target_server() != opt.server_id) return;
   if (!from_ros2 && req.robot_id().rfind(kRos2RobotPrefix, 0) == 0) {
     reply_now(req, msg::STATUS_BAD_INPUT,
-              std::string("robot ids starting with '") + kRos2RobotPrefix + "' are reserved for ROS 2 robots",
-              received, /*native_only=*/true);
+              std::string("robot ids starting with '") + kRos2RobotPrefix + "' are reserved for ROS 2 robots", received,
+              /*native_only=*/true);
     return;
   }
   if (!accepting) {
@@ -191,16 +191,15 @@ void Server::Impl::intake(msg::ScanRequest& req, bool from_ros2) {
     return;
   }
   // Validation first: only requests that passed it (robot id length included) are remembered.
-  if (auto err = dds::validate_scan_request(req, opt.limits,
-                                            [this](const std::string& s) { return scene_voxel(s); })) {
-    spdlog::debug("request {}/{} rejected: {}", req.robot_id().substr(0, opt.limits.max_robot_id),
-                  req.request_id(), err->message);
+  if (auto err = dds::validate_scan_request(req, opt.limits, [this](const std::string& s) { return scene_voxel(s); })) {
+    spdlog::debug("request {}/{} rejected: {}", req.robot_id().substr(0, opt.limits.max_robot_id), req.request_id(),
+                  err->message);
     reply_now(req, err->status, err->message, received);
     return;
   }
   if (duplicates.seen(req.robot_id(), req.request_id())) {
-    reply_now(req, msg::STATUS_DUPLICATE,
-              "request id " + std::to_string(req.request_id()) + " already received", received);
+    reply_now(req, msg::STATUS_DUPLICATE, "request id " + std::to_string(req.request_id()) + " already received",
+              received);
     return;
   }
   Job job{std::move(req), received};
@@ -216,15 +215,18 @@ void Server::Impl::enqueue(Job& job) {
     case FairQueue<Job>::PushResult::kQueued:
       if (pushed.displaced)
         reply_now(pushed.displaced->request, msg::STATUS_OVERLOADED,
-                  "queue full (" + cap + " requests): this robot held more than its fair share, room was "
-                  "made for another robot", pushed.displaced->received);
+                  "queue full (" + cap +
+                      " requests): this robot held more than its fair share, room was "
+                      "made for another robot",
+                  pushed.displaced->received);
       return;
     case FairQueue<Job>::PushResult::kOverShare:
       reply_now(job.request, msg::STATUS_OVERLOADED,
-                pushed.share >= queue.capacity()
-                    ? "queue full (" + cap + " requests)"
-                    : "over fair share: " + std::to_string(pushed.held) + " requests of this robot queued, its "
-                      "share of the " + cap + "-request queue is " + std::to_string(pushed.share),
+                pushed.share >= queue.capacity() ? "queue full (" + cap + " requests)"
+                                                 : "over fair share: " + std::to_string(pushed.held) +
+                                                       " requests of this robot queued, its "
+                                                       "share of the " +
+                                                       cap + "-request queue is " + std::to_string(pushed.share),
                 job.received);
       return;
     case FairQueue<Job>::PushResult::kFull:
@@ -237,8 +239,8 @@ void Server::Impl::enqueue(Job& job) {
   }
 }
 
-void Server::Impl::reply_now(const msg::ScanRequest& req, msg::ReplyStatus status,
-                             const std::string& message, Clock::time_point received, bool native_only) {
+void Server::Impl::reply_now(const msg::ScanRequest& req, msg::ReplyStatus status, const std::string& message,
+                             Clock::time_point received, bool native_only) {
   msg::PoseReply rep;
   rep.robot_id(req.robot_id());
   rep.request_id(req.request_id());
@@ -257,8 +259,7 @@ void Server::Impl::send_reply(msg::PoseReply& rep, Clock::time_point received, b
     stats.record(rep.status(), ms_since(received));
     return;
   }
-  if (!reply_writer->write(&rep))
-    spdlog::warn("reply {}/{} could not be written", rep.robot_id(), rep.request_id());
+  if (!reply_writer->write(&rep)) spdlog::warn("reply {}/{} could not be written", rep.robot_id(), rep.request_id());
   stats.record(rep.status(), ms_since(received));
 }
 
@@ -316,8 +317,8 @@ void Server::Impl::process(std::vector<Job>& batch) {
   try {
     results = localizer->localize(queries);
     if (results.size() != jobs.size())
-      failure = "localizer returned " + std::to_string(results.size()) + " results for " +
-                std::to_string(jobs.size()) + " queries";
+      failure = "localizer returned " + std::to_string(results.size()) + " results for " + std::to_string(jobs.size()) +
+                " queries";
   } catch (const std::exception& e) {
     failure = e.what();
   } catch (...) {
@@ -355,8 +356,7 @@ void Server::Impl::set_gate(const std::string& scene, const std::string& version
 
 void Server::Impl::forget_gate(const std::string& scene, const std::string& version) {
   std::lock_guard<std::mutex> lock(gate_mutex);
-  if (const auto it = gates.find(scene); it != gates.end())
-    drop_version(it->second, version);
+  if (const auto it = gates.find(scene); it != gates.end()) drop_version(it->second, version);
 }
 
 SceneGate Server::Impl::gate_for(const std::string& scene, const std::string& version) const {
@@ -377,16 +377,16 @@ msg::PoseReply Server::Impl::reply_for(const Job& job, const LocalizeResult& r, 
   rep.stamp(req.stamp());
   dds::result_to_reply(r, rep);
   if (rep.scene().empty()) rep.scene(req.scene());
-  rep.timings().queue_ms(
-      static_cast<float>(std::chrono::duration<double, std::milli>(start - job.received).count()));
+  rep.timings().queue_ms(static_cast<float>(std::chrono::duration<double, std::milli>(start - job.received).count()));
   switch (r.status) {
     case LocalizeStatus::kOk:
       // The scene's gate: its bundle's calibrated one unless the operator gave thresholds.
-      if (const SceneGate gate = gate_for(r.scene, r.model_version); !gate_passes(gate, r.solve.num_inliers, r.solve.inlier_ratio)) {
+      if (const SceneGate gate = gate_for(r.scene, r.model_version);
+          !gate_passes(gate, r.solve.num_inliers, r.solve.inlier_ratio)) {
         rep.status(msg::STATUS_LOW_CONFIDENCE);
-        rep.message(std::to_string(r.solve.num_inliers) + " inliers, ratio " +
-                    std::to_string(r.solve.inlier_ratio) + " (thresholds " +
-                    std::to_string(gate.min_inliers) + ", " + std::to_string(gate.min_inlier_ratio) + ")");
+        rep.message(std::to_string(r.solve.num_inliers) + " inliers, ratio " + std::to_string(r.solve.inlier_ratio) +
+                    " (thresholds " + std::to_string(gate.min_inliers) + ", " + std::to_string(gate.min_inlier_ratio) +
+                    ")");
       } else {
         rep.status(msg::STATUS_OK);
       }

@@ -35,13 +35,13 @@ struct Job {
 
 struct ReloadJob {
   std::string path;
-  std::string expect_scene;    // non-empty for ModelReady: the bundle must be this scene
+  std::string expect_scene;  // non-empty for ModelReady: the bundle must be this scene
   // For ModelReady: the bundle's manifest must carry this version (none announced: refused), and
   // it must be newer than the version of that scene being served (no rollback over the network).
   std::string expect_version;
-  std::string backbone_path;   // as the event announced it: checked only for bundles without a hash
+  std::string backbone_path;  // as the event announced it: checked only for bundles without a hash
   std::string reason;
-  bool rescan = false;         // rescan the directory and the listed bundles instead
+  bool rescan = false;  // rescan the directory and the listed bundles instead
 };
 
 class Ros2Front;  // ros2_front.hpp
@@ -116,8 +116,7 @@ struct Server::Impl : fdds::DataReaderListener {
   // loads it. False when refused or broken (logged, counted); the previous model keeps serving.
   bool try_load(const std::string& path, const std::string& reason, const ReloadJob* event = nullptr);
   // Empty when a scene of this manifest may run on this server's backbone, else why not.
-  std::string backbone_problem(const models::BundleManifest& m, const std::string& path,
-                               const ReloadJob* event) const;
+  std::string backbone_problem(const models::BundleManifest& m, const std::string& path, const ReloadJob* event) const;
   void on_model_ready(const msg::ModelReady& ev);
   // The bundle path resolved (symlinks, '..'; relative = under the root), or empty with `why`
   // set when it lies outside opt.model_root.

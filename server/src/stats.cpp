@@ -11,8 +11,10 @@ void ServerStats::record(msg::ReplyStatus status, double latency_ms) {
   ++total_;
   // Only answered work says something about latency; rejections are immediate.
   if (status == msg::STATUS_OK || status == msg::STATUS_LOW_CONFIDENCE) {
-    if (latencies_.size() < window_) latencies_.push_back(static_cast<float>(latency_ms));
-    else latencies_[next_] = static_cast<float>(latency_ms);
+    if (latencies_.size() < window_)
+      latencies_.push_back(static_cast<float>(latency_ms));
+    else
+      latencies_[next_] = static_cast<float>(latency_ms);
     next_ = (next_ + 1) % window_;
   }
 }

@@ -59,12 +59,14 @@ void validate(const GenConfig& c) {
   if (const std::string e = c.odometry.validate(); !e.empty()) fail(e);
   if (c.scans > 100000) fail("--scans must be <= 100000");
   const bool rosette = c.sensor.pattern == ScanPattern::kRosette;
-  if (!rosette && !(c.sensor.az_res_deg >= 0.01 && c.sensor.az_res_deg <= 10)) fail("--az-res must be in [0.01, 10] deg");
+  if (!rosette && !(c.sensor.az_res_deg >= 0.01 && c.sensor.az_res_deg <= 10))
+    fail("--az-res must be in [0.01, 10] deg");
   if (rosette && !(c.sensor.points_per_scan >= 100 && c.sensor.points_per_scan <= 1000000))
     fail("--points must be in [100, 1000000]");
   if (rosette && !(c.sensor.fov_deg > 1 && c.sensor.fov_deg < 180)) fail("--fov must be in (1, 180) deg");
   if (!(c.sensor.rate_hz > 0 && c.sensor.rate_hz <= 100)) fail("--rate must be in (0, 100] Hz");
-  if (!(c.sensor.max_range > c.sensor.min_range && c.sensor.max_range <= 500)) fail("--max-range must be in (min range, 500] m");
+  if (!(c.sensor.max_range > c.sensor.min_range && c.sensor.max_range <= 500))
+    fail("--max-range must be in (min range, 500] m");
   if (!(c.sensor.range_noise >= 0 && c.sensor.range_noise < 1)) fail("--noise must be in [0, 1) m");
   if (!(c.sensor.dropout >= 0 && c.sensor.dropout < 1)) fail("--dropout must be in [0, 1)");
   if (!rosette && c.sensor.beams() < 1) fail("--beams must be >= 1");
@@ -73,7 +75,8 @@ void validate(const GenConfig& c) {
   } else if (!(c.world.size >= 100 && c.world.size <= 5000)) {
     fail("--world-size must be in [100, 5000] m");
   }
-  if (!(c.speed_min > 0 && c.speed_max >= c.speed_min && c.speed_max <= 40)) fail("speeds must satisfy 0 < min <= max <= 40 m/s");
+  if (!(c.speed_min > 0 && c.speed_max >= c.speed_min && c.speed_max <= 40))
+    fail("speeds must satisfy 0 < min <= max <= 40 m/s");
   if (!(c.traffic.car_spacing >= 5)) fail("--car-spacing must be >= 5 m");
   if (!(c.traffic.pedestrian_spacing >= 2)) fail("--pedestrian-spacing must be >= 2 m");
   if (c.traffic.lead_cars < 0 || c.traffic.lead_cars > 10) fail("--lead-cars must be in 0..10");
@@ -89,15 +92,15 @@ Plan make_plan(const GenConfig& cfg) {
     plan.loop = make_walk_loop(plan.world);
     for (const TraversalSpec& s : plan_walks(plan.loop, cfg.seed, cfg.train, cfg.test, cfg.scans, cfg.speed_min,
                                              cfg.speed_max, cfg.sensor.rate_hz, cfg.train_reverse))
-      plan.drives.push_back(make_walk(plan.world, plan.loop, s, cfg.seed, cfg.sensor.rate_hz,
-                                      cfg.sensor.mount_height, cfg.traffic));
+      plan.drives.push_back(
+          make_walk(plan.world, plan.loop, s, cfg.seed, cfg.sensor.rate_hz, cfg.sensor.mount_height, cfg.traffic));
     return plan;
   }
   const double drive = cfg.scans * 0.5 * (cfg.speed_min + cfg.speed_max) / cfg.sensor.rate_hz;
   plan.loop = make_loop(plan.world, drive);
-  std::vector<TraversalSpec> specs = plan_traversals(plan.world, plan.loop, cfg.seed, cfg.train, cfg.test,
-                                                     cfg.scans, cfg.speed_min, cfg.speed_max,
-                                                     cfg.sensor.rate_hz, cfg.train_reverse);
+  std::vector<TraversalSpec> specs =
+      plan_traversals(plan.world, plan.loop, cfg.seed, cfg.train, cfg.test, cfg.scans, cfg.speed_min, cfg.speed_max,
+                      cfg.sensor.rate_hz, cfg.train_reverse);
   const auto build = [&](const TraversalSpec& s) {
     return make_drive(plan.world, plan.loop, s, cfg.seed, cfg.sensor.rate_hz, cfg.sensor.mount_height, cfg.traffic);
   };
@@ -132,17 +135,35 @@ std::string scan_name(int k) {
 
 nlohmann::json sensor_json(const SensorModel& s, const std::string& name) {
   if (s.pattern == ScanPattern::kRosette)
-    return {{"model", s.model}, {"preset", name}, {"pattern", "rosette"}, {"fov_deg", s.fov_deg},
-            {"points_per_scan", s.points_per_scan}, {"prism_hz", s.prism_hz},
-            {"prism_share", s.prism_share}, {"rate_hz", s.rate_hz}, {"max_range_m", s.max_range},
-            {"min_range_m", s.min_range}, {"range_noise_m", s.range_noise}, {"dropout", s.dropout},
-            {"mount_height_m", s.mount_height}, {"frame", "x forward (the cone's axis), y left, z up"},
+    return {{"model", s.model},
+            {"preset", name},
+            {"pattern", "rosette"},
+            {"fov_deg", s.fov_deg},
+            {"points_per_scan", s.points_per_scan},
+            {"prism_hz", s.prism_hz},
+            {"prism_share", s.prism_share},
+            {"rate_hz", s.rate_hz},
+            {"max_range_m", s.max_range},
+            {"min_range_m", s.min_range},
+            {"range_noise_m", s.range_noise},
+            {"dropout", s.dropout},
+            {"mount_height_m", s.mount_height},
+            {"frame", "x forward (the cone's axis), y left, z up"},
             {"point_format", "float32 x y z intensity (intensity in [0, 1]), in firing order"}};
-  return {{"pattern", "spinning"}, {"model", s.model}, {"preset", name}, {"beams", s.beams()},
-          {"elevations_deg", s.elevations_deg}, {"azimuth_resolution_deg", s.az_res_deg},
-          {"azimuth_steps", s.az_steps()}, {"rate_hz", s.rate_hz}, {"max_range_m", s.max_range},
-          {"min_range_m", s.min_range}, {"range_noise_m", s.range_noise}, {"dropout", s.dropout},
-          {"mount_height_m", s.mount_height}, {"frame", "x forward, y left, z up"},
+  return {{"pattern", "spinning"},
+          {"model", s.model},
+          {"preset", name},
+          {"beams", s.beams()},
+          {"elevations_deg", s.elevations_deg},
+          {"azimuth_resolution_deg", s.az_res_deg},
+          {"azimuth_steps", s.az_steps()},
+          {"rate_hz", s.rate_hz},
+          {"max_range_m", s.max_range},
+          {"min_range_m", s.min_range},
+          {"range_noise_m", s.range_noise},
+          {"dropout", s.dropout},
+          {"mount_height_m", s.mount_height},
+          {"frame", "x forward, y left, z up"},
           {"point_format", "float32 x y z intensity (intensity in [0, 1])"}};
 }
 
@@ -152,13 +173,12 @@ void prepare_out_dir(const std::string& out) {
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec || !fs::is_directory(out))
-    throw std::runtime_error("cannot create output directory '" + out + "': " +
-                             (ec ? ec.message() : "not a directory"));
+    throw std::runtime_error("cannot create output directory '" + out +
+                             "': " + (ec ? ec.message() : "not a directory"));
   const fs::path probe = fs::path(out) / ".reloc_sim_write_test";
   {
     std::ofstream f(probe);
-    if (!f || !(f << "ok") || !f.flush())
-      throw std::runtime_error("output directory '" + out + "' is not writable");
+    if (!f || !(f << "ok") || !f.flush()) throw std::runtime_error("output directory '" + out + "' is not writable");
   }
   fs::remove(probe, ec);
   // A manifest from an earlier run would describe scans this run is about to overwrite.
@@ -191,9 +211,9 @@ nlohmann::json generate_dataset(const GenConfig& cfg, const ScanCallback& on_sca
     fs::create_directories(dir / "labels");
     for (std::size_t k = 0; k < d.poses.size(); ++k) {
       const DynamicScene dyn(dynamic_prims(plan.world, d, k), d.poses[k].translation(), cfg.sensor.max_range);
-      const Scan scan = simulate_scan(caster, cfg.sensor, d.poses[k], d.group_on, &dyn,
-                                      scan_key(cfg.seed, d.spec.index, static_cast<int>(k)),
-                                      sensor_time(cfg.seed, d, k));
+      const Scan scan =
+          simulate_scan(caster, cfg.sensor, d.poses[k], d.group_on, &dyn,
+                        scan_key(cfg.seed, d.spec.index, static_cast<int>(k)), sensor_time(cfg.seed, d, k));
       write_kitti_bin((dir / "velodyne" / (scan_name(static_cast<int>(k)) + ".bin")).string(), scan.cloud);
       write_labels((dir / "labels" / (scan_name(static_cast<int>(k)) + ".label")).string(), scan.labels);
       points += static_cast<long>(scan.cloud.size());
@@ -207,10 +227,15 @@ nlohmann::json generate_dataset(const GenConfig& cfg, const ScanCallback& on_sca
     const uint64_t odo_seed = hash_keys(cfg.seed, static_cast<uint64_t>(k_drive));
     write_odometry((dir / "odometry.txt").string(), simulate_odometry(d.poses, cfg.odometry, odo_seed),
                    odometry_comment(cfg.odometry, odo_seed));
-    seqs.push_back({{"name", d.spec.name}, {"role", d.spec.role}, {"scans", d.poses.size()},
-                    {"route", route_kind_name(d.spec.kind)}, {"season", d.spec.season},
-                    {"lane_offset_m", d.spec.lane_offset}, {"speed_mps", d.spec.speed},
-                    {"length_m", d.length}, {"parking_occupancy", d.spec.occupancy},
+    seqs.push_back({{"name", d.spec.name},
+                    {"role", d.spec.role},
+                    {"scans", d.poses.size()},
+                    {"route", route_kind_name(d.spec.kind)},
+                    {"season", d.spec.season},
+                    {"lane_offset_m", d.spec.lane_offset},
+                    {"speed_mps", d.spec.speed},
+                    {"length_m", d.length},
+                    {"parking_occupancy", d.spec.occupancy},
                     {"agents", d.agents.size() + d.lead.size()}});
   }
   bar.finish(std::to_string(points / std::max(1L, done)) + " pts/scan");
@@ -219,23 +244,29 @@ nlohmann::json generate_dataset(const GenConfig& cfg, const ScanCallback& on_sca
   for (int c = 0; c <= static_cast<int>(PointClass::kWall); ++c)
     classes[std::to_string(c)] = point_class_name(static_cast<PointClass>(c));
   const World& w = plan.world;
-  nlohmann::json manifest = {
-      {"name", "reloc_sim_" + cfg.preset + "_seed" + std::to_string(cfg.seed)},
-      {"generator", "reloc_sim"},
-      {"format", "kitti"},
-      {"seed", cfg.seed},
-      {"preset", cfg.preset},
-      {"sensor", sensor_json(cfg.sensor, cfg.sensor_name)},
-      {"world", {{"kind", w.params.kind == WorldKind::kSite ? "site" : "city"},
-                 {"size_m", w.params.size}, {"bounds", {w.x_min, w.y_min, w.x_max, w.y_max}},
-                 {"roads_x", w.road_x}, {"roads_y", w.road_y}, {"primitives", w.prims.size()},
-                 {"buildings", w.num_buildings}, {"trees", w.trees.size()},
-                 {"parking_slots", w.parking.size()}, {"loop_length_m", plan.loop.length}}},
-      {"label_classes", classes},
-      {"label_flags", {{"1", "dynamic (moving car, pedestrian)"},
-                       {"2", "transient (parked car, seasonal foliage, movable furniture)"}}},
-      {"sequences", seqs},
-      {"points_per_scan_mean", points / std::max(1L, done)}};
+  nlohmann::json manifest = {{"name", "reloc_sim_" + cfg.preset + "_seed" + std::to_string(cfg.seed)},
+                             {"generator", "reloc_sim"},
+                             {"format", "kitti"},
+                             {"seed", cfg.seed},
+                             {"preset", cfg.preset},
+                             {"sensor", sensor_json(cfg.sensor, cfg.sensor_name)},
+                             {"world",
+                              {{"kind", w.params.kind == WorldKind::kSite ? "site" : "city"},
+                               {"size_m", w.params.size},
+                               {"bounds", {w.x_min, w.y_min, w.x_max, w.y_max}},
+                               {"roads_x", w.road_x},
+                               {"roads_y", w.road_y},
+                               {"primitives", w.prims.size()},
+                               {"buildings", w.num_buildings},
+                               {"trees", w.trees.size()},
+                               {"parking_slots", w.parking.size()},
+                               {"loop_length_m", plan.loop.length}}},
+                             {"label_classes", classes},
+                             {"label_flags",
+                              {{"1", "dynamic (moving car, pedestrian)"},
+                               {"2", "transient (parked car, seasonal foliage, movable furniture)"}}},
+                             {"sequences", seqs},
+                             {"points_per_scan_mean", points / std::max(1L, done)}};
   if (w.params.kind == WorldKind::kSite)
     manifest["world"]["walkable"] = {w.walk_lo.x(), w.walk_lo.y(), w.walk_hi.x(), w.walk_hi.y()};
   write_manifest(cfg.out, manifest);

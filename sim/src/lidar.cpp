@@ -18,9 +18,7 @@ std::vector<double> linspace(double a, double b, int n) {
 }
 }  // namespace
 
-int SensorModel::az_steps() const {
-  return std::max(1, static_cast<int>(std::lround(360.0 / az_res_deg)));
-}
+int SensorModel::az_steps() const { return std::max(1, static_cast<int>(std::lround(360.0 / az_res_deg))); }
 
 int SensorModel::rays_per_scan() const {
   return pattern == ScanPattern::kRosette ? points_per_scan : beams() * az_steps();
@@ -101,14 +99,13 @@ struct Return {
 // One ray in the world frame: the nearest hit, then dropouts (base rate, specular/dark materials,
 // grazing incidence), gaussian range noise and intensity. Returns false when no return.
 bool shade_ray(const Raycaster& caster, const SensorModel& sensor, const Eigen::Vector3d& origin,
-               const Eigen::Vector3d& dw, const std::vector<uint8_t>& group_on,
-               const DynamicScene* dynamic, uint64_t key, Return* out) {
+               const Eigen::Vector3d& dw, const std::vector<uint8_t>& group_on, const DynamicScene* dynamic,
+               uint64_t key, Return* out) {
   Hit hit;
-  if (!caster.cast(origin, dw, sensor.min_range, sensor.max_range, group_on, dynamic, key, &hit))
-    return false;
+  if (!caster.cast(origin, dw, sensor.min_range, sensor.max_range, group_on, dynamic, key, &hit)) return false;
   const double cos_inc = std::min(1.0, std::abs(hit.normal.dot(dw)));
-  const double p_drop = sensor.dropout + material_dropout(hit.material) +
-                        (cos_inc < 0.15 ? 0.5 * (1.0 - cos_inc / 0.15) : 0.0);
+  const double p_drop =
+      sensor.dropout + material_dropout(hit.material) + (cos_inc < 0.15 ? 0.5 * (1.0 - cos_inc / 0.15) : 0.0);
   const uint64_t k1 = splitmix64(key), k2 = splitmix64(k1), k3 = splitmix64(k2);
   if (u01_from_bits(k1) < p_drop) return false;
   double u1 = u01_from_bits(k2);
@@ -127,8 +124,7 @@ bool shade_ray(const Raycaster& caster, const SensorModel& sensor, const Eigen::
 
 // Rosette frame: one ray per sample time, points in time order like the real sensor's packets.
 Scan simulate_rosette(const Raycaster& caster, const SensorModel& sensor, const Pose& T_world_lidar,
-                      const std::vector<uint8_t>& group_on, const DynamicScene* dynamic,
-                      uint64_t scan_key, double t0) {
+                      const std::vector<uint8_t>& group_on, const DynamicScene* dynamic, uint64_t scan_key, double t0) {
   const int n = sensor.points_per_scan;
   const double dt = 1.0 / (sensor.rate_hz * n);
   std::vector<Return> ret(static_cast<std::size_t>(n));
@@ -139,8 +135,8 @@ Scan simulate_rosette(const Raycaster& caster, const SensorModel& sensor, const 
   for (int i = 0; i < n; ++i) {
     const std::size_t r = static_cast<std::size_t>(i);
     dir_lidar[r] = rosette_direction(sensor, t0 + i * dt);
-    if (!shade_ray(caster, sensor, origin, R_world_lidar * dir_lidar[r], group_on, dynamic,
-                   hash_keys(scan_key, r), &ret[r]))
+    if (!shade_ray(caster, sensor, origin, R_world_lidar * dir_lidar[r], group_on, dynamic, hash_keys(scan_key, r),
+                   &ret[r]))
       ret[r].range = -1.f;
   }
   Scan scan;
@@ -155,8 +151,8 @@ Scan simulate_rosette(const Raycaster& caster, const SensorModel& sensor, const 
 }  // namespace
 
 Scan simulate_scan(const Raycaster& caster, const SensorModel& sensor, const Pose& T_world_lidar,
-                   const std::vector<uint8_t>& group_on, const DynamicScene* dynamic,
-                   uint64_t scan_key, double sensor_time) {
+                   const std::vector<uint8_t>& group_on, const DynamicScene* dynamic, uint64_t scan_key,
+                   double sensor_time) {
   if (sensor.pattern == ScanPattern::kRosette)
     return simulate_rosette(caster, sensor, T_world_lidar, group_on, dynamic, scan_key, sensor_time);
   const int nb = sensor.beams(), na = sensor.az_steps();
@@ -194,8 +190,7 @@ Scan simulate_scan(const Raycaster& caster, const SensorModel& sensor, const Pos
       if (!(ret[r].range > 0)) continue;
       const double rr = ret[r].range;
       scan.cloud.push_back(Eigen::Vector3f(static_cast<float>(rr * cos_el[b] * ca),
-                                           static_cast<float>(rr * cos_el[b] * sa),
-                                           static_cast<float>(rr * sin_el[b])),
+                                           static_cast<float>(rr * cos_el[b] * sa), static_cast<float>(rr * sin_el[b])),
                            ret[r].intensity);
       scan.labels.push_back(ret[r].label);
     }

@@ -41,8 +41,7 @@ json footprint(const Primitive& p, const World& w) {
 
 }  // namespace
 
-void write_preview(const Plan& plan, const std::string& path, const std::string& title,
-                   const PreviewScan* scan) {
+void write_preview(const Plan& plan, const std::string& path, const std::string& title, const PreviewScan* scan) {
   const World& w = plan.world;
   json doc;
   doc["format"] = "reloc_sim preview";

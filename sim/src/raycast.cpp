@@ -12,8 +12,8 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kPi = 3.14159265358979323846;
 
-bool hit_box(const Primitive& p, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double* t0,
-             double* t1, Eigen::Vector3d* n) {
+bool hit_box(const Primitive& p, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double* t0, double* t1,
+             Eigen::Vector3d* n) {
   const double px = o.x() - p.c.x(), py = o.y() - p.c.y(), pz = o.z() - p.c.z();
   const double c = p.cos_yaw, s = p.sin_yaw;
   const double lo[3] = {c * px + s * py, -s * px + c * py, pz};
@@ -54,8 +54,8 @@ bool hit_box(const Primitive& p, const Eigen::Vector3d& o, const Eigen::Vector3d
   return true;
 }
 
-bool hit_cylinder(const Primitive& p, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-                  double* t0, double* t1, Eigen::Vector3d* n) {
+bool hit_cylinder(const Primitive& p, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double* t0, double* t1,
+                  Eigen::Vector3d* n) {
   const double px = o.x() - p.c.x(), py = o.y() - p.c.y();
   const double r = p.h.x();
   const double a = d.x() * d.x() + d.y() * d.y();
@@ -92,8 +92,8 @@ bool hit_cylinder(const Primitive& p, const Eigen::Vector3d& o, const Eigen::Vec
   return true;
 }
 
-bool hit_ellipsoid(const Primitive& p, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-                   double* t0, double* t1, Eigen::Vector3d* n) {
+bool hit_ellipsoid(const Primitive& p, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double* t0, double* t1,
+                   Eigen::Vector3d* n) {
   const Eigen::Vector3d q = (o - p.c).cwiseQuotient(p.h);
   const Eigen::Vector3d e = d.cwiseQuotient(p.h);
   const double a = e.squaredNorm(), b = q.dot(e), c = q.squaredNorm() - 1.0;
@@ -118,8 +118,8 @@ double line_distance(const std::vector<double>& lines, double v) {
 
 }  // namespace
 
-bool intersect(const Primitive& p, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double tmax,
-               double* t_entry, double* t_exit, Eigen::Vector3d* normal) {
+bool intersect(const Primitive& p, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double tmax, double* t_entry,
+               double* t_exit, Eigen::Vector3d* normal) {
   bool ok = false;
   switch (p.type) {
     case PrimType::kBox: ok = hit_box(p, o, d, t_entry, t_exit, normal); break;
@@ -129,8 +129,7 @@ bool intersect(const Primitive& p, const Eigen::Vector3d& o, const Eigen::Vector
   return ok && *t_entry <= tmax;
 }
 
-DynamicScene::DynamicScene(std::vector<Primitive> prims, const Eigen::Vector3d& origin,
-                           double max_range, int bins)
+DynamicScene::DynamicScene(std::vector<Primitive> prims, const Eigen::Vector3d& origin, double max_range, int bins)
     : prims_(std::move(prims)), bins_(bins) {
   std::vector<std::vector<int>> per_bin(static_cast<std::size_t>(bins_));
   const double bin_w = 2 * kPi / bins_;
@@ -167,8 +166,12 @@ void DynamicScene::candidates(double dx, double dy, const int** begin, const int
 }
 
 Raycaster::Raycaster(const World& world)
-    : world_(world), nx_(world.ground.nx()), ny_(world.ground.ny()), x0_(world.ground.x0()),
-      y0_(world.ground.y0()), cell_(world.ground.cell()) {
+    : world_(world),
+      nx_(world.ground.nx()),
+      ny_(world.ground.ny()),
+      x0_(world.ground.x0()),
+      y0_(world.ground.y0()),
+      cell_(world.ground.cell()) {
   const std::size_t ncell = static_cast<std::size_t>(nx_) * ny_;
   ground_zmax_.resize(ncell);
   for (int j = 0; j < ny_; ++j)
@@ -212,9 +215,8 @@ Raycaster::Raycaster(const World& world)
   }
 }
 
-bool Raycaster::test_prim(const Primitive& p, int index, const Eigen::Vector3d& o,
-                          const Eigen::Vector3d& d, double t_min, double best, uint64_t ray_key,
-                          Hit* hit) const {
+bool Raycaster::test_prim(const Primitive& p, int index, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                          double t_min, double best, uint64_t ray_key, Hit* hit) const {
   double t0, t1;
   Eigen::Vector3d n;
   if (!intersect(p, o, d, best, &t0, &t1, &n) || t0 <= t_min) return false;
@@ -234,8 +236,8 @@ bool Raycaster::test_prim(const Primitive& p, int index, const Eigen::Vector3d& 
   return true;
 }
 
-bool Raycaster::ground_in_cell(int i, int j, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-                               double t0, double t1, double* prev_f, Hit* hit) const {
+bool Raycaster::ground_in_cell(int i, int j, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t0, double t1,
+                               double* prev_f, Hit* hit) const {
   const Ground& g = world_.ground;
   const double xi = x0_ + i * cell_, yj = y0_ + j * cell_;
   // Breakpoints inside [t0, t1]: the triangle diagonal and curb lines.
@@ -260,8 +262,7 @@ bool Raycaster::ground_in_cell(int i, int j, const Eigen::Vector3d& o, const Eig
   bp[nb++] = t1;
   for (int a = 2; a < nb - 1; ++a)  // insertion sort of the (at most 10) interior breakpoints
     for (int b = a; b > 1 && bp[b] < bp[b - 1]; --b) std::swap(bp[b], bp[b - 1]);
-  const double h00 = g.vertex(i, j), h10 = g.vertex(i + 1, j), h01 = g.vertex(i, j + 1),
-               h11 = g.vertex(i + 1, j + 1);
+  const double h00 = g.vertex(i, j), h10 = g.vertex(i + 1, j), h01 = g.vertex(i, j + 1), h11 = g.vertex(i + 1, j + 1);
   for (int k = 0; k + 1 < nb; ++k) {
     const double ta = bp[k], tb = bp[k + 1];
     if (tb - ta <= 0) continue;
@@ -308,9 +309,9 @@ bool Raycaster::ground_in_cell(int i, int j, const Eigen::Vector3d& o, const Eig
   return false;
 }
 
-bool Raycaster::cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
-                     double t_max, const std::vector<uint8_t>& group_on,
-                     const DynamicScene* dynamic, uint64_t ray_key, Hit* hit) const {
+bool Raycaster::cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max,
+                     const std::vector<uint8_t>& group_on, const DynamicScene* dynamic, uint64_t ray_key,
+                     Hit* hit) const {
   double best = t_max;
   bool found = false;
   if (dynamic != nullptr) {
@@ -355,8 +356,7 @@ bool Raycaster::cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double 
     if (z_lo <= cell_zmax_[c]) {
       Hit h;
       if (z_lo <= ground_zmax_[c]) {
-        if (ground_in_cell(i, j, o, d, t, std::min(t_next, best), &prev_f, &h) && h.t > t_min &&
-            h.t < best) {
+        if (ground_in_cell(i, j, o, d, t, std::min(t_next, best), &prev_f, &h) && h.t > t_min && h.t < best) {
           *hit = h;
           best = h.t;
           found = true;

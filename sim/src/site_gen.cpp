@@ -15,9 +15,9 @@ namespace reloc::sim {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kCell = 1.0;    // ground and ray-casting grid
+constexpr double kCell = 1.0;  // ground and ray-casting grid
 constexpr double kOuter = 16.0;  // ground beyond the facades: building depth + a lane behind
-constexpr double kHead = 2.2;    // objects reaching below this (above the floor) must stay clear
+constexpr double kHead = 2.2;  // objects reaching below this (above the floor) must stay clear
 // Walkway centre line to any such object: lane offset (<= 0.6) + wander (0.25) + body (0.4) + 0.2.
 constexpr double kClear = 1.45;
 
@@ -144,8 +144,8 @@ void add_planter(World& w, Rng& rng, const Frame2& f) {
   const double top = z + rng.uniform(0.45, 0.85);
   w.prims.push_back(frame_box(f, 0, 0, hu, hw, z - 0.05, top, Material::kConcrete, PointClass::kWall));
   Primitive shrub = make_ellipsoid(Eigen::Vector3d(f.o.x(), f.o.y(), top + 0.2),
-                                   Eigen::Vector3d(0.9 * hu, 0.9 * hw, rng.uniform(0.35, 0.7)),
-                                   Material::kFoliage, PointClass::kVegetation);
+                                   Eigen::Vector3d(0.9 * hu, 0.9 * hw, rng.uniform(0.35, 0.7)), Material::kFoliage,
+                                   PointClass::kVegetation);
   shrub.porosity = 0.15f;
   shrub.depth = 0.3f;
   w.prims.push_back(shrub);
@@ -193,7 +193,8 @@ void add_movable(World& w, Rng& rng, const Frame2& f) {
   const double z = floor_at(w, f.o), r = rng.uniform();
   const float refl = static_cast<float>(rng.uniform(0.6, 1.5));
   if (r < 0.45) {  // cafe table with chairs
-    w.prims.push_back(tagged(make_cylinder(f.o.x(), f.o.y(), z + 0.71, z + 0.75, 0.4, Material::kMetal, U), g, fl, refl));
+    w.prims.push_back(
+        tagged(make_cylinder(f.o.x(), f.o.y(), z + 0.71, z + 0.75, 0.4, Material::kMetal, U), g, fl, refl));
     w.prims.push_back(tagged(make_cylinder(f.o.x(), f.o.y(), z, z + 0.71, 0.04, Material::kMetal, U), g, fl));
     const int chairs = rng.integer(2, 4);
     for (int k = 0; k < chairs; ++k) {
@@ -228,7 +229,8 @@ void enclosure_side(World& w, Rng& rng, const Frame2& f, double len, bool wall) 
     const Material m = rng.chance(0.5) ? Material::kBrick : Material::kConcrete;
     const auto wall_seg = [&](double u0, double u1) {
       if (u1 - u0 < 0.3) return;
-      w.prims.push_back(frame_box(f, 0.5 * (u0 + u1), 0.2, 0.5 * (u1 - u0), 0.2, zc - 0.4, zc + h, m, PointClass::kWall));
+      w.prims.push_back(
+          frame_box(f, 0.5 * (u0 + u1), 0.2, 0.5 * (u1 - u0), 0.2, zc - 0.4, zc + h, m, PointClass::kWall));
     };
     wall_seg(-0.4, std::min(gate_u, len + 0.4));
     if (gate_u < len) {
@@ -315,8 +317,8 @@ World build_site(const WorldParams& params) {
     enclosure_side(w, rng, f, len, wall_side[k]);
     // The outer ring: what a ray through a passage or over a wall ends on.
     const double zr = floor_at(w, f.o) - 0.5;
-    w.prims.push_back(frame_box(f, 0.5 * len, kOuter - 1.5, 0.5 * len + kOuter, 1.5, zr,
-                                zr + rng.uniform(8.0, 18.0), Material::kBrick, PointClass::kBuilding));
+    w.prims.push_back(frame_box(f, 0.5 * len, kOuter - 1.5, 0.5 * len + kOuter, 1.5, zr, zr + rng.uniform(8.0, 18.0),
+                                Material::kBrick, PointClass::kBuilding));
     // The square behind each corner (between this side's row and the next one's).
     const Eigen::Vector2d corner = f.to_world(len, 0);
     const double cz = floor_at(w, corner) - 0.5;
@@ -332,8 +334,8 @@ World build_site(const WorldParams& params) {
     for (double u = 1.2; u < len - 1.0; u += step)
       pl.place(f.to_world(u, -1.5), r, [&] { add_column(w, rng, f.to_world(u, -1.5), r, top + 0.3); });
     const double z = floor_at(w, f.to_world(0.5 * len, 0)) + top;
-    w.prims.push_back(frame_box(f, 0.5 * len, -0.9, 0.5 * len, 0.9 + r, z, z + 0.35, Material::kConcrete,
-                                PointClass::kBuilding));
+    w.prims.push_back(
+        frame_box(f, 0.5 * len, -0.9, 0.5 * len, 0.9 + r, z, z + 0.35, Material::kConcrete, PointClass::kBuilding));
   }
 
   // Inside the loop: a centre piece, columns and benches; by the facades and anywhere else in the

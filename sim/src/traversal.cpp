@@ -17,8 +17,7 @@ Eigen::Vector2d left_of(const Eigen::Vector2d& t) { return {-t.y(), t.x()}; }
 Eigen::Vector2d right_of(const Eigen::Vector2d& t) { return {t.y(), -t.x()}; }
 
 // Interpolates a polyline with cumulative arclength s (clamped at the ends).
-Eigen::Vector2d polyline_at(const std::vector<Eigen::Vector2d>& pts, const std::vector<double>& s,
-                            double q) {
+Eigen::Vector2d polyline_at(const std::vector<Eigen::Vector2d>& pts, const std::vector<double>& s, double q) {
   if (q <= s.front()) return pts.front();
   if (q >= s.back()) return pts.back();
   const auto it = std::upper_bound(s.begin(), s.end(), q);
@@ -73,15 +72,13 @@ Loop make_loop(const World& world, double target_length) {
           const double cx = 0.5 * (rx[i0] + rx[i1]), cy = 0.5 * (ry[j0] + ry[j1]);
           // Length ratio (log: too long and too short weigh alike) plus a pull to the centre,
           // where the sensor sees the most world.
-          const double score = std::abs(std::log(per / std::max(target_length, 1.0))) +
-                               3.0 * std::hypot(cx, cy) / size;
+          const double score = std::abs(std::log(per / std::max(target_length, 1.0))) + 3.0 * std::hypot(cx, cy) / size;
           if (score < best) {
             best = score;
             bi0 = i0, bi1 = i1, bj0 = j0, bj1 = j1;
           }
         }
-  const Eigen::Vector2d corners[4] = {{rx[bi0], ry[bj0]}, {rx[bi1], ry[bj0]}, {rx[bi1], ry[bj1]},
-                                      {rx[bi0], ry[bj1]}};
+  const Eigen::Vector2d corners[4] = {{rx[bi0], ry[bj0]}, {rx[bi1], ry[bj0]}, {rx[bi1], ry[bj1]}, {rx[bi0], ry[bj1]}};
   const double side_min = std::min(rx[bi1] - rx[bi0], ry[bj1] - ry[bj0]);
   const double R = std::min(10.0, 0.3 * side_min);
   Loop loop;
@@ -100,15 +97,14 @@ Loop make_loop(const World& world, double target_length) {
   }
   loop.s.resize(loop.pts.size());
   loop.s[0] = 0;
-  for (std::size_t i = 1; i < loop.pts.size(); ++i)
-    loop.s[i] = loop.s[i - 1] + (loop.pts[i] - loop.pts[i - 1]).norm();
+  for (std::size_t i = 1; i < loop.pts.size(); ++i) loop.s[i] = loop.s[i - 1] + (loop.pts[i] - loop.pts[i - 1]).norm();
   loop.length = loop.s.back() + (loop.pts.front() - loop.pts.back()).norm();
   return loop;
 }
 
-std::vector<TraversalSpec> plan_traversals(const World& world, const Loop& loop, uint64_t seed,
-                                           int train, int test, int scans, double speed_min,
-                                           double speed_max, double rate_hz, bool train_reverse) {
+std::vector<TraversalSpec> plan_traversals(const World& world, const Loop& loop, uint64_t seed, int train, int test,
+                                           int scans, double speed_min, double speed_max, double rate_hz,
+                                           bool train_reverse) {
   Rng rng(hash_keys(seed, 0x504C414EULL));  // "PLAN"
   const double D = scans * 0.5 * (speed_min + speed_max) / rate_hz;  // nominal metres per drive
   const double P = loop.length;
@@ -139,8 +135,7 @@ std::vector<TraversalSpec> plan_traversals(const World& world, const Loop& loop,
   }
   // Test patterns: same direction, a U-turn (half of it against the training heading),
   // the whole drive reversed, and again the same direction.
-  const RouteKind patterns[4] = {RouteKind::kForward, RouteKind::kUTurn, RouteKind::kReverse,
-                                 RouteKind::kForward};
+  const RouteKind patterns[4] = {RouteKind::kForward, RouteKind::kUTurn, RouteKind::kReverse, RouteKind::kForward};
   for (int k = 0; k < test; ++k) {
     TraversalSpec s;
     s.role = "test";
@@ -164,7 +159,11 @@ namespace {
 // Lane path of a drive: legs along the loop (direction +-1), joined by U-turn half circles.
 void build_path(const Loop& loop, const TraversalSpec& spec, double drive_len, Rng& rng,
                 std::vector<Eigen::Vector2d>* path) {
-  struct Leg { double s0; int dir; double len; };
+  struct Leg {
+    double s0;
+    int dir;
+    double len;
+  };
   std::vector<Leg> legs;
   const double total = drive_len * 1.4 + 60.0;
   switch (spec.kind) {
@@ -204,13 +203,15 @@ void build_path(const Loop& loop, const TraversalSpec& spec, double drive_len, R
 // Loop arclength stretch [lo, hi] a drive sees in one heading; empty while lo > hi.
 struct Stretch {
   double lo = 1e300, hi = -1e300;
-  void add(double a, double b) { lo = std::min({lo, a, b}); hi = std::max({hi, a, b}); }
+  void add(double a, double b) {
+    lo = std::min({lo, a, b});
+    hi = std::max({hi, a, b});
+  }
 };
 
 }  // namespace
 
-void cover_tests(const std::vector<Drive>& tests, uint64_t seed, double rate_hz,
-                 std::vector<TraversalSpec>* specs) {
+void cover_tests(const std::vector<Drive>& tests, uint64_t seed, double rate_hz, std::vector<TraversalSpec>* specs) {
   constexpr double kMargin = 4.0;  // metres beyond the tests' stretch at each end (up to twice)
   Stretch fwd, rev;
   for (const Drive& d : tests) {
@@ -230,7 +231,7 @@ void cover_tests(const std::vector<Drive>& tests, uint64_t seed, double rate_hz,
   }
   if (fwd.lo > fwd.hi) fwd = rev;  // tests of one heading only: training of both covers it
   if (rev.lo > rev.hi) rev = fwd;
-  if (fwd.lo > fwd.hi) return;     // no tests
+  if (fwd.lo > fwd.hi) return;  // no tests
   for (TraversalSpec& s : *specs) {
     if (s.role != "train") continue;
     Rng rng(hash_keys(seed, 0x434F5652ULL, static_cast<uint64_t>(s.index)));  // "COVR"
@@ -244,8 +245,8 @@ void cover_tests(const std::vector<Drive>& tests, uint64_t seed, double rate_hz,
   }
 }
 
-Drive make_drive(const World& world, const Loop& loop, const TraversalSpec& spec, uint64_t seed,
-                 double rate_hz, double mount_height, const TrafficParams& traffic) {
+Drive make_drive(const World& world, const Loop& loop, const TraversalSpec& spec, uint64_t seed, double rate_hz,
+                 double mount_height, const TrafficParams& traffic) {
   if (spec.scans < 1) throw std::invalid_argument("a traversal needs at least one scan");
   Drive drive;
   drive.spec = spec;
@@ -300,8 +301,10 @@ Drive make_drive(const World& world, const Loop& loop, const TraversalSpec& spec
     R.col(1) = z.cross(x);
     R.col(2) = z;
     // Suspension / road vibration: a few tenths of a degree.
-    const double roll = 0.0035 * std::sin(2 * kPi * 1.3 * t + vib_p[0]) + 0.002 * std::sin(2 * kPi * 3.1 * t + vib_p[1]);
-    const double pitch = 0.003 * std::sin(2 * kPi * 0.9 * t + vib_p[2]) + 0.002 * std::sin(2 * kPi * 2.7 * t + vib_p[3]);
+    const double roll =
+        0.0035 * std::sin(2 * kPi * 1.3 * t + vib_p[0]) + 0.002 * std::sin(2 * kPi * 3.1 * t + vib_p[1]);
+    const double pitch =
+        0.003 * std::sin(2 * kPi * 0.9 * t + vib_p[2]) + 0.002 * std::sin(2 * kPi * 2.7 * t + vib_p[3]);
     R = R * rotation_from_rpy(roll, pitch, 0.0);
     Pose pose = Pose::Identity();
     pose.linear() = R;
@@ -319,7 +322,8 @@ Drive make_drive(const World& world, const Loop& loop, const TraversalSpec& spec
   drive.group_on.assign(static_cast<std::size_t>(world.num_groups), 0);
   drive.group_on[static_cast<std::size_t>(kSeasonGroup0 + spec.season)] = 1;
   for (const ParkingSlot& slot : world.parking)
-    if (rng.chance(spec.occupancy)) drive.group_on[static_cast<std::size_t>(slot.group + (rng.chance(0.5) ? 0 : 1))] = 1;
+    if (rng.chance(spec.occupancy))
+      drive.group_on[static_cast<std::size_t>(slot.group + (rng.chance(0.5) ? 0 : 1))] = 1;
 
   // Moving cars on every road, pedestrians on every sidewalk; different in every traversal.
   for (const Road& road : world.ground.roads()) {
@@ -393,7 +397,8 @@ std::vector<Primitive> dynamic_prims(const World& world, const Drive& drive, std
     const double s = drive.scan_s.at(k) + gap;
     if (std::abs(gap) < 8.0 || s < drive.path_s.front() + 1.0 || s > drive.path_s.back() - 1.0) continue;
     const Eigen::Vector2d xy = polyline_at(drive.path, drive.path_s, s);
-    const Eigen::Vector2d d = polyline_at(drive.path, drive.path_s, s + 1.0) - polyline_at(drive.path, drive.path_s, s - 1.0);
+    const Eigen::Vector2d d =
+        polyline_at(drive.path, drive.path_s, s + 1.0) - polyline_at(drive.path, drive.path_s, s - 1.0);
     add_car(out, xy, world.ground.terrain(xy.x(), xy.y()), std::atan2(d.y(), d.x()), l.kind, l.paint,
             PointClass::kMovingCar, dyn, -1);
   }

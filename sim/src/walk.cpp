@@ -27,8 +27,8 @@ Eigen::Vector2d polyline_at(const std::vector<Eigen::Vector2d>& pts, const std::
 // Walking path: legs along the loop at a wandering lateral offset; a U-turn is a half circle at
 // least 0.6 m across (people turn nearly on the spot), then the walk goes on at an offset within
 // the same +-0.6 m.
-std::vector<Eigen::Vector2d> walk_path(const Loop& loop, const TraversalSpec& spec, double walk_len,
-                                       double turn_at, Rng& rng) {
+std::vector<Eigen::Vector2d> walk_path(const Loop& loop, const TraversalSpec& spec, double walk_len, double turn_at,
+                                       Rng& rng) {
   const double wander = rng.uniform(0.12, 0.25), wave = rng.uniform(7.0, 14.0), phase = rng.uniform(0, 2 * kPi);
   double travelled = 0;
   const auto offset = [&](double base) { return base + wander * std::sin(2 * kPi * travelled / wave + phase); };
@@ -80,8 +80,8 @@ Loop make_walk_loop(const World& world) {
   return loop;
 }
 
-std::vector<TraversalSpec> plan_walks(const Loop& loop, uint64_t seed, int train, int test, int scans,
-                                      double speed_min, double speed_max, double rate_hz, bool train_reverse) {
+std::vector<TraversalSpec> plan_walks(const Loop& loop, uint64_t seed, int train, int test, int scans, double speed_min,
+                                      double speed_max, double rate_hz, bool train_reverse) {
   Rng rng(hash_keys(seed, 0x57414C4BULL));  // "WALK"
   const double D = scans * 0.5 * (speed_min + speed_max) / rate_hz;  // nominal metres per walk
   const double P = loop.length;
@@ -130,8 +130,8 @@ std::vector<TraversalSpec> plan_walks(const Loop& loop, uint64_t seed, int train
   return specs;
 }
 
-Drive make_walk(const World& world, const Loop& loop, const TraversalSpec& spec, uint64_t seed,
-                double rate_hz, double sensor_height, const TrafficParams& traffic) {
+Drive make_walk(const World& world, const Loop& loop, const TraversalSpec& spec, uint64_t seed, double rate_hz,
+                double sensor_height, const TrafficParams& traffic) {
   if (spec.scans < 1) throw std::invalid_argument("a traversal needs at least one scan");
   Drive drive;
   drive.spec = spec;
@@ -158,8 +158,10 @@ Drive make_walk(const World& world, const Loop& loop, const TraversalSpec& spec,
       if (kappa > 1e-3) v[i] = std::min(v[i], std::max(0.5, std::sqrt(0.8 / kappa)));
     }
   }
-  for (std::size_t i = n - 1; i-- > 0;) v[i] = std::min(v[i], std::sqrt(v[i + 1] * v[i + 1] + 2 * 0.5 * (S[i + 1] - S[i])));
-  for (std::size_t i = 1; i < n; ++i) v[i] = std::min(v[i], std::sqrt(v[i - 1] * v[i - 1] + 2 * 0.5 * (S[i] - S[i - 1])));
+  for (std::size_t i = n - 1; i-- > 0;)
+    v[i] = std::min(v[i], std::sqrt(v[i + 1] * v[i + 1] + 2 * 0.5 * (S[i + 1] - S[i])));
+  for (std::size_t i = 1; i < n; ++i)
+    v[i] = std::min(v[i], std::sqrt(v[i - 1] * v[i - 1] + 2 * 0.5 * (S[i] - S[i - 1])));
 
   // Gait: bob and pitch at the step frequency, roll / yaw sway and sideways sway at the stride
   // frequency (half of it), slow drifts of the hand on top; the sensor looks slightly down.
@@ -180,16 +182,16 @@ Drive make_walk(const World& world, const Loop& loop, const TraversalSpec& spec,
     const Eigen::Vector2d f2 = (polyline_at(P, S, s + 0.4) - polyline_at(P, S, s - 0.4)).normalized();
     const double stride = 0.5 * step_phase;
     const Eigen::Vector2d xy = polyline_at(P, S, s) + 0.02 * std::sin(stride + ph[1]) * right_of(f2);
-    const double yaw = std::atan2(f2.y(), f2.x()) + a_yaw * std::sin(stride + ph[2]) +
-                       a_look * std::sin(2 * kPi * t / t_look + ph[3]);
-    const double pitch_down = tilt + a_pitch * std::sin(step_phase + ph[4]) +
-                              1.0 * kDeg * std::sin(2 * kPi * t / t_pitch + ph[5]);
+    const double yaw =
+        std::atan2(f2.y(), f2.x()) + a_yaw * std::sin(stride + ph[2]) + a_look * std::sin(2 * kPi * t / t_look + ph[3]);
+    const double pitch_down =
+        tilt + a_pitch * std::sin(step_phase + ph[4]) + 1.0 * kDeg * std::sin(2 * kPi * t / t_pitch + ph[5]);
     const double roll = a_roll * std::sin(stride + ph[6]) + 0.6 * kDeg * std::sin(2 * kPi * t / t_roll);
     Pose T_world_lidar = Pose::Identity();
     // Positive pitch turns x (forward) down, towards -z.
     T_world_lidar.linear() = rotation_from_rpy(roll, pitch_down, yaw);
-    T_world_lidar.translation() = Eigen::Vector3d(xy.x(), xy.y(),
-        world.ground.terrain(xy.x(), xy.y()) + height + bob * std::sin(step_phase));
+    T_world_lidar.translation() =
+        Eigen::Vector3d(xy.x(), xy.y(), world.ground.terrain(xy.x(), xy.y()) + height + bob * std::sin(step_phase));
     drive.poses.push_back(T_world_lidar);
     const auto at = static_cast<std::size_t>(std::upper_bound(S.begin(), S.end(), s) - S.begin());
     const std::size_t i = std::min(at, n - 1);

@@ -52,8 +52,7 @@ Eigen::Vector3d Primitive::hi() const {
   return c + h;
 }
 
-Primitive make_box(const Eigen::Vector3d& c, const Eigen::Vector3d& half, double yaw, Material m,
-                   PointClass cls) {
+Primitive make_box(const Eigen::Vector3d& c, const Eigen::Vector3d& half, double yaw, Material m, PointClass cls) {
   Primitive p;
   p.type = PrimType::kBox;
   p.c = c;
@@ -65,8 +64,7 @@ Primitive make_box(const Eigen::Vector3d& c, const Eigen::Vector3d& half, double
   return p;
 }
 
-Primitive make_cylinder(double x, double y, double z0, double z1, double r, Material m,
-                        PointClass cls) {
+Primitive make_cylinder(double x, double y, double z0, double z1, double r, Material m, PointClass cls) {
   Primitive p;
   p.type = PrimType::kCylinder;
   p.c = Eigen::Vector3d(x, y, 0.5 * (z0 + z1));
@@ -76,8 +74,7 @@ Primitive make_cylinder(double x, double y, double z0, double z1, double r, Mate
   return p;
 }
 
-Primitive make_ellipsoid(const Eigen::Vector3d& c, const Eigen::Vector3d& radii, Material m,
-                         PointClass cls) {
+Primitive make_ellipsoid(const Eigen::Vector3d& c, const Eigen::Vector3d& radii, Material m, PointClass cls) {
   Primitive p;
   p.type = PrimType::kEllipsoid;
   p.c = c;
@@ -87,10 +84,16 @@ Primitive make_ellipsoid(const Eigen::Vector3d& c, const Eigen::Vector3d& radii,
   return p;
 }
 
-Ground::Ground(double x0, double y0, double cell, int nx, int ny, std::vector<double> heights,
-               std::vector<Road> roads, double curb_height)
-    : x0_(x0), y0_(y0), cell_(cell), nx_(nx), ny_(ny), h_(std::move(heights)),
-      roads_(std::move(roads)), curb_(curb_height) {
+Ground::Ground(double x0, double y0, double cell, int nx, int ny, std::vector<double> heights, std::vector<Road> roads,
+               double curb_height)
+    : x0_(x0),
+      y0_(y0),
+      cell_(cell),
+      nx_(nx),
+      ny_(ny),
+      h_(std::move(heights)),
+      roads_(std::move(roads)),
+      curb_(curb_height) {
   if (h_.size() != static_cast<std::size_t>(nx + 1) * static_cast<std::size_t>(ny + 1))
     throw std::invalid_argument("Ground: height grid size mismatch");
   for (const Road& r : roads_) {
@@ -108,8 +111,7 @@ double Ground::terrain(double x, double y) const {
   fy = std::clamp(fy, 0.0, static_cast<double>(ny_) - 1e-9);
   const int i = static_cast<int>(fx), j = static_cast<int>(fy);
   const double u = fx - i, v = fy - j;
-  const double h00 = vertex(i, j), h10 = vertex(i + 1, j), h01 = vertex(i, j + 1),
-               h11 = vertex(i + 1, j + 1);
+  const double h00 = vertex(i, j), h10 = vertex(i + 1, j), h01 = vertex(i, j + 1), h11 = vertex(i + 1, j + 1);
   if (u >= v) return h00 + (h10 - h00) * u + (h11 - h10) * v;
   return h00 + (h11 - h01) * u + (h01 - h00) * v;
 }
@@ -122,18 +124,14 @@ bool inside_strips(const std::vector<double>& lines, double v) {
 }
 }  // namespace
 
-bool Ground::on_road(double x, double y) const {
-  return inside_strips(curb_x_, x) || inside_strips(curb_y_, y);
-}
+bool Ground::on_road(double x, double y) const { return inside_strips(curb_x_, x) || inside_strips(curb_y_, y); }
 
-double Ground::height(double x, double y) const {
-  return terrain(x, y) + (on_road(x, y) ? 0.0 : curb_);
-}
+double Ground::height(double x, double y) const { return terrain(x, y) + (on_road(x, y) ? 0.0 : curb_); }
 
 Material Ground::material_at(double x, double y) const {
   const bool in_x = inside_strips(curb_x_, x), in_y = inside_strips(curb_y_, y);
   if (!in_x && !in_y) return Material::kConcrete;  // sidewalks and lots
-  if (in_x && in_y) return Material::kAsphalt;     // no markings inside intersections
+  if (in_x && in_y) return Material::kAsphalt;  // no markings inside intersections
   for (const Road& r : roads_) {
     if (r.along_x != in_y) continue;
     const double across = (r.along_x ? y : x) - r.centre;

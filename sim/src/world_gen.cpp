@@ -22,8 +22,7 @@ struct Rect {
 
 std::vector<double> road_centres(Rng& rng, double half, double bmin, double bmax) {
   std::vector<double> c;
-  for (double v = -half + rng.uniform(0.45, 0.7) * bmin; v < half - 0.35 * bmin;
-       v += rng.uniform(bmin, bmax))
+  for (double v = -half + rng.uniform(0.45, 0.7) * bmin; v < half - 0.35 * bmin; v += rng.uniform(bmin, bmax))
     c.push_back(v);
   return c;
 }
@@ -40,8 +39,7 @@ std::vector<double> terrain_heights(Rng& rng, double x0, double y0, int nx, int 
       const double x = x0 + i * kGroundCell, y = y0 + j * kGroundCell;
       h[static_cast<std::size_t>(j) * (nx + 1) + i] =
           a1 * std::sin(2 * kPi * x / l1x + p1) * std::cos(2 * kPi * y / l1y + p2) +
-          a2 * std::sin(2 * kPi * (x / l2x + y / l2y) + p3) +
-          tilt * (x * std::cos(tdir) + y * std::sin(tdir));
+          a2 * std::sin(2 * kPi * (x / l2x + y / l2y) + p3) + tilt * (x * std::cos(tdir) + y * std::sin(tdir));
     }
   return h;
 }
@@ -49,10 +47,10 @@ std::vector<double> terrain_heights(Rng& rng, double x0, double y0, int nx, int 
 // Frames for the four sides of a lot: u runs along the street, w points into the block.
 Frame2 side_frame(const Rect& lot, int side) {
   switch (side) {
-    case 0: return {{lot.x0, lot.y0}, 0.0};            // south side, faces -y
-    case 1: return {{lot.x1, lot.y1}, kPi};            // north, faces +y
-    case 2: return {{lot.x0, lot.y1}, -0.5 * kPi};     // west, faces -x
-    default: return {{lot.x1, lot.y0}, 0.5 * kPi};     // east, faces +x
+    case 0: return {{lot.x0, lot.y0}, 0.0};  // south side, faces -y
+    case 1: return {{lot.x1, lot.y1}, kPi};  // north, faces +y
+    case 2: return {{lot.x0, lot.y1}, -0.5 * kPi};  // west, faces -x
+    default: return {{lot.x1, lot.y0}, 0.5 * kPi};  // east, faces +x
   }
 }
 
@@ -77,9 +75,12 @@ void urban_block(World& world, Rng& rng, const Rect& lot) {
         // An open lot: a wall, fence or hedge along the front, sometimes a tree behind it.
         const double r = rng.uniform();
         const Eigen::Vector2d a = f.to_world(u + 0.5, 0.3), b = f.to_world(u + frontage - 0.5, 0.3);
-        if (r < 0.35) add_wall(world, rng, a, b, false);
-        else if (r < 0.7) add_wall(world, rng, a, b, true);
-        else add_hedge(world, a, b, rng.uniform(0.8, 1.6));
+        if (r < 0.35)
+          add_wall(world, rng, a, b, false);
+        else if (r < 0.7)
+          add_wall(world, rng, a, b, true);
+        else
+          add_hedge(world, a, b, rng.uniform(0.8, 1.6));
         if (rng.chance(0.6) && cap > 8)
           add_tree(world, rng, f.to_world(u + 0.5 * frontage, rng.uniform(4.0, cap - 2.0)), 1.0);
       }
@@ -90,8 +91,10 @@ void urban_block(World& world, Rng& rng, const Rect& lot) {
   if (lot.w() > 2 * cap_x + 10 && lot.h() > 2 * cap_y + 10) {
     const int n = rng.integer(0, 3);
     for (int k = 0; k < n; ++k)
-      add_tree(world, rng, {rng.uniform(lot.x0 + cap_x + 3, lot.x1 - cap_x - 3),
-                            rng.uniform(lot.y0 + cap_y + 3, lot.y1 - cap_y - 3)}, 1.1);
+      add_tree(
+          world, rng,
+          {rng.uniform(lot.x0 + cap_x + 3, lot.x1 - cap_x - 3), rng.uniform(lot.y0 + cap_y + 3, lot.y1 - cap_y - 3)},
+          1.1);
   }
 }
 
@@ -115,11 +118,9 @@ void park_block(World& world, Rng& rng, const Rect& lot) {
     add_hedge(world, f.to_world(0.55 * len, 0.6), f.to_world(len - 2.0, 0.6), rng.uniform(0.7, 1.3));
   }
   if (rng.chance(0.6)) {  // a kiosk / pavilion
-    const Frame2 f{{rng.uniform(lot.x0 + 6, lot.x1 - 6), rng.uniform(lot.y0 + 6, lot.y1 - 6)},
-                   rng.uniform(0, kPi)};
+    const Frame2 f{{rng.uniform(lot.x0 + 6, lot.x1 - 6), rng.uniform(lot.y0 + 6, lot.y1 - 6)}, rng.uniform(0, kPi)};
     const double z = world.ground.height(f.o.x(), f.o.y());
-    world.prims.push_back(frame_box(f, 0, 0, 2.0, 2.5, z - 0.3, z + 3.2, Material::kPlaster,
-                                    PointClass::kBuilding));
+    world.prims.push_back(frame_box(f, 0, 0, 2.0, 2.5, z - 0.3, z + 3.2, Material::kPlaster, PointClass::kBuilding));
   }
 }
 
@@ -146,8 +147,8 @@ void industrial_block(World& world, Rng& rng, const Rect& lot) {
   const double z = world.ground.height(f.to_world(u0, w0).x(), f.to_world(u0, w0).y()) - 0.8;
   const double h = rng.uniform(6.0, 12.0);
   const PointClass B = PointClass::kBuilding;
-  world.prims.push_back(frame_box(f, u0 + 0.5 * frontage, w0 + 0.5 * depth, 0.5 * frontage,
-                                  0.5 * depth, z, z + h, Material::kMetal, B));
+  world.prims.push_back(
+      frame_box(f, u0 + 0.5 * frontage, w0 + 0.5 * depth, 0.5 * frontage, 0.5 * depth, z, z + h, Material::kMetal, B));
   for (double u = u0 + 3.0; u + 4.0 < u0 + frontage; u += rng.uniform(7.0, 12.0))  // loading docks
     world.prims.push_back(frame_box(f, u + 2.0, w0 - 0.6, 2.0, 0.6, z, z + 2.1, Material::kConcrete, B));
   for (int k = 0; k < 3; ++k)  // roof units
@@ -227,8 +228,8 @@ void parking_cars(World& world, Rng& rng) {
       const int kind = kind_r < 0.6 ? 0 : (kind_r < 0.9 ? 1 : 2);
       const Eigen::Vector2d d(std::cos(slot.yaw), std::sin(slot.yaw));
       const Eigen::Vector2d xy = slot.xy + d * rng.uniform(-0.4, 0.4);
-      add_car(world.prims, xy, world.ground.height(xy.x(), xy.y()), slot.yaw + rng.uniform(-0.03, 0.03),
-              kind, rng.uniform(-0.6, 0.8), PointClass::kParkedCar, kLabelTransientFlag, g);
+      add_car(world.prims, xy, world.ground.height(xy.x(), xy.y()), slot.yaw + rng.uniform(-0.03, 0.03), kind,
+              rng.uniform(-0.6, 0.8), PointClass::kParkedCar, kLabelTransientFlag, g);
     }
   }
 }
@@ -258,8 +259,7 @@ World build_world(const WorldParams& params) {
   world.road_half_width = min_hw;
 
   const int n = static_cast<int>(std::ceil(params.size / kGroundCell));
-  world.ground = Ground(-half, -half, kGroundCell, n, n, terrain_heights(rng, -half, -half, n, n),
-                        roads, 0.15);
+  world.ground = Ground(-half, -half, kGroundCell, n, n, terrain_heights(rng, -half, -half, n, n), roads, 0.15);
 
   // Blocks between roads (and the world edge).
   const auto intervals = [&](bool along_x) {
@@ -283,11 +283,16 @@ World build_world(const WorldParams& params) {
       const double r = rng.uniform();
       const double centre_dist = std::hypot(0.5 * (lot.x0 + lot.x1), 0.5 * (lot.y0 + lot.y1));
       const bool outer = centre_dist > 0.3 * params.size;
-      if (r < 0.72) urban_block(world, rng, lot);
-      else if (r < 0.82 && outer) park_block(world, rng, lot);
-      else if (r < 0.9 && outer && lot.w() > 25 && lot.h() > 20) parking_block(world, rng, lot);
-      else if (r >= 0.9 && lot.w() > 30 && lot.h() > 30) industrial_block(world, rng, lot);
-      else urban_block(world, rng, lot);
+      if (r < 0.72)
+        urban_block(world, rng, lot);
+      else if (r < 0.82 && outer)
+        park_block(world, rng, lot);
+      else if (r < 0.9 && outer && lot.w() > 25 && lot.h() > 20)
+        parking_block(world, rng, lot);
+      else if (r >= 0.9 && lot.w() > 30 && lot.h() > 30)
+        industrial_block(world, rng, lot);
+      else
+        urban_block(world, rng, lot);
     }
   streets(world, rng, roads);
   parking_cars(world, rng);

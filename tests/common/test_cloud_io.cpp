@@ -26,9 +26,7 @@ void expect_same(const PointCloud& a, const PointCloud& b, float tol) {
     EXPECT_NEAR(a.intensity[i], b.intensity[i], 1e-3) << i;
   }
 }
-void write_raw(const std::string& path, const std::string& bytes) {
-  std::ofstream(path, std::ios::binary) << bytes;
-}
+void write_raw(const std::string& path, const std::string& bytes) { std::ofstream(path, std::ios::binary) << bytes; }
 }  // namespace
 
 TEST(CloudIo, KittiBinRoundTripAndByteLayout) {
@@ -102,8 +100,9 @@ TEST(CloudIo, PcdAndPlyRoundTrip) {
 
 TEST(CloudIo, PcdWithWrongHeaderIsRejected) {
   test::TempDir d;
-  write_raw(d.str("bad.pcd"), "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
-                              "WIDTH 5\nHEIGHT 1\nPOINTS 5\nDATA ascii\n1 2 3\n");
+  write_raw(d.str("bad.pcd"),
+            "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+            "WIDTH 5\nHEIGHT 1\nPOINTS 5\nDATA ascii\n1 2 3\n");
   try {
     read_pcd(d.str("bad.pcd"));
     FAIL() << "expected IoError";
@@ -112,8 +111,9 @@ TEST(CloudIo, PcdWithWrongHeaderIsRejected) {
   }
   write_raw(d.str("garbage.pcd"), "hello world\n");
   EXPECT_THROW(read_pcd(d.str("garbage.pcd")), IoError);
-  write_raw(d.str("noxyz.pcd"), "VERSION 0.7\nFIELDS a b\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\n"
-                                "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2\n");
+  write_raw(d.str("noxyz.pcd"),
+            "VERSION 0.7\nFIELDS a b\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\n"
+            "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2\n");
   EXPECT_THROW(read_pcd(d.str("noxyz.pcd")), IoError);
   EXPECT_THROW(read_cloud(d.str("x.xyz")), IoError);
 }
@@ -121,8 +121,9 @@ TEST(CloudIo, PcdWithWrongHeaderIsRejected) {
 TEST(CloudIo, PlyWithOverstatedCountIsRejectedBeforeAllocating) {
   // Found by fuzz_ply: PCL sized its buffer from the header's count and ran out of memory.
   test::TempDir d;
-  const std::string header = "ply\nformat binary_little_endian 1.0\nelement vertex 999999993\n"
-                             "property float x\nproperty float y\nproperty float z\nend_header\n";
+  const std::string header =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 999999993\n"
+      "property float x\nproperty float y\nproperty float z\nend_header\n";
   write_raw(d.str("huge.ply"), header + std::string(24, '\0'));
   try {
     read_ply(d.str("huge.ply"));
@@ -130,14 +131,16 @@ TEST(CloudIo, PlyWithOverstatedCountIsRejectedBeforeAllocating) {
   } catch (const IoError& e) {
     EXPECT_NE(std::string(e.what()).find("huge.ply"), std::string::npos);
   }
-  write_raw(d.str("short.ply"), "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
-                                "property float y\nproperty float z\nend_header\n1 2 3\n");
+  write_raw(d.str("short.ply"),
+            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+            "property float y\nproperty float z\nend_header\n1 2 3\n");
   EXPECT_THROW(read_ply(d.str("short.ply")), IoError);
   write_raw(d.str("notply.ply"), "hello\n");
   EXPECT_THROW(read_ply(d.str("notply.ply")), IoError);
   // The smallest honest ascii file, last newline missing, still reads.
-  write_raw(d.str("ok.ply"), "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\n"
-                             "property float y\nproperty float z\nend_header\n1 2 3\n4 5 6");
+  write_raw(d.str("ok.ply"),
+            "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\n"
+            "property float y\nproperty float z\nend_header\n1 2 3\n4 5 6");
   EXPECT_EQ(read_ply(d.str("ok.ply")).size(), 2u);
 }
 

@@ -27,8 +27,8 @@ Poses write_sequence(const fs::path& root, const std::string& name, int n) {
     char buf[32];
     std::snprintf(buf, sizeof buf, "%06d.bin", i);
     write_kitti_bin((root / name / "velodyne" / buf).string(), c);
-    poses.push_back(make_pose(Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * i, Eigen::Vector3d::UnitZ())),
-                              {double(i), 2.0 * i, 0.5}));
+    poses.push_back(
+        make_pose(Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * i, Eigen::Vector3d::UnitZ())), {double(i), 2.0 * i, 0.5}));
     times.push_back(0.1 * i);
   }
   write_kitti_poses((root / name / "poses.txt").string(), poses);
@@ -53,9 +53,10 @@ TEST(Dataset, NativeRoundTrip) {
   test::TempDir d;
   const Poses p = write_sequence(d.path(), "seq_a", 4);
   write_sequence(d.path(), "seq_b", 2);
-  write_manifest(d.str(), {{"name", "unit"},
-                           {"sequences", {{{"name", "seq_a"}, {"role", "train"}, {"scans", 4}},
-                                          {{"name", "seq_b"}, {"role", "test"}}}}});
+  write_manifest(
+      d.str(),
+      {{"name", "unit"},
+       {"sequences", {{{"name", "seq_a"}, {"role", "train"}, {"scans", 4}}, {{"name", "seq_b"}, {"role", "test"}}}}});
   const Dataset ds = load_dataset(d.str());
   EXPECT_EQ(ds.name, "unit");
   ASSERT_EQ(ds.sequences.size(), 2u);
@@ -126,8 +127,7 @@ TEST(Dataset, OxfordPoseCsv) {
   PointCloud c;
   c.push_back({1, 2, 3}, 4);
   write_oxford_bin((d.path() / "2019-01-11" / "velodyne_left" / "1547215000000000.bin").string(), c);
-  write_text(d.path() / "poses.csv",
-             "timestamp,x,y,z,qx,qy,qz,qw\n1547215000010000,10,20,30,0,0,0,1\n");
+  write_text(d.path() / "poses.csv", "timestamp,x,y,z,qx,qy,qz,qw\n1547215000010000,10,20,30,0,0,0,1\n");
   const Sequence s = load_oxford_sequence(d.str("2019-01-11"), d.str("poses.csv"), "train");
   ASSERT_EQ(s.size(), 1u);
   EXPECT_NEAR(s.poses[0].translation().y(), 20.0, 1e-12);
@@ -138,7 +138,8 @@ TEST(Dataset, OdometryRoundTripsAndItsErrorsNameFileAndLine) {
   test::TempDir d;
   write_sequence(d.path(), "s", 3);
   std::vector<OdometryStep> steps(3);
-  steps[1].T_prev_curr = make_pose(Eigen::Quaterniond(Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitZ())), {1.0, 0.1, 0});
+  steps[1].T_prev_curr =
+      make_pose(Eigen::Quaterniond(Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitZ())), {1.0, 0.1, 0});
   steps[1].covariance.diagonal() << 1e-6, 1e-6, 1e-6, 0.01, 0.01, 0.01;
   steps[2] = steps[1];
   write_odometry(d.str("s/odometry.txt"), steps, "unit test");

@@ -37,8 +37,7 @@ TEST(Geometry, KittiRowRoundTrip) {
 
 TEST(Geometry, ErrorsMatchHandComputedValues) {
   const Pose gt = Pose::Identity();
-  Pose est = make_pose(Eigen::Quaterniond(Eigen::AngleAxisd(10.0 * M_PI / 180, Eigen::Vector3d::UnitZ())),
-                       {3, 4, 0});
+  Pose est = make_pose(Eigen::Quaterniond(Eigen::AngleAxisd(10.0 * M_PI / 180, Eigen::Vector3d::UnitZ())), {3, 4, 0});
   EXPECT_NEAR(translation_error(gt, est), 5.0, 1e-12);
   EXPECT_NEAR(rotation_error_deg(gt, est), 10.0, 1e-9);
   // 2 acos(|<q,q'>|) is symmetric in the sign of q

@@ -9,7 +9,10 @@
 namespace {
 
 int parsed_domain(const char* env, const std::string& args) {
-  if (env) ::setenv("RELOC_DOMAIN", env, 1); else ::unsetenv("RELOC_DOMAIN");
+  if (env)
+    ::setenv("RELOC_DOMAIN", env, 1);
+  else
+    ::unsetenv("RELOC_DOMAIN");
   CLI::App app;
   reloc::dds::DdsConfig c;
   reloc::dds::add_dds_options(app, c);

@@ -49,16 +49,19 @@ const World& world() {
   static World shared = [] {
     World w;
     w.dir = reloc::test::make_temp_dir("dds_server");
-    run({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", (w.dir / "models").string(),
-         "--scene", "town", "--seed", "1"}, w.dir / "init1.log");
+    run({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", (w.dir / "models").string(), "--scene",
+         "town", "--seed", "1"},
+        w.dir / "init1.log");
     run({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", (w.dir / "models_v2").string(),
-         "--scene", "town", "--seed", "2"}, w.dir / "init2.log");
+         "--scene", "town", "--seed", "2"},
+        w.dir / "init2.log");
     w.backbone = w.dir / "models" / "backbone.safetensors";
     w.scene = w.dir / "models" / "town.safetensors";
     w.scene_v2 = w.dir / "models_v2" / "town.safetensors";
     w.data = w.dir / "data";
-    run({bin("tools/sim/reloc_sim"), "generate", "--preset", "tiny", "--out", w.data.string(), "--train", "0",
-         "--test", "1", "--scans", "12"}, w.dir / "sim.log", 300);
+    run({bin("tools/sim/reloc_sim"), "generate", "--preset", "tiny", "--out", w.data.string(), "--train", "0", "--test",
+         "1", "--scans", "12"},
+        w.dir / "sim.log", 300);
     reloc::Dataset ds = reloc::load_dataset(w.data.string());
     w.sequence = ds.sequences.at(0).name;
     w.scans = ds.sequences.at(0).size();
@@ -69,9 +72,17 @@ const World& world() {
 
 std::unique_ptr<Process> start_server(int domain, const fs::path& log, std::vector<std::string> extra) {
   const World& w = world();
-  std::vector<std::string> args = {bin("server/reloc_server"), "--backbone", w.backbone.string(),
-                                   "--domain", std::to_string(domain), "--server-id", "test_server",
-                                   "--heartbeat", "0.2", "--log-level", "info"};
+  std::vector<std::string> args = {bin("server/reloc_server"),
+                                   "--backbone",
+                                   w.backbone.string(),
+                                   "--domain",
+                                   std::to_string(domain),
+                                   "--server-id",
+                                   "test_server",
+                                   "--heartbeat",
+                                   "0.2",
+                                   "--log-level",
+                                   "info"};
   args.insert(args.end(), extra.begin(), extra.end());
   auto p = std::make_unique<Process>(args, log.string());
   EXPECT_TRUE(p->wait_for_log("ready", 60)) << p->log();
@@ -108,16 +119,15 @@ TEST(ServerProcess, TwoRobotsReplayExactlyOnceAndBadInputs) {
   const int domain = reloc::test::test_domain();
   const fs::path dir = reloc::test::make_temp_dir("two_robots");
   // Batch 1: the in-process comparison below localizes one scan at a time too.
-  auto server = start_server(domain, dir / "server.log",
-                             {"--scene-bundle", w.scene.string(), "--max-batch", "1",
-                              "--max-points", "300000", "--workers", "2"});
+  auto server = start_server(
+      domain, dir / "server.log",
+      {"--scene-bundle", w.scene.string(), "--max-batch", "1", "--max-points", "300000", "--workers", "2"});
   std::vector<std::unique_ptr<Process>> robots;
   for (std::string r : {"robot_a", "robot_b"})
     robots.push_back(std::make_unique<Process>(
-        std::vector<std::string>{bin("client/reloc_client"), "replay", w.data.string(), "--scene", "town",
-                                 "--sequence", w.sequence, "--rate", "0", "--robot-id", r, "--domain",
-                                 std::to_string(domain), "--out", (dir / (r + ".csv")).string(),
-                                 "--no-progress"},
+        std::vector<std::string>{bin("client/reloc_client"), "replay", w.data.string(), "--scene", "town", "--sequence",
+                                 w.sequence, "--rate", "0", "--robot-id", r, "--domain", std::to_string(domain),
+                                 "--out", (dir / (r + ".csv")).string(), "--no-progress"},
         (dir / (r + ".log")).string()));
 
   // Meanwhile: every bad request of the list gets its status, and the server keeps serving.
@@ -130,18 +140,68 @@ TEST(ServerProcess, TwoRobotsReplayExactlyOnceAndBadInputs) {
   auto add = [&](const std::string& name, reloc::msg::ScanRequest r, ReplyStatus s) {
     cases.push_back({name, {std::move(r), s}});
   };
-  { auto r = good; r.scene("atlantis"); add("unknown scene", r, reloc::msg::STATUS_UNKNOWN_SCENE); }
-  { auto r = good; r.points().clear(); r.num_points(0); add("empty", r, reloc::msg::STATUS_BAD_INPUT); }
-  { auto r = good; r.points().resize(30); r.num_points(10); add("too few", r, reloc::msg::STATUS_BAD_INPUT); }
-  { auto r = good; r.num_points(10'000'000); add("too many", r, reloc::msg::STATUS_BAD_INPUT); }
-  { auto r = good; r.points()[4] = std::numeric_limits<float>::quiet_NaN(); add("nan", r, reloc::msg::STATUS_BAD_INPUT); }
-  { auto r = good; r.points()[5] = std::numeric_limits<float>::infinity(); add("inf", r, reloc::msg::STATUS_BAD_INPUT); }
-  { auto r = good; r.points()[6] = 5e4f; add("absurd", r, reloc::msg::STATUS_BAD_INPUT); }
-  { auto r = good; r.layout(static_cast<reloc::msg::PointLayout>(7)); add("layout", r, reloc::msg::STATUS_BAD_INPUT); }
-  { auto r = good; r.points().pop_back(); add("length", r, reloc::msg::STATUS_BAD_INPUT); }
-  { auto r = good; r.voxel_size(0.5f); add("voxel size", r, reloc::msg::STATUS_BAD_INPUT); }
-  { auto r = good; r.scene(""); add("empty scene", r, reloc::msg::STATUS_BAD_INPUT); }
-  { auto r = good; r.scene(std::string(1000, 's')); add("long scene", r, reloc::msg::STATUS_BAD_INPUT); }
+  {
+    auto r = good;
+    r.scene("atlantis");
+    add("unknown scene", r, reloc::msg::STATUS_UNKNOWN_SCENE);
+  }
+  {
+    auto r = good;
+    r.points().clear();
+    r.num_points(0);
+    add("empty", r, reloc::msg::STATUS_BAD_INPUT);
+  }
+  {
+    auto r = good;
+    r.points().resize(30);
+    r.num_points(10);
+    add("too few", r, reloc::msg::STATUS_BAD_INPUT);
+  }
+  {
+    auto r = good;
+    r.num_points(10'000'000);
+    add("too many", r, reloc::msg::STATUS_BAD_INPUT);
+  }
+  {
+    auto r = good;
+    r.points()[4] = std::numeric_limits<float>::quiet_NaN();
+    add("nan", r, reloc::msg::STATUS_BAD_INPUT);
+  }
+  {
+    auto r = good;
+    r.points()[5] = std::numeric_limits<float>::infinity();
+    add("inf", r, reloc::msg::STATUS_BAD_INPUT);
+  }
+  {
+    auto r = good;
+    r.points()[6] = 5e4f;
+    add("absurd", r, reloc::msg::STATUS_BAD_INPUT);
+  }
+  {
+    auto r = good;
+    r.layout(static_cast<reloc::msg::PointLayout>(7));
+    add("layout", r, reloc::msg::STATUS_BAD_INPUT);
+  }
+  {
+    auto r = good;
+    r.points().pop_back();
+    add("length", r, reloc::msg::STATUS_BAD_INPUT);
+  }
+  {
+    auto r = good;
+    r.voxel_size(0.5f);
+    add("voxel size", r, reloc::msg::STATUS_BAD_INPUT);
+  }
+  {
+    auto r = good;
+    r.scene("");
+    add("empty scene", r, reloc::msg::STATUS_BAD_INPUT);
+  }
+  {
+    auto r = good;
+    r.scene(std::string(1000, 's'));
+    add("long scene", r, reloc::msg::STATUS_BAD_INPUT);
+  }
   for (auto& [name, c] : cases) {
     auto res = bad.send(c.first).get();
     ASSERT_TRUE(res.replied) << name;
@@ -162,8 +222,7 @@ TEST(ServerProcess, TwoRobotsReplayExactlyOnceAndBadInputs) {
     auto* w_t = raw.topic<reloc::msg::ScanRequestPubSubType>(rdds::kScanRequestTopic);
     auto* r_t = raw.topic<reloc::msg::PoseReplyPubSubType>(rdds::kPoseReplyTopic);
     auto* writer = raw.writer(w_t, rdds::kRequestWriterQos);
-    auto* reader = raw.reader(raw.filtered_topic(r_t, "dup", "robot_id = %0", {"'robot_dup'"}),
-                              rdds::kReplyReaderQos);
+    auto* reader = raw.reader(raw.filtered_topic(r_t, "dup", "robot_id = %0", {"'robot_dup'"}), rdds::kReplyReaderQos);
     auto dup = good;
     dup.robot_id("robot_dup");
     dup.request_id(77);
@@ -193,8 +252,10 @@ TEST(ServerProcess, TwoRobotsReplayExactlyOnceAndBadInputs) {
       const auto sent = std::chrono::steady_clock::now();
       reloc::msg::PoseReply rep;
       while (!synced && std::chrono::steady_clock::now() - sent < 250ms)
-        if (take(rep)) synced = true;
-        else std::this_thread::sleep_for(5ms);
+        if (take(rep))
+          synced = true;
+        else
+          std::this_thread::sleep_for(5ms);
     }
     ASSERT_TRUE(synced) << "no reply to a probe";
     writer->write(&dup);
@@ -262,9 +323,9 @@ TEST(ServerProcess, OverloadGetsImmediateRepliesNeverSilence) {
   const World& w = world();
   const int domain = reloc::test::test_domain();
   const fs::path dir = reloc::test::make_temp_dir("overload");
-  auto server = start_server(domain, dir / "server.log",
-                             {"--scene-bundle", w.scene.string(), "--queue", "1", "--workers", "1",
-                              "--max-batch", "1"});
+  auto server =
+      start_server(domain, dir / "server.log",
+                   {"--scene-bundle", w.scene.string(), "--queue", "1", "--workers", "1", "--max-batch", "1"});
   reloc::client::Client c(client_options(domain, "robot_o"));
   ASSERT_TRUE(c.wait_for_scene("town", 30));
   auto req = request_from(reloc::load_dataset(w.data.string()).sequences[0].scan(0), "town", 0.25f);
@@ -282,8 +343,8 @@ TEST(ServerProcess, OverloadGetsImmediateRepliesNeverSilence) {
 }
 
 namespace {
-void publish_model_ready(int domain, const std::string& scene, const std::string& version,
-                         const std::string& path, const std::string& backbone) {
+void publish_model_ready(int domain, const std::string& scene, const std::string& version, const std::string& path,
+                         const std::string& backbone) {
   rdds::DdsConfig c;
   c.domain = domain;
   rdds::Participant p(c, "test_trainer");
@@ -317,9 +378,9 @@ TEST(ServerProcess, ModelSwapUnderLoadFailsNoRequest) {
   const World& w = world();
   const int domain = reloc::test::test_domain();
   const fs::path dir = reloc::test::make_temp_dir("swap");
-  auto server = start_server(domain, dir / "server.log",
-                             {"--scenes", w.backbone.parent_path().string(), "--workers", "2",
-                              "--model-root", w.dir.string()});
+  auto server =
+      start_server(domain, dir / "server.log",
+                   {"--scenes", w.backbone.parent_path().string(), "--workers", "2", "--model-root", w.dir.string()});
   reloc::client::Client c(client_options(domain, "robot_s"));
   ASSERT_TRUE(c.wait_for_scene("town", 30));
   // By value: a reference into the temporary Dataset would dangle (garbage scan paths).
@@ -389,7 +450,10 @@ TEST(ServerProcess, CorruptBundleKeepsTheOldModelServing) {
   }
   publish_model_ready(domain, "town", "random-seed-2", bad.string(), w.backbone.string());
   const auto t0 = std::chrono::steady_clock::now();
-  auto failures = [&] { auto s = c.latest_status(); return s ? s->reload_failures() : 0ull; };
+  auto failures = [&] {
+    auto s = c.latest_status();
+    return s ? s->reload_failures() : 0ull;
+  };
   while (failures() == 0 && std::chrono::steady_clock::now() - t0 < 20s) std::this_thread::sleep_for(50ms);
   ASSERT_EQ(failures(), 1u) << server->log();
   EXPECT_NE(c.latest_status()->last_reload_error().find("town_bad"), std::string::npos);
@@ -428,8 +492,8 @@ TEST(ServerProcess, TheBundleGateDecidesOkUnlessTheOperatorGaveThresholds) {
                                              {"date", "2026-12-21T10:00:00Z"}}
                                   .dump();
   const fs::path gated = dir / "town.safetensors";
-  ASSERT_EQ(run({bin("tools/model/reloc_model"), "set-gate", "--bundle", w.scene.string(), "--gate",
-                 gate_json.string(), "--out", gated.string()},
+  ASSERT_EQ(run({bin("tools/model/reloc_model"), "set-gate", "--bundle", w.scene.string(), "--gate", gate_json.string(),
+                 "--out", gated.string()},
                 dir / "set_gate.log"),
             0);
   const auto scan = reloc::load_dataset(w.data.string()).sequences[0].scan(0);
@@ -489,11 +553,13 @@ TEST(ServerProcess, ModelReadyOutsideTheModelRootIsRejected) {
   fs::copy_file(w.scene_v2, outside / "town.safetensors");  // a valid bundle, in the wrong place
   fs::create_symlink(outside / "town.safetensors", root / "link.safetensors");
   auto server = start_server(domain, dir / "server.log",
-                             {"--scenes", (root / "scenes").string(), "--workers", "1",
-                              "--model-root", root.string()});
+                             {"--scenes", (root / "scenes").string(), "--workers", "1", "--model-root", root.string()});
   reloc::client::Client c(client_options(domain, "robot_m"));
   ASSERT_TRUE(c.wait_for_scene("town", 30));
-  auto failures = [&] { auto s = c.latest_status(); return s ? s->reload_failures() : 0ull; };
+  auto failures = [&] {
+    auto s = c.latest_status();
+    return s ? s->reload_failures() : 0ull;
+  };
   const std::vector<std::string> escapes = {(root / ".." / "outside" / "town.safetensors").string(),
                                             (outside / "town.safetensors").string(),
                                             (root / "link.safetensors").string(), "../outside/town.safetensors"};
@@ -525,8 +591,10 @@ namespace {
 void stamp_backbone(const fs::path& src, const fs::path& dst, const std::string& sha) {
   reloc::models::SafetensorsFile f = reloc::models::read_safetensors(src.string());
   nlohmann::json j = nlohmann::json::parse(f.metadata.at("manifest"));
-  if (sha.empty()) j.erase("backbone_sha256");
-  else j["backbone_sha256"] = sha;
+  if (sha.empty())
+    j.erase("backbone_sha256");
+  else
+    j["backbone_sha256"] = sha;
   f.metadata["manifest"] = j.dump();
   reloc::models::write_safetensors(dst.string(), f);
 }
@@ -567,7 +635,10 @@ TEST(ServerProcess, StartsWithNoSceneAndChecksBackbonesByContent) {
   ASSERT_TRUE(r.replied) << r.status;
   EXPECT_EQ(r.code, reloc::msg::STATUS_UNKNOWN_SCENE) << r.message;
 
-  auto failures = [&] { auto s = c.latest_status(); return s ? s->reload_failures() : 0ull; };
+  auto failures = [&] {
+    auto s = c.latest_status();
+    return s ? s->reload_failures() : 0ull;
+  };
   auto wait_failures = [&](uint64_t n) {
     const auto t1 = std::chrono::steady_clock::now();
     while (failures() < n && std::chrono::steady_clock::now() - t1 < 20s) std::this_thread::sleep_for(50ms);
@@ -609,5 +680,6 @@ TEST(ServerProcess, NoBackboneAnywhereExitsWithAClearMessage) {
                  (dir / "server.log").string());
   EXPECT_EQ(server.wait(30), 2) << server.log();
   EXPECT_NE(server.log().find("no backbone: give --backbone FILE or put backbone.safetensors into --model-root"),
-            std::string::npos) << server.log();
+            std::string::npos)
+      << server.log();
 }

@@ -21,8 +21,7 @@ void put16(std::vector<uint8_t>& b, std::size_t off, uint16_t v) {
 
 // 12 blocks starting at azimuth az0 (centidegrees) stepping by step; distance(block, channel) in
 // 2 mm counts, intensity = channel.
-std::vector<uint8_t> make_packet(uint8_t product, int az0, int step,
-                                 const std::function<uint16_t(int, int)>& distance,
+std::vector<uint8_t> make_packet(uint8_t product, int az0, int step, const std::function<uint16_t(int, int)>& distance,
                                  uint32_t timestamp = 123456) {
   std::vector<uint8_t> b(kVelodynePacketSize, 0);
   for (int blk = 0; blk < 12; ++blk) {
@@ -47,9 +46,8 @@ std::vector<uint8_t> make_packet(uint8_t product, int az0, int step,
 
 TEST(Velodyne, Hdl32eGeometry) {
   // Only block 0, channel 15 (elevation 0) and channel 0 (-30.67) return, at 10 m.
-  auto pkt = make_packet(kProductHdl32e, 9000, 20, [](int blk, int c) -> uint16_t {
-    return (blk == 0 && (c == 15 || c == 0)) ? 5000 : 0;
-  });
+  auto pkt = make_packet(kProductHdl32e, 9000, 20,
+                         [](int blk, int c) -> uint16_t { return (blk == 0 && (c == 15 || c == 0)) ? 5000 : 0; });
   VelodynePacket p = decode_velodyne_packet(pkt.data(), pkt.size(), VelodyneModel::kHdl32e);
   ASSERT_TRUE(p.ok) << p.error;
   EXPECT_EQ(p.timestamp_us, 123456u);
@@ -95,8 +93,8 @@ TEST(Velodyne, RejectsWrongSizeAndBadBlocks) {
   EXPECT_FALSE(decode_velodyne_packet(pkt.data(), 1205, VelodyneModel::kHdl32e).ok);
   EXPECT_FALSE(decode_velodyne_packet(nullptr, 1206, VelodyneModel::kHdl32e).ok);
   EXPECT_FALSE(decode_velodyne_packet(pkt.data(), 512, VelodyneModel::kHdl32e).ok);
-  pkt[0] = 0x00;              // block 0 flag broken
-  put16(pkt, 102, 40000);     // block 1 azimuth out of range
+  pkt[0] = 0x00;  // block 0 flag broken
+  put16(pkt, 102, 40000);  // block 1 azimuth out of range
   VelodynePacket p = decode_velodyne_packet(pkt.data(), pkt.size(), VelodyneModel::kHdl32e);
   ASSERT_TRUE(p.ok);
   EXPECT_EQ(p.bad_blocks, 2);
@@ -112,8 +110,8 @@ TEST(Velodyne, ArbitraryBytesNeverCrash) {
     for (auto& x : b) x = static_cast<uint8_t>(byte(rng));
     if (n == kVelodynePacketSize && i % 2 == 0)
       for (int blk = 0; blk < 12; ++blk) put16(b, blk * 100, 0xEEFF);
-    VelodynePacket p = decode_velodyne_packet(b.data(), b.size(),
-                                              i % 2 ? VelodyneModel::kVlp16 : VelodyneModel::kHdl32e);
+    VelodynePacket p =
+        decode_velodyne_packet(b.data(), b.size(), i % 2 ? VelodyneModel::kVlp16 : VelodyneModel::kHdl32e);
     for (const auto& pt : p.points) {
       ASSERT_TRUE(std::isfinite(pt.x) && std::isfinite(pt.y) && std::isfinite(pt.z));
       ASSERT_LT(std::sqrt(pt.x * pt.x + pt.y * pt.y + pt.z * pt.z), 131.1f);  // 65535 * 2 mm
@@ -127,9 +125,7 @@ TEST(Velodyne, RevolutionsSplitAtAzimuthWrap) {
   std::size_t first_size = 0;
   // 2.5 turns of packets, 12 blocks x 0.2 deg each = 2.4 deg per packet.
   for (int az = 0; az < 36000 * 5 / 2; az += 240) {
-    auto pkt = make_packet(kProductHdl32e, az % 36000, 20, [](int, int c) -> uint16_t {
-      return c == 15 ? 5000 : 0;
-    });
+    auto pkt = make_packet(kProductHdl32e, az % 36000, 20, [](int, int c) -> uint16_t { return c == 15 ? 5000 : 0; });
     auto out = rev.add(decode_velodyne_packet(pkt.data(), pkt.size(), VelodyneModel::kHdl32e));
     if (out) {
       if (completed == 0) first_size = out->size();
@@ -145,27 +141,43 @@ TEST(Velodyne, RevolutionsSplitAtAzimuthWrap) {
 }
 
 TEST(Velodyne, PcapReaderFindsUdpPayloads) {
-  const std::string path = (std::filesystem::temp_directory_path() /
-                            ("reloc_velodyne_" + std::to_string(::getpid()) + ".pcap")).string();
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("reloc_velodyne_" + std::to_string(::getpid()) + ".pcap")).string();
   auto pkt = make_packet(kProductVlp16, 100, 40, [](int, int) -> uint16_t { return 3000; });
   {
     std::ofstream f(path, std::ios::binary);
     auto w32 = [&](uint32_t v) { f.write(reinterpret_cast<const char*>(&v), 4); };
     auto w16 = [&](uint16_t v) { f.write(reinterpret_cast<const char*>(&v), 2); };
-    w32(0xa1b2c3d4); w16(2); w16(4); w32(0); w32(0); w32(65535); w32(1);  // Ethernet
+    w32(0xa1b2c3d4);
+    w16(2);
+    w16(4);
+    w32(0);
+    w32(0);
+    w32(65535);
+    w32(1);  // Ethernet
     for (int i = 0; i < 3; ++i) {
       std::vector<uint8_t> frame(14 + 20 + 8 + pkt.size(), 0);
-      frame[12] = 0x08; frame[13] = 0x00;               // IPv4
-      frame[14] = 0x45; frame[14 + 9] = 17;              // IHL 5, UDP
-      const uint16_t dport = i == 1 ? 2369 : 2368;       // one for another port
-      frame[34 + 2] = dport >> 8; frame[34 + 3] = dport & 0xFF;
+      frame[12] = 0x08;
+      frame[13] = 0x00;  // IPv4
+      frame[14] = 0x45;
+      frame[14 + 9] = 17;  // IHL 5, UDP
+      const uint16_t dport = i == 1 ? 2369 : 2368;  // one for another port
+      frame[34 + 2] = dport >> 8;
+      frame[34 + 3] = dport & 0xFF;
       const uint16_t ulen = static_cast<uint16_t>(8 + pkt.size());
-      frame[34 + 4] = ulen >> 8; frame[34 + 5] = ulen & 0xFF;
+      frame[34 + 4] = ulen >> 8;
+      frame[34 + 5] = ulen & 0xFF;
       std::copy(pkt.begin(), pkt.end(), frame.begin() + 42);
-      w32(0); w32(0); w32(static_cast<uint32_t>(frame.size())); w32(static_cast<uint32_t>(frame.size()));
+      w32(0);
+      w32(0);
+      w32(static_cast<uint32_t>(frame.size()));
+      w32(static_cast<uint32_t>(frame.size()));
       f.write(reinterpret_cast<const char*>(frame.data()), static_cast<std::streamsize>(frame.size()));
     }
-    w32(0); w32(0); w32(5000); w32(5000);  // truncated last record
+    w32(0);
+    w32(0);
+    w32(5000);
+    w32(5000);  // truncated last record
     f.write("xx", 2);
   }
   int found = 0;

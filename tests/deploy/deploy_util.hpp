@@ -40,13 +40,15 @@ inline const World& world() {
     w.dir = reloc::test::make_temp_dir("deploy");
     w.models = w.dir / "models";
     w.scenes = w.models / "scenes";
-    run({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", w.models.string(), "--scene",
-         "town", "--seed", "1"}, w.dir / "init.log");
+    run({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", w.models.string(), "--scene", "town",
+         "--seed", "1"},
+        w.dir / "init.log");
     fs::create_directories(w.scenes);
     fs::rename(w.models / "town.safetensors", w.scenes / "town.safetensors");
     w.data = w.dir / "data" / "town";
-    run({bin("tools/sim/reloc_sim"), "generate", "--preset", "tiny", "--out", w.data.string(), "--train", "0",
-         "--test", "2", "--scans", "10"}, w.dir / "sim.log");
+    run({bin("tools/sim/reloc_sim"), "generate", "--preset", "tiny", "--out", w.data.string(), "--train", "0", "--test",
+         "2", "--scans", "10"},
+        w.dir / "sim.log");
     for (const auto& s : reloc::load_dataset(w.data.string()).sequences) {
       w.sequences.push_back(s.name);
       w.scans.push_back(s.size());

@@ -29,8 +29,8 @@ TEST(Failover, KilledServerRequestsMoveToTheOther) {
   o.dds.domain = domain;
   o.dds.profile = "udp";
   o.robot_id = "robot_f";
-  o.timeout_s = 40;          // far above the failover time: a timeout here is a lost request
-  o.retry_interval_s = 0;    // no blind re-sends: only failover may re-send
+  o.timeout_s = 40;  // far above the failover time: a timeout here is a lost request
+  o.retry_interval_s = 0;  // no blind re-sends: only failover may re-send
   o.server_timeout_s = 1.0;  // 4 missed 0.25 s heartbeats
   reloc::client::Client client(o);
   const auto t0 = std::chrono::steady_clock::now();
@@ -73,8 +73,9 @@ TEST(Failover, KilledServerRequestsMoveToTheOther) {
       kill_index = i;
       killed_at = std::chrono::steady_clock::now();
       // Wall clock, to compare with the client's "addressed to server" log line.
-      const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(
-                          std::chrono::system_clock::now().time_since_epoch()).count();
+      const auto ms =
+          std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+              .count();
       std::printf("SIGKILL %s at unix %.3f s\n", victim.c_str(), static_cast<double>(ms) / 1e3);
     }
   }
@@ -116,12 +117,12 @@ TEST(Failover, KilledServerRequestsMoveToTheOther) {
   EXPECT_EQ(client.foreign_replies(), 0u);
   // The directory shows the victim dead and the survivor alive.
   for (const auto& s : client.servers()) EXPECT_EQ(s.alive, s.server_id == survivor) << s.server_id;
-  std::printf("failover: %zu requests, victim %s killed after request %zu, %d re-sent to %s, "
-              "%llu failovers, worst failed-over latency %.0f ms (other requests: mean %.0f ms), "
-              "replay done %.1f s after the kill\n",
-              n, victim.c_str(), kill_index, failed_over, survivor.c_str(),
-              static_cast<unsigned long long>(client.failovers()), worst_failover_ms,
-              others ? other_ms / others : 0.0, replay_after_kill_s);
+  std::printf(
+      "failover: %zu requests, victim %s killed after request %zu, %d re-sent to %s, "
+      "%llu failovers, worst failed-over latency %.0f ms (other requests: mean %.0f ms), "
+      "replay done %.1f s after the kill\n",
+      n, victim.c_str(), kill_index, failed_over, survivor.c_str(), static_cast<unsigned long long>(client.failovers()),
+      worst_failover_ms, others ? other_ms / others : 0.0, replay_after_kill_s);
   EXPECT_EQ(servers[survivor]->stop(), 0) << servers[survivor]->log();
 }
 
@@ -141,8 +142,7 @@ TEST(Failover, TargetedRequestsAnsweredOnlyByTheirServer) {
   reloc::client::Client client(o);
   ASSERT_TRUE(client.wait_for_scene("town", 60));
   const auto t0 = std::chrono::steady_clock::now();
-  while (client.servers().size() < 2 && std::chrono::steady_clock::now() - t0 < 30s)
-    std::this_thread::sleep_for(50ms);
+  while (client.servers().size() < 2 && std::chrono::steady_clock::now() - t0 < 30s) std::this_thread::sleep_for(50ms);
   const reloc::Sequence seq = reloc::load_dataset(w.data.string()).sequences.at(0);
   std::map<std::string, int> by_server;
   for (const std::string target : {"srv_a", "srv_b", "srv_b"}) {

@@ -31,8 +31,8 @@ TEST(Fleet, ServerTrainerAndTwoRobotsOnOneDomain) {
 
   auto server = start_server(domain, "server-1", dir / "server.log");
   fs::create_directories(dir / "trainer_models");
-  Process trainer({bin("trainer/reloc_trainer"), "serve", "--data-root", (w.dir / "data").string(),
-                   "--model-root", (dir / "trainer_models").string(), "--domain", dom},
+  Process trainer({bin("trainer/reloc_trainer"), "serve", "--data-root", (w.dir / "data").string(), "--model-root",
+                   (dir / "trainer_models").string(), "--domain", dom},
                   (dir / "trainer.log").string());
   ASSERT_TRUE(trainer.wait_for_log("trainer service on domain", 60)) << trainer.log();
 
@@ -57,12 +57,27 @@ TEST(Fleet, ServerTrainerAndTwoRobotsOnOneDomain) {
   std::vector<std::unique_ptr<Process>> robots;
   for (std::size_t r = 0; r < 2; ++r) {
     const std::string id = "robot-" + std::to_string(r + 1);
-    robots.push_back(std::make_unique<Process>(
-        std::vector<std::string>{bin("client/reloc_client"), "replay", w.data.string(), "--scene", "town",
-                                 "--sequence", w.sequences[r], "--robot-id", id, "--rate", "5", "--domain", dom,
-                                 "--wait-server", "60", "--timeout", "60", "--no-progress",
-                                 "--out", (dir / (id + ".csv")).string()},
-        (dir / (id + ".log")).string()));
+    robots.push_back(std::make_unique<Process>(std::vector<std::string>{bin("client/reloc_client"),
+                                                                        "replay",
+                                                                        w.data.string(),
+                                                                        "--scene",
+                                                                        "town",
+                                                                        "--sequence",
+                                                                        w.sequences[r],
+                                                                        "--robot-id",
+                                                                        id,
+                                                                        "--rate",
+                                                                        "5",
+                                                                        "--domain",
+                                                                        dom,
+                                                                        "--wait-server",
+                                                                        "60",
+                                                                        "--timeout",
+                                                                        "60",
+                                                                        "--no-progress",
+                                                                        "--out",
+                                                                        (dir / (id + ".csv")).string()},
+                                               (dir / (id + ".log")).string()));
   }
   for (std::size_t r = 0; r < robots.size(); ++r) {
     ASSERT_EQ(robots[r]->wait(240), 0) << robots[r]->log();
@@ -78,8 +93,7 @@ TEST(Fleet, ServerTrainerAndTwoRobotsOnOneDomain) {
     EXPECT_EQ(s["servers"]["server-1"].get<int>(), static_cast<int>(w.scans[r]));
     EXPECT_EQ(s["foreign_replies"].get<int>(), 0);
     // One CSV row per scan, for reloc_eval.
-    EXPECT_EQ(reloc::read_results_csv((dir / ("robot-" + std::to_string(r + 1) + ".csv")).string()).size(),
-              w.scans[r]);
+    EXPECT_EQ(reloc::read_results_csv((dir / ("robot-" + std::to_string(r + 1) + ".csv")).string()).size(), w.scans[r]);
     std::printf("%s: %s\n", ("robot-" + std::to_string(r + 1)).c_str(), s.dump().c_str());
   }
   // The trainer service ran alongside the whole time and stops cleanly, like the server.
@@ -107,8 +121,9 @@ TEST(Fleet, DiscoveryServerProfilesConnectOnlyThroughTheServer) {
   std::stringstream ss;
   ss << in.rdbuf();
   std::string xml = ss.str();
-  for (auto [from, to] : {std::pair<std::string, std::string>{"<address>172.28.0.2</address>", "<address>127.0.0.1</address>"},
-                          {"<port>11811</port>", "<port>" + std::to_string(port) + "</port>"}}) {
+  for (auto [from, to] :
+       {std::pair<std::string, std::string>{"<address>172.28.0.2</address>", "<address>127.0.0.1</address>"},
+        {"<port>11811</port>", "<port>" + std::to_string(port) + "</port>"}}) {
     std::size_t n = 0;
     for (auto at = xml.find(from); at != std::string::npos; at = xml.find(from, at)) {
       xml.replace(at, from.size(), to);

@@ -99,8 +99,6 @@ TEST(ServerDirectory, SpreadsAFleetOverEquallyLoadedServers) {
   EXPECT_GE(chosen.size(), 3u);  // 32 robots over 4 servers: all four, or nearly, get robots
 }
 
-TEST(ServerDirectory, RejectsANonPositiveTimeout) {
-  EXPECT_THROW(ServerDirectory(0.0, "r"), std::invalid_argument);
-}
+TEST(ServerDirectory, RejectsANonPositiveTimeout) { EXPECT_THROW(ServerDirectory(0.0, "r"), std::invalid_argument); }
 
 }  // namespace

@@ -23,8 +23,8 @@ inline Sequence straight_sequence(const std::string& name, int n) {
 }
 
 // Result for GT pose (index, 0, 0) offset by dx metres along x and yaw_deg about z.
-inline ResultRow result(const std::string& seq, int index, double dx, double yaw_deg,
-                        const std::string& status = "ok", double latency = 10) {
+inline ResultRow result(const std::string& seq, int index, double dx, double yaw_deg, const std::string& status = "ok",
+                        double latency = 10) {
   ResultRow r;
   r.sequence = seq;
   r.index = index;
@@ -37,8 +37,8 @@ inline ResultRow result(const std::string& seq, int index, double dx, double yaw
 
 // A fresh empty directory under the system temp dir.
 inline std::string temp_dir(const std::string& name) {
-  const auto d = std::filesystem::temp_directory_path() /
-                 ("reloc_eval_test_" + name + "_" + std::to_string(::getpid()));
+  const auto d =
+      std::filesystem::temp_directory_path() / ("reloc_eval_test_" + name + "_" + std::to_string(::getpid()));
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d.string();

@@ -90,9 +90,8 @@ TEST(GateSearch, ReachableTargetGivesTheMostCoverage) {
 
 TEST(GateSearch, UnreachableTargetReportsTheBestPrecision) {
   // The strongest pose is wrong: every gate passes a prefix of 1 wrong, 2 right, 3 wrong, 4 right.
-  std::vector<GateSample> v = {sample("a", 100, 0.9, false), sample("a", 90, 0.8, true),
-                               sample("a", 80, 0.7, false), sample("a", 70, 0.6, true),
-                               sample("a", 0, 0, false, false)};
+  std::vector<GateSample> v = {sample("a", 100, 0.9, false), sample("a", 90, 0.8, true), sample("a", 80, 0.7, false),
+                               sample("a", 70, 0.6, true), sample("a", 0, 0, false, false)};
   const GateFit f = calibrate_gate(v, 0.99);
   EXPECT_FALSE(f.reachable);
   EXPECT_EQ(f.counts.passed, 0);
@@ -109,8 +108,7 @@ TEST(GateSearch, UnreachableTargetReportsTheBestPrecision) {
   EXPECT_TRUE(j["gate"].is_null());
   EXPECT_TRUE(j["precision"].is_null());
   EXPECT_DOUBLE_EQ(j["best_precision"]["precision"].get<double>(), 0.5);
-  EXPECT_NE(j["message"].get<std::string>().find("no gate reaches precision 0.99"), std::string::npos)
-      << j["message"];
+  EXPECT_NE(j["message"].get<std::string>().find("no gate reaches precision 0.99"), std::string::npos) << j["message"];
   EXPECT_NE(gate_report_markdown(in, "T").find("no gate reaches the target"), std::string::npos);
   // At 0.5 it is reachable, with every pose passed.
   const GateFit half = calibrate_gate(v, 0.5);
@@ -187,12 +185,12 @@ TEST(GateSamples, MatchRowsToTheGroundTruthWithTheCriterion) {
   Dataset ds;
   ds.sequences.push_back(reloc::eval::testing::straight_sequence("s", 10));
   using reloc::eval::testing::result;
-  std::vector<ResultRow> rows = {result("s", 0, 0.5, 1.0),                       // right
-                                 result("s", 1, 2.0, 0.0),                       // right: <= 2 m
-                                 result("s", 2, 2.5, 0.0),                       // wrong: 2.5 m
-                                 result("s", 3, 0.0, 6.0),                       // wrong: 6 deg
-                                 result("s", 4, 0.1, 0.0, "low_confidence"),     // a pose: counted
-                                 result("s", 5, 0.1, 0.0, "failed"),             // no pose
+  std::vector<ResultRow> rows = {result("s", 0, 0.5, 1.0),  // right
+                                 result("s", 1, 2.0, 0.0),  // right: <= 2 m
+                                 result("s", 2, 2.5, 0.0),  // wrong: 2.5 m
+                                 result("s", 3, 0.0, 6.0),  // wrong: 6 deg
+                                 result("s", 4, 0.1, 0.0, "low_confidence"),  // a pose: counted
+                                 result("s", 5, 0.1, 0.0, "failed"),  // no pose
                                  result("s", 6, 0.1, 0.0, "bad_input")};
   rows[5].t.setConstant(std::numeric_limits<double>::quiet_NaN());
   for (std::size_t i = 0; i < rows.size(); ++i) rows[i].inliers = int(10 * i), rows[i].inlier_ratio = 0.1 * double(i);

@@ -37,10 +37,8 @@ TEST(Metrics, KnownErrorsGiveExactMeansMediansRecalls) {
   const Dataset ds = two_sequences();
   // t errors {0, 0.3, 1.5} (m), r errors {0, 0.5, 3} (deg), plus one low-confidence and one
   // pose-less reply: 5 queries, 2 failures.
-  std::vector<ResultRow> rows = {result("s1", 0, 0.0, 0.0, "ok", 10),
-                                 result("s1", 1, 0.3, 0.5, "ok", 20),
-                                 result("s1", 2, 1.5, 3.0, "ok", 30),
-                                 result("s1", 3, 0.0, 0.0, "low_confidence", 40),
+  std::vector<ResultRow> rows = {result("s1", 0, 0.0, 0.0, "ok", 10), result("s1", 1, 0.3, 0.5, "ok", 20),
+                                 result("s1", 2, 1.5, 3.0, "ok", 30), result("s1", 3, 0.0, 0.0, "low_confidence", 40),
                                  result("s1", 4, 0.0, 0.0, "ok", 50)};
   rows[4].t.setConstant(std::numeric_limits<double>::quiet_NaN());
   const MethodEval me = evaluate_method("m", rows, ds);
@@ -69,8 +67,7 @@ TEST(Metrics, KnownErrorsGiveExactMeansMediansRecalls) {
 
 TEST(Metrics, LowConfidencePosesAreScoredOnlyWhenAsked) {
   const Dataset ds = two_sequences();
-  const std::vector<ResultRow> rows = {result("s1", 0, 0.2, 0.4, "ok"),
-                                       result("s1", 1, 4.0, 6.0, "low_confidence"),
+  const std::vector<ResultRow> rows = {result("s1", 0, 0.2, 0.4, "ok"), result("s1", 1, 4.0, 6.0, "low_confidence"),
                                        result("s1", 2, 1.0, 1.0, "timeout")};
   const SequenceMetrics strict = evaluate_method("m", rows, ds).sequences[0];
   EXPECT_EQ(strict.failures, 2);
@@ -84,8 +81,8 @@ TEST(Metrics, LowConfidencePosesAreScoredOnlyWhenAsked) {
 
 TEST(Metrics, AverageIsMeanOfSequencesAndCountsAreSums) {
   const Dataset ds = two_sequences();
-  const std::vector<ResultRow> rows = {result("s2", 0, 0.9, 1.9), result("s1", 0, 0.2, 0.4),
-                                       result("s1", 1, 0.4, 0.8), result("s2", 1, 3.0, 4.0, "timeout")};
+  const std::vector<ResultRow> rows = {result("s2", 0, 0.9, 1.9), result("s1", 0, 0.2, 0.4), result("s1", 1, 0.4, 0.8),
+                                       result("s2", 1, 3.0, 4.0, "timeout")};
   const MethodEval me = evaluate_method("m", rows, ds);
   ASSERT_EQ(me.sequences.size(), 2u);
   EXPECT_EQ(me.sequences[0].sequence, "s1");  // dataset order, not input order
@@ -121,8 +118,7 @@ TEST(Metrics, BadRowsGiveClearErrors) {
   }
   EXPECT_THROW(match_to_ground_truth({result("s2", 3, 0, 0)}, ds), std::runtime_error);
   EXPECT_THROW(match_to_ground_truth({result("s2", -1, 0, 0)}, ds), std::runtime_error);
-  EXPECT_THROW(match_to_ground_truth({result("s1", 1, 0, 0), result("s1", 1, 0, 0)}, ds),
-               std::runtime_error);
+  EXPECT_THROW(match_to_ground_truth({result("s1", 1, 0, 0), result("s1", 1, 0, 0)}, ds), std::runtime_error);
 }
 
 TEST(Metrics, DegenerateQuaternionIsAFailureNotACrash) {

@@ -55,10 +55,10 @@ CorrespondenceRecord rec(const Eigen::Vector3d& cell, double err, bool inlier) {
 }
 
 std::vector<CorrespondenceRecord> records() {
-  return {rec({1.0, 1.0, 0.6}, 0.1, true),   rec({0.7, 0.7, 0.5}, 0.3, false),
+  return {rec({1.0, 1.0, 0.6}, 0.1, true),  rec({0.7, 0.7, 0.5}, 0.3, false),
           rec({2.01, 1.0, 0.5}, 0.2, true),  // just across the face of cell (0,0,0): nearest
-          rec({5.0, 1.0, 1.0}, 2.0, false),  rec({-0.5, -0.5, 0.5}, 0.5, true),
-          rec({50, 50, 50}, 9.0, true)};     // no occupied cell near: unmatched
+          rec({5.0, 1.0, 1.0}, 2.0, false), rec({-0.5, -0.5, 0.5}, 0.5, true),
+          rec({50, 50, 50}, 9.0, true)};  // no occupied cell near: unmatched
 }
 
 const ClassStats& find(const std::vector<ClassStats>& s, const std::string& name) {
@@ -130,8 +130,7 @@ TEST(PerClass, JoinsRecordsWithLabelsOnDisk) {
   const auto root = reloc::eval::testing::temp_dir("perclass");
   const TinyScan scan;
   // Two scans; records only for scan 1, whose GT pose is the rotated one.
-  reloc::eval::testing::write_native_dataset(root, "s", {Pose::Identity(), gt_pose()}, scan.cloud,
-                                             scan.labels);
+  reloc::eval::testing::write_native_dataset(root, "s", {Pose::Identity(), gt_pose()}, scan.cloud, scan.labels);
   auto recs = records();
   for (auto& r : recs) r.index = 1;
   write_correspondences_csv(root + "/c.corr.csv", recs);

@@ -36,17 +36,16 @@ TEST(PlotData, QueriesCsvHoldsEveryQueryWithErrorsAndPositions) {
   Dataset ds;
   ds.sequences.push_back(reloc::eval::testing::straight_sequence("s", 4));
   std::vector<ResultRow> rows;
-  for (int i = 0; i < 4; ++i)
-    rows.push_back(result("s", i, 0.5 * i, 2.0, i == 2 ? "timeout" : "ok", 10.0 + i));
+  for (int i = 0; i < 4; ++i) rows.push_back(result("s", i, 0.5 * i, 2.0, i == 2 ? "timeout" : "ok", 10.0 + i));
   rows[3].t.setConstant(std::nan(""));  // answered "ok" without a pose
   const std::vector<MethodEval> methods = {evaluate_method("ReLoc full", rows, ds)};
   const auto dir = reloc::eval::testing::temp_dir("plotdata_q");
   write_queries_csv(dir + "/queries.csv", methods);
   const auto t = read_rows(dir + "/queries.csv");
   ASSERT_EQ(t.size(), 5u);
-  const std::vector<std::string> header = {"method", "sequence", "index", "status", "failed", "t_err_m",
-                                           "r_err_deg", "gt_x_m", "gt_y_m", "gt_z_m", "est_x_m", "est_y_m",
-                                           "est_z_m", "latency_ms"};
+  const std::vector<std::string> header = {"method",  "sequence",  "index",   "status",    "failed",
+                                           "t_err_m", "r_err_deg", "gt_x_m",  "gt_y_m",    "gt_z_m",
+                                           "est_x_m", "est_y_m",   "est_z_m", "latency_ms"};
   EXPECT_EQ(t[0], header);
   for (std::size_t r = 1; r < t.size(); ++r) {
     ASSERT_EQ(t[r].size(), header.size()) << r;

@@ -67,10 +67,10 @@ TEST(Report, FailureLatencyTable) {
 }
 
 TEST(Report, PerClassTableRowsAndColumns) {
-  std::vector<ClassStats> a = {{"ground", 4, 0.5, 0.75}, {"static", 4, 0.5, 0.75},
-                               {"dynamic", 0, 0, 0},      {"all", 4, 0.5, 0.75}};
-  std::vector<ClassStats> b = {{"moving_car", 2, 3.0, 0.5}, {"static", 0, 0, 0},
-                               {"dynamic", 2, 3.0, 0.5},    {"all", 2, 3.0, 0.5}};
+  std::vector<ClassStats> a = {
+      {"ground", 4, 0.5, 0.75}, {"static", 4, 0.5, 0.75}, {"dynamic", 0, 0, 0}, {"all", 4, 0.5, 0.75}};
+  std::vector<ClassStats> b = {
+      {"moving_car", 2, 3.0, 0.5}, {"static", 0, 0, 0}, {"dynamic", 2, 3.0, 0.5}, {"all", 2, 3.0, 0.5}};
   const auto l = lines(markdown_per_class_table({"w/o LFE", "w/ LFE"}, {a, b}));
   ASSERT_EQ(l.size(), 7u);  // header, sep, ground, moving_car, static, dynamic, all
   EXPECT_EQ(l[0], "| Class | w/o LFE | w/ LFE |");

@@ -33,8 +33,8 @@ std::string make_inputs(const std::string& name) {
   std::vector<PointLabel> labels;
   for (int i = 0; i < 5; ++i) {
     cloud.push_back({1.0f + 2.0f * float(i), 1.0f, 0.5f});
-    labels.push_back({uint16_t(i < 3 ? PointClass::kBuilding : PointClass::kMovingCar),
-                      uint16_t(i < 3 ? 0 : kLabelDynamicFlag)});
+    labels.push_back(
+        {uint16_t(i < 3 ? PointClass::kBuilding : PointClass::kMovingCar), uint16_t(i < 3 ? 0 : kLabelDynamicFlag)});
   }
   std::vector<Pose, Eigen::aligned_allocator<Pose>> poses;
   for (int i = 0; i < 10; ++i)
@@ -121,14 +121,14 @@ TEST(Run, CommandLinePrintsTheTableAndFailsCleanly) {
   ASSERT_TRUE(fs::exists(exe)) << exe;
   const auto root = make_inputs("cli");
   const std::string cmd = exe + " --dataset " + root + "/data --method 'ReLoc full=" + root +
-                          "/results/full.csv' --out " + root + "/out > " + root +
-                          "/stdout.txt 2> " + root + "/stderr.txt";
+                          "/results/full.csv' --out " + root + "/out > " + root + "/stdout.txt 2> " + root +
+                          "/stderr.txt";
   EXPECT_EQ(std::system(cmd.c_str()), 0) << slurp(root + "/stderr.txt");
   EXPECT_NE(slurp(root + "/stdout.txt").find("| ReLoc full | 0.10 m / 0.20° |"), std::string::npos);
   EXPECT_TRUE(fs::exists(root + "/out/queries.csv"));
   EXPECT_FALSE(fs::exists(root + "/out/traj_reloc_full_s.png"));  // pictures: tools/plot/reloc-plot
-  const std::string bad = exe + " --dataset " + root + "/data --method x=" + root +
-                          "/missing.csv --out " + root + "/out2 2> " + root + "/err2.txt";
+  const std::string bad = exe + " --dataset " + root + "/data --method x=" + root + "/missing.csv --out " + root +
+                          "/out2 2> " + root + "/err2.txt";
   EXPECT_NE(std::system(bad.c_str()), 0);
   EXPECT_NE(slurp(root + "/err2.txt").find("missing.csv"), std::string::npos);
 }

@@ -21,8 +21,8 @@ int main(int argc, char** argv) {
     }
   }
   // Plus a few structural edge cases every decoder must survive.
-  const std::vector<std::vector<uint8_t>> edge = {{}, {0}, std::vector<uint8_t>(7, 0xff),
-                                                  std::vector<uint8_t>(4096, 0)};
+  const std::vector<std::vector<uint8_t>> edge = {
+      {}, {0}, std::vector<uint8_t>(7, 0xff), std::vector<uint8_t>(4096, 0)};
   for (const auto& b : edge) LLVMFuzzerTestOneInput(b.data(), b.size());
   std::printf("replayed %d corpus files + %zu edge cases\n", n, edge.size());
   return 0;

@@ -56,7 +56,8 @@ TEST(MapBaseline, LocalizesAScanWithoutPrior) {
   write_kitti_bin(d.str("test/velodyne/000000.bin"), query);
   write_kitti_poses(d.str("train/poses.txt"), Poses{T1});
   write_kitti_poses(d.str("test/poses.txt"), Poses{T2});
-  write_manifest(d.str(), {{"sequences", {{{"name", "train"}, {"role", "train"}}, {{"name", "test"}, {"role", "test"}}}}});
+  write_manifest(d.str(),
+                 {{"sequences", {{{"name", "train"}, {"role", "train"}}, {{"name", "test"}, {"role", "test"}}}}});
   const Dataset ds = load_dataset(d.str());
   mapbase::MapParams p;
   p.map_voxel = p.query_voxel = 0.7f;

@@ -233,8 +233,8 @@ TEST(Bundle, SceneGeometryRoundTripsAndOldManifestsKeepTheirMeaning) {
   EXPECT_FLOAT_EQ(so.manifest.voxel_size, bbm.voxel_size);
   EXPECT_TRUE(so.manifest.solver.empty());
   // A backbone still needs its voxel size.
-  const std::string bb_novox = with_manifest(paths.backbone, dir + "/bb.safetensors",
-                                             [](nlohmann::json& x) { x.erase("voxel_size"); });
+  const std::string bb_novox =
+      with_manifest(paths.backbone, dir + "/bb.safetensors", [](nlohmann::json& x) { x.erase("voxel_size"); });
   expect_error([&] { read_manifest(bb_novox); }, "'voxel_size' missing");
   std::filesystem::remove_all(dir);
 }
@@ -248,20 +248,25 @@ TEST(Bundle, HostileSceneGeometryIsRejectedNamingTheField) {
     edit(j);
     expect_error([&] { BundleManifest::from_json(j, "m.json"); }, needle);
   };
-  for (const nlohmann::json& v : {nlohmann::json(-0.25), nlohmann::json(0), nlohmann::json(1e-9),
-                                  nlohmann::json(1e30), nlohmann::json("0.25"), nlohmann::json(nullptr)})
+  for (const nlohmann::json& v : {nlohmann::json(-0.25), nlohmann::json(0), nlohmann::json(1e-9), nlohmann::json(1e30),
+                                  nlohmann::json("0.25"), nlohmann::json(nullptr)})
     expect_field([&](nlohmann::json& j) { j["voxel_size"] = v; }, "'voxel_size' must be a number in [0.01, 10] m");
   for (const char* key : {"sc2pcr_d_thre", "sc2pcr_inlier_threshold", "ransac_inlier_threshold"})
-    for (const nlohmann::json& v : {nlohmann::json(-1), nlohmann::json(0), nlohmann::json(1e6),
-                                    nlohmann::json("2"), nlohmann::json::array()})
-      expect_field([&](nlohmann::json& j) { j["solver"] = {{key, v}}; },
-                   std::string("'solver.") + key + "' must be a number in [0.001, 100] m");
+    for (const nlohmann::json& v :
+         {nlohmann::json(-1), nlohmann::json(0), nlohmann::json(1e6), nlohmann::json("2"), nlohmann::json::array()})
+      expect_field(
+          [&](nlohmann::json& j) {
+            j["solver"] = {{key, v}};
+          },
+          std::string("'solver.") + key + "' must be a number in [0.001, 100] m");
   expect_field([](nlohmann::json& j) { j["solver"] = {{"d_thre", 1.0}}; }, "unknown manifest field 'solver.d_thre'");
   expect_field([](nlohmann::json& j) { j["solver"] = 2.0; }, "'solver' must be an object");
   // Through the file path too: the loader names the file and the field.
-  const std::string bad = with_manifest(paths.scene, dir + "/bad.safetensors",
-                                        [](nlohmann::json& j) { j["solver"] = {{"sc2pcr_d_thre", -3}}; });
-  expect_error([&] { load_scene(bad, read_manifest(paths.backbone)); }, "bad.safetensors: manifest field 'solver.sc2pcr_d_thre'");
+  const std::string bad = with_manifest(paths.scene, dir + "/bad.safetensors", [](nlohmann::json& j) {
+    j["solver"] = {{"sc2pcr_d_thre", -3}};
+  });
+  expect_error([&] { load_scene(bad, read_manifest(paths.backbone)); },
+               "bad.safetensors: manifest field 'solver.sc2pcr_d_thre'");
   std::filesystem::remove_all(dir);
 }
 
@@ -289,8 +294,8 @@ TEST(Bundle, BackboneHashRoundTripsIsValidatedAndOptional) {
   m.backbone_sha256 = sha;
   EXPECT_EQ(BundleManifest::from_json(m.to_json(), "m.json").backbone_sha256, sha);
   // Through a file: recorded in the manifest, the bundle still loads.
-  const std::string stamped = with_manifest(paths.scene, dir + "/stamped.safetensors",
-                                            [&](nlohmann::json& j) { j["backbone_sha256"] = sha; });
+  const std::string stamped =
+      with_manifest(paths.scene, dir + "/stamped.safetensors", [&](nlohmann::json& j) { j["backbone_sha256"] = sha; });
   EXPECT_EQ(read_manifest(stamped).backbone_sha256, sha);
   EXPECT_EQ(load_scene(stamped, read_manifest(paths.backbone)).manifest.backbone_sha256, sha);
   // Anything but 64 lowercase hex digits is refused, naming the field.
@@ -355,8 +360,9 @@ TEST(Bundle, ConfidenceGateRoundTripsAndOldBundlesHaveNone) {
   EXPECT_TRUE(*back.gate == example_gate());
   EXPECT_EQ(back.to_json(), m.to_json());
   // Through a file, with a manifest field this build does not know: kept, like the tensors.
-  const std::string future = with_manifest(paths.scene, dir + "/future.safetensors",
-                                           [](nlohmann::json& j) { j["from_a_later_build"] = {{"x", 1}}; });
+  const std::string future = with_manifest(paths.scene, dir + "/future.safetensors", [](nlohmann::json& j) {
+    j["from_a_later_build"] = {{"x", 1}};
+  });
   const std::string gated = dir + "/gated.safetensors";
   write_bundle_with_gate(future, gated, example_gate());
   const BundleManifest gm = read_manifest(gated);
@@ -403,7 +409,8 @@ TEST(Bundle, HostileGatesAndCalibrationsAreRejectedNamingTheField) {
                 "m.json: gate field 'min_inliers' must be an integer in [0, 1000000]");
   for (const char* key : {"min_inlier_ratio", "precision", "coverage"})
     for (const nlohmann::json& v : {nlohmann::json(-0.1), nlohmann::json(1.5), nlohmann::json("0.1")})
-      expect_gate([&](nlohmann::json& g) { g[key] = v; }, std::string("gate field '") + key + "' must be a number in [0, 1]");
+      expect_gate([&](nlohmann::json& g) { g[key] = v; },
+                  std::string("gate field '") + key + "' must be a number in [0, 1]");
   expect_gate([](nlohmann::json& g) { g["target_precision"] = 0; }, "'target_precision' must be a number in (0, 1]");
   expect_gate([](nlohmann::json& g) { g.erase("min_inlier_ratio"); }, "gate field 'min_inlier_ratio' missing");
   expect_gate([](nlohmann::json& g) { g.erase("date"); }, "gate field 'date' missing");
@@ -418,15 +425,21 @@ TEST(Bundle, HostileGatesAndCalibrationsAreRejectedNamingTheField) {
   }
   // Calibrations: not one, no gate reached, values out of range.
   expect_error([] { gate_from_calibration(nlohmann::json::array(), "c.json"); }, "c.json: not a calibration");
-  expect_error([] { gate_from_calibration({{"gate", nullptr}}, "c.json"); }, "not a `reloc_eval calibrate-gate` output");
+  expect_error(
+      [] {
+        gate_from_calibration({{"gate", nullptr}}, "c.json");
+      },
+      "not a `reloc_eval calibrate-gate` output");
   nlohmann::json c = calibration(example_gate());
   c["reachable"] = false;
   c["gate"] = nullptr;
   c["message"] = "no gate reaches precision 0.99; the best reachable is 80.0 %";
-  expect_error([&] { gate_from_calibration(c, "c.json"); }, "c.json: the calibration found no gate reaching its precision target (no gate reaches precision 0.99");
+  expect_error([&] { gate_from_calibration(c, "c.json"); },
+               "c.json: the calibration found no gate reaching its precision target (no gate reaches precision 0.99");
   c = calibration(example_gate());
   c["gate"]["min_inlier_ratio"] = 1.5;
-  expect_error([&] { gate_from_calibration(c, "c.json"); }, "c.json: gate field 'min_inlier_ratio' must be a number in [0, 1]");
+  expect_error([&] { gate_from_calibration(c, "c.json"); },
+               "c.json: gate field 'min_inlier_ratio' must be a number in [0, 1]");
   c = calibration(example_gate());
   c["gate"].erase("min_inliers");
   expect_error([&] { gate_from_calibration(c, "c.json"); }, "gate field 'min_inliers' missing");
@@ -458,8 +471,8 @@ TEST(Bundle, SetGateCommandWritesTheGateAndFailsCleanly) {
   };
   // exit status and stderr of `reloc_model set-gate --bundle B --gate G --out O`
   auto set_gate = [&](const std::string& bundle, const std::string& gate, const std::string& out) {
-    const std::string cmd = exe + " set-gate --bundle " + bundle + " --gate " + gate + " --out " + out + " > " +
-                            dir + "/out.txt 2> " + dir + "/err.txt";
+    const std::string cmd = exe + " set-gate --bundle " + bundle + " --gate " + gate + " --out " + out + " > " + dir +
+                            "/out.txt 2> " + dir + "/err.txt";
     const int rc = std::system(cmd.c_str());
     return std::make_pair(WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, text_of(dir + "/err.txt"));
   };
@@ -472,7 +485,8 @@ TEST(Bundle, SetGateCommandWritesTheGateAndFailsCleanly) {
   // `info` shows it.
   const std::string info = exe + " info " + dir + "/gated.safetensors --scan /nonexistent > " + dir + "/info.txt 2>&1";
   (void)std::system(info.c_str());  // fails at the FLOP count (no scan), after the manifest lines
-  EXPECT_NE(text_of(dir + "/info.txt").find("confidence gate: min_inliers 37, min_inlier_ratio 0.125"), std::string::npos)
+  EXPECT_NE(text_of(dir + "/info.txt").find("confidence gate: min_inliers 37, min_inlier_ratio 0.125"),
+            std::string::npos)
       << text_of(dir + "/info.txt");
   struct Bad {
     std::string gate_text, needle;
@@ -482,9 +496,9 @@ TEST(Bundle, SetGateCommandWritesTheGateAndFailsCleanly) {
   unreachable["gate"] = nullptr;
   nlohmann::json range = calibration(example_gate());
   range["gate"]["min_inliers"] = -5;
-  for (const Bad& b : {Bad{"{ not json", "not valid JSON"},
-                       Bad{unreachable.dump(), "no gate reaching its precision target"},
-                       Bad{range.dump(), "gate field 'min_inliers' must be an integer in [0, 1000000], got -5"}}) {
+  for (const Bad& b :
+       {Bad{"{ not json", "not valid JSON"}, Bad{unreachable.dump(), "no gate reaching its precision target"},
+        Bad{range.dump(), "gate field 'min_inliers' must be an integer in [0, 1000000], got -5"}}) {
     const std::string g = write("bad.json", b.gate_text);
     const auto [brc, berr] = set_gate(paths.scene, g, dir + "/never.safetensors");
     EXPECT_EQ(brc, 1) << b.needle;

@@ -68,9 +68,10 @@ TEST_F(Fixture, EndToEndFillsResultAndTimings) {
   EXPECT_GT(r.timings.solver_ms, 0);
   EXPECT_GE(r.timings.total_ms, r.timings.backbone_ms + r.timings.solver_ms);
   EXPECT_EQ(r.model_version, "random-seed-5");
-  std::printf("voxels %d cells %d: voxelize %.1f backbone %.1f global %.1f lfe %.1f regressor %.1f solver %.1f total %.1f ms\n",
-              r.num_voxels, r.num_correspondences, r.timings.voxelize_ms, r.timings.backbone_ms, r.timings.global_ms,
-              r.timings.lfe_ms, r.timings.regressor_ms, r.timings.solver_ms, r.timings.total_ms);
+  std::printf(
+      "voxels %d cells %d: voxelize %.1f backbone %.1f global %.1f lfe %.1f regressor %.1f solver %.1f total %.1f ms\n",
+      r.num_voxels, r.num_correspondences, r.timings.voxelize_ms, r.timings.backbone_ms, r.timings.global_ms,
+      r.timings.lfe_ms, r.timings.regressor_ms, r.timings.solver_ms, r.timings.total_ms);
   // An untrained model may or may not give a valid pose; either way the result is self-consistent.
   EXPECT_EQ(r.ok, r.solve.valid);
   EXPECT_EQ(r.status, r.ok ? LocalizeStatus::kOk : LocalizeStatus::kNoPose) << localize_status_name(r.status);
@@ -137,8 +138,8 @@ TEST_F(Fixture, BadInputGivesAnErrorNotACrash) {
   PointCloud nan;
   nan.push_back({std::nanf(""), 0.f, 0.f});
   const PointCloud good = street_scan(4);
-  const auto res = loc->localize({{"town", &empty}, {"town", &one}, {"nowhere", &good}, {"town", nullptr},
-                                  {"town", &nan}, {"town", &good}});
+  const auto res = loc->localize(
+      {{"town", &empty}, {"town", &one}, {"nowhere", &good}, {"town", nullptr}, {"town", &nan}, {"town", &good}});
   ASSERT_EQ(res.size(), 6u);
   for (int i = 0; i < 5; ++i) {
     EXPECT_FALSE(res[i].ok) << i;

@@ -150,8 +150,8 @@ TEST(Networks, BarlowTwinsHandComputed) {
   const double lambda = 5e-3;
   // Standardised (biased var, eps 1e-5): z1 -> +-s0, +-s1; z2 -> +-s; C = [[s0 s, -s0 s], [s1 s, -s1 s]].
   const double s0 = 1 / std::sqrt(1 + 1e-5), s1 = 2 / std::sqrt(4 + 1e-5), s = 1 / std::sqrt(1 + 1e-5);
-  const double expect = std::pow(1 - s0 * s, 2) + std::pow(1 + s1 * s, 2) +
-                        lambda * (std::pow(s0 * s, 2) + std::pow(s1 * s, 2));
+  const double expect =
+      std::pow(1 - s0 * s, 2) + std::pow(1 + s1 * s, 2) + lambda * (std::pow(s0 * s, 2) + std::pow(s1 * s, 2));
   EXPECT_NEAR(barlow_twins_loss(z1, z2, lambda).item<double>(), expect, 1e-9);
   EXPECT_NEAR(expect, 4.01, 1e-3);
   EXPECT_NEAR(barlow_twins_loss(z1, z1, lambda).item<double>(),
@@ -207,9 +207,10 @@ TEST(Networks, RowParallelInferenceEqualsOneBlock) {
   });
   EXPECT_EQ(calls, 2);  // two threads, 150 rows each
   EXPECT_TRUE(torch::equal(y, x * 2));
-  EXPECT_THROW(map_rows(x, [](const torch::Tensor& b) -> torch::Tensor {
-                 if (b[0].item<float>() > 0) throw std::runtime_error("second block");
-                 return b;
-               }),
+  EXPECT_THROW(map_rows(x,
+                        [](const torch::Tensor& b) -> torch::Tensor {
+                          if (b[0].item<float>() > 0) throw std::runtime_error("second block");
+                          return b;
+                        }),
                std::runtime_error);
 }

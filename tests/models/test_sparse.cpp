@@ -56,7 +56,9 @@ TEST(Sparse, CoarseCoordsAreFloorDivisionSortedUnique) {
 TEST(Sparse, KernelMapsMatchBruteForce) {
   const torch::Tensor c1 = random_coords(10, 0.25, 2, 2);
   CoordContext ctx(c1, 2, torch::kCPU);
-  struct Case { int in_s, out_s, k; };
+  struct Case {
+    int in_s, out_s, k;
+  };
   for (const Case& c : {Case{1, 1, 3}, Case{1, 2, 3}, Case{2, 4, 3}, Case{2, 2, 1}, Case{2, 2, 3}, Case{1, 2, 1}}) {
     const KernelMap& km = ctx.kernel_map(c.in_s, c.out_s, c.k);
     const KernelMap bf = brute_force_kernel_map(ctx.coords(c.in_s), ctx.coords(c.out_s), c.k, c.out_s != c.in_s);
@@ -102,8 +104,9 @@ void compare_dense(int ksize, int stride) {
   const int K = ksize * ksize * ksize;
   torch::Tensor w = torch::empty({cout, cin, ksize, ksize, ksize});
   for (int k = 0; k < K; ++k)
-    w.index_put_({torch::indexing::Slice(), torch::indexing::Slice(), k / (ksize * ksize), (k / ksize) % ksize, k % ksize},
-                 conv->weight[k].t());
+    w.index_put_(
+        {torch::indexing::Slice(), torch::indexing::Slice(), k / (ksize * ksize), (k / ksize) % ksize, k % ksize},
+        conv->weight[k].t());
   const torch::Tensor ref = torch::conv3d(dense, w, conv->bias, stride, ksize / 2);
   const torch::Tensor oc = y.coords();
   auto o = oc.accessor<int32_t, 2>();

@@ -50,31 +50,119 @@ std::vector<Case> hostile_cases() {
   add("empty scan", with_points(0, 1.f), msg::STATUS_BAD_INPUT, "empty scan");
   add("one point", with_points(1, 1.f), msg::STATUS_BAD_INPUT, "too few points");
   add("99 points", with_points(99, 1.f), msg::STATUS_BAD_INPUT, "too few points");
-  { auto r = raw; r.num_points(10'000'000); add("10M declared", r, msg::STATUS_BAD_INPUT, "too many points"); }
-  { auto r = raw; r.num_points(0xffffffffu); add("2^32-1 declared", r, msg::STATUS_BAD_INPUT, "too many points"); }
+  {
+    auto r = raw;
+    r.num_points(10'000'000);
+    add("10M declared", r, msg::STATUS_BAD_INPUT, "too many points");
+  }
+  {
+    auto r = raw;
+    r.num_points(0xffffffffu);
+    add("2^32-1 declared", r, msg::STATUS_BAD_INPUT, "too many points");
+  }
   add("cap+1 actual", with_points(kMaxPoints + 1, 1.f), msg::STATUS_BAD_INPUT, "too many points");
   add("all NaN", with_points(5000, nan), msg::STATUS_BAD_INPUT, "non-finite");
-  { auto r = raw; r.points()[300] = inf; add("+Inf", r, msg::STATUS_BAD_INPUT, "non-finite"); }
-  { auto r = raw; r.points().back() = -inf; add("-Inf last", r, msg::STATUS_BAD_INPUT, "non-finite"); }
-  { auto r = raw; for (auto& f : r.points()) f *= 1e29f; add("1e30 coordinates", r, msg::STATUS_BAD_INPUT, "absurd coordinate"); }
-  { auto r = raw; r.points()[7] = 10001.f; add("just beyond 1e4 m", r, msg::STATUS_BAD_INPUT, "absurd coordinate"); }
+  {
+    auto r = raw;
+    r.points()[300] = inf;
+    add("+Inf", r, msg::STATUS_BAD_INPUT, "non-finite");
+  }
+  {
+    auto r = raw;
+    r.points().back() = -inf;
+    add("-Inf last", r, msg::STATUS_BAD_INPUT, "non-finite");
+  }
+  {
+    auto r = raw;
+    for (auto& f : r.points()) f *= 1e29f;
+    add("1e30 coordinates", r, msg::STATUS_BAD_INPUT, "absurd coordinate");
+  }
+  {
+    auto r = raw;
+    r.points()[7] = 10001.f;
+    add("just beyond 1e4 m", r, msg::STATUS_BAD_INPUT, "absurd coordinate");
+  }
   add("all points identical", with_points(5000, 3.f), msg::STATUS_BAD_INPUT, "too few voxels");
-  { auto r = raw; r.scene("atlantis"); add("unknown scene", r, msg::STATUS_UNKNOWN_SCENE, "unknown scene"); }
-  { auto r = raw; r.scene("../models/town"); add("path in scene name", r, msg::STATUS_UNKNOWN_SCENE, "unknown scene"); }
-  { auto r = raw; r.scene(""); add("empty scene name", r, msg::STATUS_BAD_INPUT, "empty scene name"); }
-  { auto r = raw; r.scene(std::string(129, 's')); add("129-char scene name", r, msg::STATUS_BAD_INPUT, "scene name of 129"); }
-  { auto r = raw; r.scene(std::string(1 << 20, 'x')); add("1 MB scene name", r, msg::STATUS_BAD_INPUT, "scene name of 1048576"); }
-  { auto r = raw; r.layout(static_cast<msg::PointLayout>(7)); add("layout 7", r, msg::STATUS_BAD_INPUT, "unknown point layout"); }
-  { auto r = raw; r.layout(static_cast<msg::PointLayout>(-1)); add("layout -1", r, msg::STATUS_BAD_INPUT, "unknown point layout"); }
-  { auto r = raw; r.points().pop_back(); add("length not a multiple of 3", r, msg::STATUS_BAD_INPUT, "inconsistent"); }
-  { auto r = raw; r.num_points(r.num_points() - 1); add("num_points off by one", r, msg::STATUS_BAD_INPUT, "inconsistent"); }
-  { auto r = raw; r.layout(msg::LAYOUT_XYZI_F32); add("XYZ data as XYZI", r, msg::STATUS_BAD_INPUT, "inconsistent"); }
-  { auto r = vox; r.voxel_size(0.5f); add("wrong voxel size", r, msg::STATUS_BAD_INPUT, "voxel size mismatch"); }
-  { auto r = vox; r.voxel_size(-0.25f); add("negative voxel size", r, msg::STATUS_BAD_INPUT, "voxel_size"); }
-  { auto r = vox; r.voxel_size(nan); add("NaN voxel size", r, msg::STATUS_BAD_INPUT, "voxel_size"); }
-  { auto r = vox; r.voxel_size(0.f); add("voxel layout, size 0", r, msg::STATUS_BAD_INPUT, "voxel_size"); }
-  { auto r = raw; r.voxel_size(0.25f); add("raw layout with a voxel size", r, msg::STATUS_BAD_INPUT, "must declare voxel_size 0"); }
-  { auto r = raw; r.frame_id(std::string(1 << 20, 'f')); add("1 MB frame_id", r, msg::STATUS_BAD_INPUT, "frame_id of 1048576 characters (max 256)"); }
+  {
+    auto r = raw;
+    r.scene("atlantis");
+    add("unknown scene", r, msg::STATUS_UNKNOWN_SCENE, "unknown scene");
+  }
+  {
+    auto r = raw;
+    r.scene("../models/town");
+    add("path in scene name", r, msg::STATUS_UNKNOWN_SCENE, "unknown scene");
+  }
+  {
+    auto r = raw;
+    r.scene("");
+    add("empty scene name", r, msg::STATUS_BAD_INPUT, "empty scene name");
+  }
+  {
+    auto r = raw;
+    r.scene(std::string(129, 's'));
+    add("129-char scene name", r, msg::STATUS_BAD_INPUT, "scene name of 129");
+  }
+  {
+    auto r = raw;
+    r.scene(std::string(1 << 20, 'x'));
+    add("1 MB scene name", r, msg::STATUS_BAD_INPUT, "scene name of 1048576");
+  }
+  {
+    auto r = raw;
+    r.layout(static_cast<msg::PointLayout>(7));
+    add("layout 7", r, msg::STATUS_BAD_INPUT, "unknown point layout");
+  }
+  {
+    auto r = raw;
+    r.layout(static_cast<msg::PointLayout>(-1));
+    add("layout -1", r, msg::STATUS_BAD_INPUT, "unknown point layout");
+  }
+  {
+    auto r = raw;
+    r.points().pop_back();
+    add("length not a multiple of 3", r, msg::STATUS_BAD_INPUT, "inconsistent");
+  }
+  {
+    auto r = raw;
+    r.num_points(r.num_points() - 1);
+    add("num_points off by one", r, msg::STATUS_BAD_INPUT, "inconsistent");
+  }
+  {
+    auto r = raw;
+    r.layout(msg::LAYOUT_XYZI_F32);
+    add("XYZ data as XYZI", r, msg::STATUS_BAD_INPUT, "inconsistent");
+  }
+  {
+    auto r = vox;
+    r.voxel_size(0.5f);
+    add("wrong voxel size", r, msg::STATUS_BAD_INPUT, "voxel size mismatch");
+  }
+  {
+    auto r = vox;
+    r.voxel_size(-0.25f);
+    add("negative voxel size", r, msg::STATUS_BAD_INPUT, "voxel_size");
+  }
+  {
+    auto r = vox;
+    r.voxel_size(nan);
+    add("NaN voxel size", r, msg::STATUS_BAD_INPUT, "voxel_size");
+  }
+  {
+    auto r = vox;
+    r.voxel_size(0.f);
+    add("voxel layout, size 0", r, msg::STATUS_BAD_INPUT, "voxel_size");
+  }
+  {
+    auto r = raw;
+    r.voxel_size(0.25f);
+    add("raw layout with a voxel size", r, msg::STATUS_BAD_INPUT, "must declare voxel_size 0");
+  }
+  {
+    auto r = raw;
+    r.frame_id(std::string(1 << 20, 'f'));
+    add("1 MB frame_id", r, msg::STATUS_BAD_INPUT, "frame_id of 1048576 characters (max 256)");
+  }
   return v;
 }
 
@@ -83,8 +171,7 @@ std::vector<Case> hostile_cases() {
 TEST(BadInput, EveryHostileRequestGetsItsStatusAndTheServerKeepsServing) {
   const int domain = test_domain();
   const fs::path dir = make_temp_dir("bad_input");
-  Process server(server_args(domain, {"--max-points", std::to_string(kMaxPoints)}),
-                 (dir / "server.log").string());
+  Process server(server_args(domain, {"--max-points", std::to_string(kMaxPoints)}), (dir / "server.log").string());
   ASSERT_TRUE(server.wait_for_log("ready", 90)) << server.log();
   reloc::dds::DdsConfig cfg;
   cfg.domain = domain;
@@ -172,8 +259,8 @@ TEST(BadInput, EveryHostileRequestGetsItsStatusAndTheServerKeepsServing) {
     ASSERT_TRUE(robot.write(r));
     auto retried = robot.replies(id++, 2, 60);
     ASSERT_EQ(retried.size(), 2u);
-    EXPECT_TRUE(answered(retried[1].status())) << reloc::dds::status_name(retried[1].status()) << " "
-                                               << retried[1].message();
+    EXPECT_TRUE(answered(retried[1].status()))
+        << reloc::dds::status_name(retried[1].status()) << " " << retried[1].message();
   }
   send_good("duplicates");
   EXPECT_EQ(robot.foreign(), 0u);  // before another robot's replies (below) reach this reader
@@ -200,8 +287,8 @@ TEST(BadInput, EveryHostileRequestGetsItsStatusAndTheServerKeepsServing) {
   const long growth_mib = (rss_max - rss0) / 1024;
   RecordProperty("rss_start_kib", std::to_string(rss0));
   RecordProperty("rss_max_kib", std::to_string(rss_max));
-  std::printf("server RSS: start %ld KiB, max %ld KiB (+%ld MiB) over %zu hostile cases\n", rss0,
-              rss_max, growth_mib, cases.size());
+  std::printf("server RSS: start %ld KiB, max %ld KiB (+%ld MiB) over %zu hostile cases\n", rss0, rss_max, growth_mib,
+              cases.size());
   EXPECT_LT(growth_mib, 150) << "server memory grew by " << growth_mib << " MiB";
   server.signal(SIGTERM);
   EXPECT_EQ(server.wait(30), 0) << server.log();
@@ -213,8 +300,7 @@ TEST(BadInput, EveryHostileRequestGetsItsStatusAndTheServerKeepsServing) {
 TEST(BadInput, TenMillionActualPointsAreRejectedAndTheServerSurvives) {
   const int domain = test_domain();
   const fs::path dir = make_temp_dir("bad_input_10m");
-  Process server(server_args(domain, {"--max-points", std::to_string(kMaxPoints)}),
-                 (dir / "server.log").string());
+  Process server(server_args(domain, {"--max-points", std::to_string(kMaxPoints)}), (dir / "server.log").string());
   ASSERT_TRUE(server.wait_for_log("ready", 90)) << server.log();
   reloc::dds::DdsConfig cfg;
   cfg.domain = domain;
@@ -232,8 +318,8 @@ TEST(BadInput, TenMillionActualPointsAreRejectedAndTheServerSurvives) {
   const std::vector<msg::PoseReply> rep = robot.replies(1, 1, 60);
   const double reply_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const long rss1 = rss_kib(server.pid());
-  std::printf("10M-point request: replies %zu after %.1f s, server RSS %ld -> %ld KiB\n", rep.size(), reply_s,
-              rss0, rss1);
+  std::printf("10M-point request: replies %zu after %.1f s, server RSS %ld -> %ld KiB\n", rep.size(), reply_s, rss0,
+              rss1);
   ASSERT_EQ(rep.size(), 1u) << "no reply within 60 s\n" << server.log();
   EXPECT_EQ(rep[0].status(), msg::STATUS_BAD_INPUT) << reloc::dds::status_name(rep[0].status());
   EXPECT_NE(rep[0].message().find("too many points: 10000000"), std::string::npos) << rep[0].message();

@@ -97,7 +97,8 @@ TEST(Faults, ServerKilledMidStreamClientTimesOutThenResumes) {
   EXPECT_GT(replied_before, 0u);
   EXPECT_GT(timeouts_in_gap, 0u);
   ASSERT_TRUE(resume_s.has_value()) << "no reply after the restart (" << c.unmatched_replies()
-                                    << " replies came after their time-out)\n" << server->log();
+                                    << " replies came after their time-out)\n"
+                                    << server->log();
   std::printf("fault: %zu timed out while down, first reply %.2f s after the restarted server was ready\n",
               timeouts_in_gap, *resume_s);
   EXPECT_LT(*resume_s, 2.0);
@@ -108,8 +109,8 @@ TEST(Faults, TruncatedBundleRejectedWhileThePreviousModelServes) {
   const int domain = test_domain();
   const fs::path dir = make_temp_dir("fault_trunc");
   // A bundle of another version, cut in half as by a crash or a full disk mid-copy.
-  Process init({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", (dir / "v2").string(),
-                "--scene", "town", "--seed", "2"},
+  Process init({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", (dir / "v2").string(), "--scene",
+                "town", "--seed", "2"},
                (dir / "init.log").string());
   ASSERT_EQ(init.wait(120), 0) << init.log();
   const fs::path cut = dir / "town_truncated.safetensors";
@@ -124,7 +125,10 @@ TEST(Faults, TruncatedBundleRejectedWhileThePreviousModelServes) {
   o.timeout_s = 30;
   client::Client c(o);
   ASSERT_TRUE(c.wait_for_scene("town", 30));
-  auto failures = [&] { auto s = c.latest_status(); return s ? s->reload_failures() : 0ull; };
+  auto failures = [&] {
+    auto s = c.latest_status();
+    return s ? s->reload_failures() : 0ull;
+  };
   const auto t_start = Clock::now();
 
   std::atomic<bool> stop{false};
@@ -176,8 +180,8 @@ TEST(Faults, TruncatedBundleRejectedWhileThePreviousModelServes) {
 TEST(Faults, ModelReadyRollbackAndVersionMismatchAreRefused) {
   const int domain = test_domain();
   const fs::path dir = make_temp_dir("fault_version");
-  Process init({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", (dir / "v2").string(),
-                "--scene", "town", "--seed", "2"},
+  Process init({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", (dir / "v2").string(), "--scene",
+                "town", "--seed", "2"},
                (dir / "init.log").string());
   ASSERT_EQ(init.wait(120), 0) << init.log();
   fs::create_directories(dir / "v1");
@@ -195,7 +199,10 @@ TEST(Faults, ModelReadyRollbackAndVersionMismatchAreRefused) {
     auto s = c.latest_status();
     return s && s->scenes().size() == 1 ? s->scenes()[0].version() : std::string();
   };
-  auto failures = [&] { auto s = c.latest_status(); return s ? s->reload_failures() : 0ull; };
+  auto failures = [&] {
+    auto s = c.latest_status();
+    return s ? s->reload_failures() : 0ull;
+  };
   auto wait_for = [&](const std::function<bool()>& done) {
     const auto end = Clock::now() + std::chrono::seconds(30);
     while (!done() && Clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(50));
@@ -209,12 +216,15 @@ TEST(Faults, ModelReadyRollbackAndVersionMismatchAreRefused) {
   publish_model_ready(domain, "town", "random-seed-1", (dir / "v1" / "town.safetensors").string(), backbone);
   ASSERT_TRUE(wait_for([&] { return failures() == 1; })) << server.log();
   EXPECT_NE(c.latest_status()->last_reload_error().find("'random-seed-1' is not newer than the served 'random-seed-2'"),
-            std::string::npos) << c.latest_status()->last_reload_error();
+            std::string::npos)
+      << c.latest_status()->last_reload_error();
   // The same old bundle announced as a newer version: its manifest says otherwise.
   publish_model_ready(domain, "town", "random-seed-3", (dir / "v1" / "town.safetensors").string(), backbone);
   ASSERT_TRUE(wait_for([&] { return failures() == 2; })) << server.log();
-  EXPECT_NE(c.latest_status()->last_reload_error().find("bundle is version 'random-seed-1', event announced 'random-seed-3'"),
-            std::string::npos) << c.latest_status()->last_reload_error();
+  EXPECT_NE(
+      c.latest_status()->last_reload_error().find("bundle is version 'random-seed-1', event announced 'random-seed-3'"),
+      std::string::npos)
+      << c.latest_status()->last_reload_error();
   // No version announced: nothing to check the manifest against.
   publish_model_ready(domain, "town", "", (dir / "v2" / "town.safetensors").string(), backbone);
   ASSERT_TRUE(wait_for([&] { return failures() == 3; })) << server.log();

@@ -17,9 +17,7 @@ namespace reloc::test {
 
 namespace fs = std::filesystem;
 
-inline std::string bin(const std::string& rel) {
-  return (fs::path(env_or("RELOC_BUILD_DIR", ".")) / rel).string();
-}
+inline std::string bin(const std::string& rel) { return (fs::path(env_or("RELOC_BUILD_DIR", ".")) / rel).string(); }
 
 // Bundles made once per test binary: backbone + scene "town" (tiny profile, random weights).
 struct Bundles {
@@ -29,8 +27,8 @@ inline const Bundles& bundles() {
   static Bundles made = [] {
     Bundles b;
     b.dir = make_temp_dir("rel_models");
-    Process p({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out",
-               (b.dir / "models").string(), "--scene", "town", "--seed", "1"},
+    Process p({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", (b.dir / "models").string(),
+               "--scene", "town", "--seed", "1"},
               (b.dir / "init.log").string());
     if (p.wait(120) != 0) ADD_FAILURE() << "reloc_model init failed:\n" << p.log();
     b.backbone = b.dir / "models" / "backbone.safetensors";
@@ -42,9 +40,19 @@ inline const Bundles& bundles() {
 
 inline std::vector<std::string> server_args(int domain, std::vector<std::string> extra = {}) {
   const Bundles& b = bundles();
-  std::vector<std::string> a = {bin("server/reloc_server"), "--backbone", b.backbone.string(),
-                                "--scene-bundle", b.scene.string(), "--domain", std::to_string(domain),
-                                "--server-id", "rel_server", "--heartbeat", "0.2", "--workers", "1"};
+  std::vector<std::string> a = {bin("server/reloc_server"),
+                                "--backbone",
+                                b.backbone.string(),
+                                "--scene-bundle",
+                                b.scene.string(),
+                                "--domain",
+                                std::to_string(domain),
+                                "--server-id",
+                                "rel_server",
+                                "--heartbeat",
+                                "0.2",
+                                "--workers",
+                                "1"};
   a.insert(a.end(), extra.begin(), extra.end());
   return a;
 }
@@ -75,14 +83,17 @@ inline PointCloud synthetic_scan(int n = 20000, unsigned seed = 7) {
   PointCloud c;
   c.xyz.reserve(static_cast<std::size_t>(n));
   unsigned s = seed;
-  auto rnd = [&s] { s = s * 1664525u + 1013904223u; return (s >> 8) / float(1u << 24); };
+  auto rnd = [&s] {
+    s = s * 1664525u + 1013904223u;
+    return (s >> 8) / float(1u << 24);
+  };
   for (int i = 0; i < n; ++i) {
     const float u = rnd() * 60.f - 30.f, v = rnd();
     switch (i % 4) {
-      case 0: c.xyz.emplace_back(u, rnd() * 20.f - 10.f, -1.8f); break;         // ground
+      case 0: c.xyz.emplace_back(u, rnd() * 20.f - 10.f, -1.8f); break;  // ground
       case 1: c.xyz.emplace_back(u, 8.f + 0.1f * v, -1.8f + rnd() * 8.f); break;  // facade
-      case 2: c.xyz.emplace_back(u, -9.f - 0.1f * v, -1.8f + rnd() * 6.f); break; // facade
-      default: {                                                                     // poles
+      case 2: c.xyz.emplace_back(u, -9.f - 0.1f * v, -1.8f + rnd() * 6.f); break;  // facade
+      default: {  // poles
         const float x = std::floor(u / 7.f) * 7.f, a = rnd() * 6.2832f;
         c.xyz.emplace_back(x + 0.2f * std::cos(a), 5.f + 0.2f * std::sin(a), -1.8f + v * 4.f);
       }

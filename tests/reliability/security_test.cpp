@@ -33,8 +33,8 @@ const Pki& pki() {
     p.rogue = d / "rogue";
     const std::string script = (fs::path(env_or("RELOC_SOURCE_DIR", ".")) / "scripts/make-pki").string();
     for (const auto& out : {p.fleet, p.rogue}) {
-      Process mk({"/bin/bash", script, "--out", out.string(), "--robots", "robot1,robot2", "--servers",
-                  "rel_server", "--trainers", "trainer", "--operators", "operator"},
+      Process mk({"/bin/bash", script, "--out", out.string(), "--robots", "robot1,robot2", "--servers", "rel_server",
+                  "--trainers", "trainer", "--operators", "operator"},
                  (d / (out.filename().string() + ".log")).string());
       if (mk.wait(60) != 0) ADD_FAILURE() << "make-pki failed:\n" << mk.log();
     }
@@ -53,8 +53,8 @@ reloc::dds::DdsConfig secure(int domain, const fs::path& dir, const std::string&
 }
 
 std::vector<std::string> secure_server_args(int domain) {
-  return server_args(domain, {"--dds-profile", "udp", "--security-dir", pki().fleet.string(),
-                              "--security-identity", "rel_server"});
+  return server_args(
+      domain, {"--dds-profile", "udp", "--security-dir", pki().fleet.string(), "--security-identity", "rel_server"});
 }
 
 client::ClientOptions client_opts(reloc::dds::DdsConfig c, const std::string& robot, double timeout = 60) {
@@ -224,8 +224,8 @@ TEST(Security, BadSecuritySettingsFailClearly) {
 TEST(Security, LoopbackCaptureHoldsNoPlaintext) {
   const std::string marker = "RELOC-PLAINTEXT-MARKER-" + std::to_string(::getpid());
   auto run = [&](bool with_security, const fs::path& dir, int domain) {
-    std::vector<std::string> args = with_security ? secure_server_args(domain)
-                                                  : server_args(domain, {"--dds-profile", "udp"});
+    std::vector<std::string> args =
+        with_security ? secure_server_args(domain) : server_args(domain, {"--dds-profile", "udp"});
     Process server(args, (dir / "server.log").string());
     EXPECT_TRUE(server.wait_for_log("ready", 90)) << server.log();
     reloc::dds::DdsConfig c = secure(domain, pki().fleet, "robot1");

@@ -18,8 +18,8 @@ namespace {
 const fs::path& data_root() {
   static fs::path root = [] {
     const fs::path d = make_temp_dir("fault_data");
-    Process sim({bin("tools/sim/reloc_sim"), "generate", "--preset", "tiny", "--out", (d / "town").string(),
-                 "--train", "3", "--test", "0", "--scans", "12", "--no-progress"},
+    Process sim({bin("tools/sim/reloc_sim"), "generate", "--preset", "tiny", "--out", (d / "town").string(), "--train",
+                 "3", "--test", "0", "--scans", "12", "--no-progress"},
                 (d / "sim.log").string());
     if (sim.wait(120) != 0) ADD_FAILURE() << "reloc_sim failed:\n" << sim.log();
     return d;
@@ -28,9 +28,27 @@ const fs::path& data_root() {
 }
 
 std::vector<std::string> stage1_args(const fs::path& out) {
-  return {bin("trainer/reloc_trainer"), "run", "--stage", "1", "--profile", "tiny", "--epochs", "150",
-          "--threads", "1", "--seed", "5", "--no-progress", "--dataset", (data_root() / "town").string(),
-          "--backbone", bundles().backbone.string(), "--scene", "town", "--out", out.string()};
+  return {bin("trainer/reloc_trainer"),
+          "run",
+          "--stage",
+          "1",
+          "--profile",
+          "tiny",
+          "--epochs",
+          "150",
+          "--threads",
+          "1",
+          "--seed",
+          "5",
+          "--no-progress",
+          "--dataset",
+          (data_root() / "town").string(),
+          "--backbone",
+          bundles().backbone.string(),
+          "--scene",
+          "town",
+          "--out",
+          out.string()};
 }
 
 }  // namespace
@@ -47,8 +65,8 @@ TEST(TrainerFaults, UnwritableOutputDirFailsTheJobClearly) {
   ASSERT_NE(src, nullptr);
   fs::copy_file(fs::path(src) / "dds/profiles/reloc_profiles.xml", dir / "reloc_profiles.xml");
   ::chmod(dir.c_str(), 0755);
-  const std::vector<std::string> dds = {"--domain", std::to_string(domain), "--dds-profile", "udp",
-                                        "--dds-profiles-file", (dir / "reloc_profiles.xml").string()};
+  const std::vector<std::string> dds = {"--domain", std::to_string(domain), "--dds-profile",
+                                        "udp",      "--dds-profiles-file",  (dir / "reloc_profiles.xml").string()};
   // Root writes anywhere: run the service as nobody so the mode bits apply.
   std::vector<std::string> serve;
   if (::geteuid() == 0) {
@@ -63,9 +81,21 @@ TEST(TrainerFaults, UnwritableOutputDirFailsTheJobClearly) {
   ASSERT_TRUE(service.wait_for_log("ready", 60)) << service.log();
 
   auto submit = [&](const std::string& out, const fs::path& log) {
-    std::vector<std::string> a = {bin("trainer/reloc_trainer"), "submit", "--no-progress", "--timeout", "120",
-                                  "--stage", "1", "--dataset", "town", "--scene", "town", "--out", out,
-                                  "--config-json", R"({"profile": "tiny", "stage1": {"epochs": 2}})"};
+    std::vector<std::string> a = {bin("trainer/reloc_trainer"),
+                                  "submit",
+                                  "--no-progress",
+                                  "--timeout",
+                                  "120",
+                                  "--stage",
+                                  "1",
+                                  "--dataset",
+                                  "town",
+                                  "--scene",
+                                  "town",
+                                  "--out",
+                                  out,
+                                  "--config-json",
+                                  R"({"profile": "tiny", "stage1": {"epochs": 2}})"};
     a.insert(a.end(), dds.begin(), dds.end());
     Process p(a, log.string());
     const int rc = p.wait(150);

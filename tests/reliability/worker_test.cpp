@@ -102,8 +102,7 @@ TEST(Worker, SurvivesALocalizerThatThrowsAndAnswersInternal) {
   auto thrown = send(1);
   ASSERT_EQ(thrown.size(), 1u) << "a throwing localization must still be answered, once";
   EXPECT_EQ(thrown[0].status(), msg::STATUS_INTERNAL) << reloc::dds::status_name(thrown[0].status());
-  EXPECT_NE(thrown[0].message().find("localization failed: std::bad_alloc"), std::string::npos)
-      << thrown[0].message();
+  EXPECT_NE(thrown[0].message().find("localization failed: std::bad_alloc"), std::string::npos) << thrown[0].message();
   auto after_throw = send(2);
   ASSERT_EQ(after_throw.size(), 1u) << "the worker died with the exception";
   EXPECT_TRUE(answered(after_throw[0].status())) << after_throw[0].message();
@@ -161,8 +160,8 @@ TEST(Worker, FloodingRobotIsOverloadedWhileAnotherKeepsBeingServed) {
     ASSERT_TRUE(polite.write(r));
     auto rep = polite.replies(id, 1, 60);
     ASSERT_EQ(rep.size(), 1u) << "polite request " << id;
-    EXPECT_TRUE(answered(rep[0].status())) << "polite request " << id << ": "
-                                           << reloc::dds::status_name(rep[0].status()) << " " << rep[0].message();
+    EXPECT_TRUE(answered(rep[0].status()))
+        << "polite request " << id << ": " << reloc::dds::status_name(rep[0].status()) << " " << rep[0].message();
   }
   done = true;
   flood.join();

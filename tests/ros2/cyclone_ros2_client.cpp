@@ -44,7 +44,7 @@ struct Answer {
 };
 
 std::map<uint64_t, Answer> answers;  // by stamp (sec * 1e9 + nanosec)
-int stray = 0;                       // answers for stamps never sent
+int stray = 0;  // answers for stamps never sent
 
 uint64_t key(const builtin_interfaces_msg_dds__Time_& t) {
   return static_cast<uint64_t>(t.sec) * 1000000000ull + t.nanosec;
@@ -58,7 +58,10 @@ void take_all(dds_entity_t pose_reader, dds_entity_t diag_reader, const std::str
     if (!infos[i].valid_data) continue;
     const auto* p = static_cast<geometry_msgs_msg_dds__PoseWithCovarianceStamped_*>(samples[i]);
     auto it = answers.find(key(p->header.stamp));
-    if (it == answers.end()) { ++stray; continue; }
+    if (it == answers.end()) {
+      ++stray;
+      continue;
+    }
     it->second.poses++;
     it->second.pose = *p;
     it->second.pose.header.frame_id = nullptr;  // borrowed from the loan
@@ -74,7 +77,10 @@ void take_all(dds_entity_t pose_reader, dds_entity_t diag_reader, const std::str
       const auto& st = a->status._buffer[s];
       if (!st.hardware_id || ns != st.hardware_id) continue;  // another robot's
       auto it = answers.find(key(a->header.stamp));
-      if (it == answers.end()) { ++stray; continue; }
+      if (it == answers.end()) {
+        ++stray;
+        continue;
+      }
       Answer& ans = it->second;
       ans.diagnostics++;
       ans.level = st.level;
@@ -128,7 +134,9 @@ void make_cloud(const reloc::PointCloud& pc, Cloud& c) {
     float v[4] = {0, nan, nan, nan};
     if (k < pc.size()) {
       v[0] = pc.intensity.empty() ? 0.f : pc.intensity[k];
-      v[1] = pc.xyz[k].x(); v[2] = pc.xyz[k].y(); v[3] = pc.xyz[k].z();
+      v[1] = pc.xyz[k].x();
+      v[2] = pc.xyz[k].y();
+      v[3] = pc.xyz[k].z();
     }
     std::memcpy(p, v, sizeof(v));
   }
@@ -183,15 +191,21 @@ int main(int argc, char** argv) {
   const std::size_t scans = std::min<std::size_t>(seq.size(), std::strtoul(argv[5], nullptr, 10));
 
   const dds_entity_t pp = dds_create_participant(domain, nullptr, nullptr);
-  if (pp < 0) { std::fprintf(stderr, "dds_create_participant: %s\n", dds_strretcode(pp)); return 1; }
-  const dds_entity_t t_pts = dds_create_topic(pp, &sensor_msgs_msg_dds__PointCloud2__desc, ("rt/" + ns + "/points").c_str(), nullptr, nullptr);
-  const dds_entity_t t_pose = dds_create_topic(pp, &geometry_msgs_msg_dds__PoseWithCovarianceStamped__desc, ("rt/" + ns + "/reloc/pose").c_str(), nullptr, nullptr);
-  const dds_entity_t t_diag = dds_create_topic(pp, &diagnostic_msgs_msg_dds__DiagnosticArray__desc, "rt/diagnostics", nullptr, nullptr);
+  if (pp < 0) {
+    std::fprintf(stderr, "dds_create_participant: %s\n", dds_strretcode(pp));
+    return 1;
+  }
+  const dds_entity_t t_pts =
+      dds_create_topic(pp, &sensor_msgs_msg_dds__PointCloud2__desc, ("rt/" + ns + "/points").c_str(), nullptr, nullptr);
+  const dds_entity_t t_pose = dds_create_topic(pp, &geometry_msgs_msg_dds__PoseWithCovarianceStamped__desc,
+                                               ("rt/" + ns + "/reloc/pose").c_str(), nullptr, nullptr);
+  const dds_entity_t t_diag =
+      dds_create_topic(pp, &diagnostic_msgs_msg_dds__DiagnosticArray__desc, "rt/diagnostics", nullptr, nullptr);
   dds_qos_t* sensor = dds_create_qos();  // rclcpp::SensorDataQoS
   dds_qset_reliability(sensor, DDS_RELIABILITY_BEST_EFFORT, 0);
   dds_qset_history(sensor, DDS_HISTORY_KEEP_LAST, 5);
   dds_qset_durability(sensor, DDS_DURABILITY_VOLATILE);
-  dds_qos_t* deflt = dds_create_qos();   // rclcpp default subscription QoS (depth: ours to choose)
+  dds_qos_t* deflt = dds_create_qos();  // rclcpp default subscription QoS (depth: ours to choose)
   dds_qset_reliability(deflt, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
   dds_qset_history(deflt, DDS_HISTORY_KEEP_LAST, 100);
   dds_qset_durability(deflt, DDS_DURABILITY_VOLATILE);
@@ -219,7 +233,10 @@ int main(int argc, char** argv) {
     dds_get_subscription_matched_status(r_diag, &s2);
     return pm.current_count > 0 && pr.current_count > 0 && s1.current_count > 0 && s2.current_count > 0;
   });
-  if (!matched) { std::fprintf(stderr, "no match with the server (discovery)\n"); return 1; }
+  if (!matched) {
+    std::fprintf(stderr, "no match with the server (discovery)\n");
+    return 1;
+  }
   std::fprintf(stderr, "matched the server\n");
 
   std::ofstream out(argv[6]);
@@ -255,17 +272,24 @@ int main(int argc, char** argv) {
     const uint32_t nsec = 123456789u;
     Answer* a = send_and_wait(c, sec, nsec, true, i % 2 ? w_rel : w_pts);
     const bool published = a->values["pose_published"] == "true";
-    if (a->diagnostics != 1) { std::fprintf(stderr, "scan %zu: %d diagnostics\n", i, a->diagnostics); ++failures; }
-    if (a->poses != (published ? 1 : 0)) { std::fprintf(stderr, "scan %zu: %d poses (published=%d)\n", i, a->poses, published); ++failures; }
+    if (a->diagnostics != 1) {
+      std::fprintf(stderr, "scan %zu: %d diagnostics\n", i, a->diagnostics);
+      ++failures;
+    }
+    if (a->poses != (published ? 1 : 0)) {
+      std::fprintf(stderr, "scan %zu: %d poses (published=%d)\n", i, a->poses, published);
+      ++failures;
+    }
     const auto& p = a->pose.pose.pose;
     const auto ms = [&](const char* key) { return a->values[key].empty() ? "nan" : a->values[key].c_str(); };
     char line[1024];
-    std::snprintf(line, sizeof(line), "scan %zu %s %d %d %.9f %.9f %.9f %.12f %.12f %.12f %.12f %s %d %u %.9g %s %.3f %s %s %s %s %s\n", i,
+    std::snprintf(line, sizeof(line),
+                  "scan %zu %s %d %d %.9f %.9f %.9f %.12f %.12f %.12f %.12f %s %d %u %.9g %s %.3f %s %s %s %s %s\n", i,
                   a->status.empty() ? "none" : a->status.c_str(), a->level, a->poses, p.position.x, p.position.y,
                   p.position.z, p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w,
                   a->frame.empty() ? "-" : a->frame.c_str(), a->pose.header.stamp.sec, a->pose.header.stamp.nanosec,
-                  a->pose.pose.covariance[0], a->values["num_inliers"].c_str(), last_rtt_ms,
-                  ms("total_ms"), ms("queue_ms"), ms("voxelize_ms"), ms("network_ms"), ms("solver_ms"));
+                  a->pose.pose.covariance[0], a->values["num_inliers"].c_str(), last_rtt_ms, ms("total_ms"),
+                  ms("queue_ms"), ms("voxelize_ms"), ms("network_ms"), ms("solver_ms"));
     out << line;
   }
 
@@ -301,11 +325,17 @@ int main(int argc, char** argv) {
     }
     out << "burst sent " << burst << " answered " << count(nullptr) << " overloaded " << count("overloaded")
         << " duplicates " << dup << "\n";
-    if (dup) { std::fprintf(stderr, "burst: %d clouds answered twice\n", dup); ++failures; }
+    if (dup) {
+      std::fprintf(stderr, "burst: %d clouds answered twice\n", dup);
+      ++failures;
+    }
   }
 
   // Malformed clouds: each must get one ERROR diagnostic naming its fault.
-  struct Bad { const char* name; void (*mutate)(Cloud&); };
+  struct Bad {
+    const char* name;
+    void (*mutate)(Cloud&);
+  };
   static char kU[] = "u", kX[] = "x";
   const Bad bad[] = {
       {"missing_z", [](Cloud& c) { c.fields[3].name = kU; }},
@@ -317,7 +347,7 @@ int main(int argc, char** argv) {
       {"zero_height", [](Cloud& c) { c.msg.height = 0; }},
       {"count_not_one", [](Cloud& c) { c.fields[1].count = 3; }},
       {"integer_coordinate", [](Cloud& c) { c.fields[2].datatype = 5; }},  // INT32
-      {"duplicate_field", [](Cloud& c) { c.fields[0].name = kX; }},        // intensity renamed x
+      {"duplicate_field", [](Cloud& c) { c.fields[0].name = kX; }},  // intensity renamed x
       {"zero_point_step", [](Cloud& c) { c.msg.point_step = 0; }},
       {"too_many_points", [](Cloud& c) { c.msg.width = 100000000; }},
   };
@@ -329,9 +359,16 @@ int main(int argc, char** argv) {
     Answer* a = send_and_wait(c, 1800000000 + k++, 0, false, w_pts);
     out << "malformed " << b.name << " " << (a->status.empty() ? "none" : a->status) << " " << int(a->level) << " "
         << a->diagnostics << " " << a->poses << " " << a->message << "\n";
-    if (a->diagnostics != 1 || a->poses != 0 || a->level != 2) { std::fprintf(stderr, "malformed %s: %d diagnostics, %d poses, level %d\n", b.name, a->diagnostics, a->poses, a->level); ++failures; }
+    if (a->diagnostics != 1 || a->poses != 0 || a->level != 2) {
+      std::fprintf(stderr, "malformed %s: %d diagnostics, %d poses, level %d\n", b.name, a->diagnostics, a->poses,
+                   a->level);
+      ++failures;
+    }
   }
-  if (stray) { std::fprintf(stderr, "%d answers for stamps never sent\n", stray); ++failures; }
+  if (stray) {
+    std::fprintf(stderr, "%d answers for stamps never sent\n", stray);
+    ++failures;
+  }
   out.close();
   dds_delete(pp);
   std::fprintf(stderr, "done: %zu scans, %d failures\n", scans, failures);

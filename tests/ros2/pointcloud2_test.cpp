@@ -32,11 +32,12 @@ void put(std::vector<uint8_t>& b, std::size_t at, T value, bool big) {
 }
 
 // Points (x, y, z, i) in a layout: field order i, z, x, y with padding, as some drivers do.
-Msg make(const std::vector<Eigen::Vector4d>& pts, uint32_t width, uint32_t height, uint8_t xyz_type,
-         bool big = false, uint32_t row_pad = 0) {
+Msg make(const std::vector<Eigen::Vector4d>& pts, uint32_t width, uint32_t height, uint8_t xyz_type, bool big = false,
+         uint32_t row_pad = 0) {
   Msg m;
   const uint32_t s = xyz_type == F64 ? 8 : 4;
-  m.v.fields = {{"intensity", 0, F32, 1}, {"z", 8, xyz_type, 1}, {"x", 8 + s, xyz_type, 1}, {"y", 8 + 2 * s, xyz_type, 1}};
+  m.v.fields = {
+      {"intensity", 0, F32, 1}, {"z", 8, xyz_type, 1}, {"x", 8 + s, xyz_type, 1}, {"y", 8 + 2 * s, xyz_type, 1}};
   m.v.point_step = 8 + 3 * s + 4;  // 4 bytes of trailing padding
   m.v.width = width;
   m.v.height = height;
@@ -48,8 +49,10 @@ Msg make(const std::vector<Eigen::Vector4d>& pts, uint32_t width, uint32_t heigh
     put<float>(m.bytes, at, static_cast<float>(pts[k][3]), big);
     for (int a = 0; a < 3; ++a) {
       const std::size_t off = at + (a == 2 ? 8 : a == 0 ? 8 + s : 8 + 2 * s);
-      if (xyz_type == F64) put<double>(m.bytes, off, pts[k][a], big);
-      else put<float>(m.bytes, off, static_cast<float>(pts[k][a]), big);
+      if (xyz_type == F64)
+        put<double>(m.bytes, off, pts[k][a], big);
+      else
+        put<float>(m.bytes, off, static_cast<float>(pts[k][a]), big);
     }
   }
   return m;
@@ -156,7 +159,12 @@ TEST(PointCloud2, MalformedCloudsNameTheirFault) {
   const Bad kinds[] = {
       {"zero width", [](Msg& m) { m.v.width = 0; }, "empty cloud"},
       {"zero height", [](Msg& m) { m.v.height = 0; }, "empty cloud"},
-      {"absurd size", [](Msg& m) { m.v.width = 100000; m.v.height = 100000; }, "exceeds the limit"},
+      {"absurd size",
+       [](Msg& m) {
+         m.v.width = 100000;
+         m.v.height = 100000;
+       },
+       "exceeds the limit"},
       {"zero point_step", [](Msg& m) { m.v.point_step = 0; }, "point_step 0"},
       {"huge point_step", [](Msg& m) { m.v.point_step = 1 << 20; }, "point_step"},
       {"row_step too small", [](Msg& m) { m.v.row_step = m.v.point_step * m.v.width - 1; }, "row_step"},

@@ -20,8 +20,8 @@ TEST(Ros2Front, CovarianceIsReorderedToTransRotAndRotatedToTheMapAxes) {
   double out[36];
   const double identity[4] = {0, 0, 0, 1};
   ros2_covariance(c, identity, out);
-  EXPECT_DOUBLE_EQ(out[0 * 6 + 0], 4);    // x
-  EXPECT_DOUBLE_EQ(out[3 * 6 + 3], 1);    // roll
+  EXPECT_DOUBLE_EQ(out[0 * 6 + 0], 4);  // x
+  EXPECT_DOUBLE_EQ(out[3 * 6 + 3], 1);  // roll
   EXPECT_DOUBLE_EQ(out[1 * 6 + 5], 0.5);  // y with yaw
   EXPECT_DOUBLE_EQ(out[5 * 6 + 1], 0.5);
   // LiDAR turned 90 deg about z: its x axis is the map's y, its x rotation the map's y rotation.
@@ -53,11 +53,11 @@ TEST(Ros2Front, DiscoveryPatternsAreCheckedBeforeUse) {
   EXPECT_EQ(validate_ros2_topic_pattern("/*/points"), "");
   EXPECT_EQ(validate_ros2_topic_pattern("fleet/**/lidar/points"), "");
   EXPECT_EQ(validate_ros2_topic_pattern("/robot1/points"), "");
-  EXPECT_NE(validate_ros2_topic_pattern("/points"), "");   // no namespace
-  EXPECT_NE(validate_ros2_topic_pattern("/*/*"), "");      // wildcard leaf
-  EXPECT_NE(validate_ros2_topic_pattern("/*//points"), ""); // empty token
+  EXPECT_NE(validate_ros2_topic_pattern("/points"), "");  // no namespace
+  EXPECT_NE(validate_ros2_topic_pattern("/*/*"), "");  // wildcard leaf
+  EXPECT_NE(validate_ros2_topic_pattern("/*//points"), "");  // empty token
   EXPECT_NE(validate_ros2_topic_pattern("/*/points/"), "");
-  EXPECT_NE(validate_ros2_topic_pattern("/r*/points"), ""); // partial wildcards are not supported
+  EXPECT_NE(validate_ros2_topic_pattern("/r*/points"), "");  // partial wildcards are not supported
   EXPECT_NE(validate_ros2_topic_pattern("/*/po-ints"), "");
   EXPECT_NE(validate_ros2_topic_pattern(""), "");
 }
@@ -71,7 +71,7 @@ TEST(Ros2Front, DiscoveredTopicsMapToTheirNamespace) {
   EXPECT_EQ(ros2_namespace_for_topic("/fleet/*/points", "/depot/r7/points"), "");
   EXPECT_EQ(ros2_namespace_for_topic("/*/points", "/rover/velodyne_points"), "");
   EXPECT_EQ(ros2_namespace_for_topic("/*/points", "/7rover/points"), "");  // not a ROS 2 namespace
-  EXPECT_EQ(ros2_namespace_for_topic("/*/*", "/rover/points"), "");        // invalid pattern matches nothing
+  EXPECT_EQ(ros2_namespace_for_topic("/*/*", "/rover/points"), "");  // invalid pattern matches nothing
   EXPECT_EQ(ros2_namespace_for_topic("/**/x/**/points", "/a/x/b/x/c/points"), "a/x/b/x/c");
 }
 

@@ -58,9 +58,11 @@ void run_interop(const std::string& name, const std::vector<std::string>& ros2_a
   r.dir = reloc::test::make_temp_dir(name);
   const fs::path& dir = r.dir;
   run({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", (dir / "models").string(), "--scene",
-       "town", "--seed", "1"}, dir / "init.log", 120);
+       "town", "--seed", "1"},
+      dir / "init.log", 120);
   run({bin("tools/sim/reloc_sim"), "generate", "--preset", "tiny", "--out", (dir / "data").string(), "--train", "0",
-       "--test", "1", "--scans", "8"}, dir / "sim.log", 300);
+       "--test", "1", "--scans", "8"},
+      dir / "sim.log", 300);
   if (::testing::Test::HasFatalFailure()) return;
   r.backbone = dir / "models" / "backbone.safetensors";
   r.scene = dir / "models" / "town.safetensors";
@@ -83,11 +85,30 @@ void run_interop(const std::string& name, const std::vector<std::string>& ros2_a
   xml.insert(at + udp.size(), "<interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>");
   std::ofstream(dir / "loopback_profiles.xml") << xml;
 
-  std::vector<std::string> server_args = {
-      bin("server/reloc_server"), "--backbone", r.backbone.string(), "--scene-bundle", r.scene.string(),
-      "--domain", std::to_string(domain), "--dds-profiles-file", (dir / "loopback_profiles.xml").string(),
-      "--dds-profile", "udp", "--server-id", "ros2_test", "--max-batch", "1", "--queue", "1", "--workers", "1",
-      "--max-points", "300000", "--ros2-low-confidence-poses", "--log-level", "info"};
+  std::vector<std::string> server_args = {bin("server/reloc_server"),
+                                          "--backbone",
+                                          r.backbone.string(),
+                                          "--scene-bundle",
+                                          r.scene.string(),
+                                          "--domain",
+                                          std::to_string(domain),
+                                          "--dds-profiles-file",
+                                          (dir / "loopback_profiles.xml").string(),
+                                          "--dds-profile",
+                                          "udp",
+                                          "--server-id",
+                                          "ros2_test",
+                                          "--max-batch",
+                                          "1",
+                                          "--queue",
+                                          "1",
+                                          "--workers",
+                                          "1",
+                                          "--max-points",
+                                          "300000",
+                                          "--ros2-low-confidence-poses",
+                                          "--log-level",
+                                          "info"};
   server_args.insert(server_args.end(), ros2_args.begin(), ros2_args.end());
   Process server(server_args, (dir / "server.log").string());
   ASSERT_TRUE(server.wait_for_log("ready", 90)) << server.log();
@@ -117,8 +138,8 @@ void run_interop(const std::string& name, const std::vector<std::string>& ros2_a
       std::size_t i;
       double qx, qy, qz, qw;
       std::string inliers;
-      ls >> i >> row.status >> row.level >> row.poses >> row.t.x() >> row.t.y() >> row.t.z() >> qx >> qy >> qz >>
-          qw >> row.frame >> row.sec >> row.nsec >> row.cov_xx >> inliers;
+      ls >> i >> row.status >> row.level >> row.poses >> row.t.x() >> row.t.y() >> row.t.z() >> qx >> qy >> qz >> qw >>
+          row.frame >> row.sec >> row.nsec >> row.cov_xx >> inliers;
       ASSERT_EQ(i, r.rows.size());
       row.q = Eigen::Quaterniond(qw, qx, qy, qz);
       r.rows.push_back(row);
@@ -152,8 +173,9 @@ void expect_poses_like_in_process(const InteropRun& run) {
     EXPECT_EQ(r.nsec, 123456789u);
     EXPECT_TRUE(std::isfinite(r.cov_xx) && r.cov_xx >= 0) << r.cov_xx;
     EXPECT_LT((r.t - res.solve.pose.translation()).norm(), 1e-3) << "scan " << i;
-    const double deg = Eigen::AngleAxisd(Eigen::Quaterniond(res.solve.pose.rotation()).inverse() * r.q.normalized())
-                           .angle() * 180.0 / M_PI;
+    const double deg =
+        Eigen::AngleAxisd(Eigen::Quaterniond(res.solve.pose.rotation()).inverse() * r.q.normalized()).angle() * 180.0 /
+        M_PI;
     EXPECT_LT(deg, 0.01) << "scan " << i;
     ++compared;
   }
@@ -178,12 +200,18 @@ TEST(Ros2Interop, CycloneClientLocalizesATraversalLikeTheNativePath) {
   EXPECT_GT(burst_answered, burst_overloaded);
 
   const std::vector<std::pair<std::string, std::string>> faults = {
-      {"missing_z", "missing field 'z'"}, {"short_data", "row_step * height needs"},
-      {"offset_outside_point_step", "outside point_step"}, {"row_step_too_small", "row_step 4 < width * point_step"},
-      {"unsupported_datatype", "unsupported datatype 42"}, {"zero_width", "empty cloud"},
-      {"zero_height", "empty cloud"}, {"count_not_one", "field 'x' has count 3"},
-      {"integer_coordinate", "must be FLOAT32 or FLOAT64"}, {"duplicate_field", "field 'x' appears twice"},
-      {"zero_point_step", "point_step 0 outside"}, {"too_many_points", "exceeds the limit"}};
+      {"missing_z", "missing field 'z'"},
+      {"short_data", "row_step * height needs"},
+      {"offset_outside_point_step", "outside point_step"},
+      {"row_step_too_small", "row_step 4 < width * point_step"},
+      {"unsupported_datatype", "unsupported datatype 42"},
+      {"zero_width", "empty cloud"},
+      {"zero_height", "empty cloud"},
+      {"count_not_one", "field 'x' has count 3"},
+      {"integer_coordinate", "must be FLOAT32 or FLOAT64"},
+      {"duplicate_field", "field 'x' appears twice"},
+      {"zero_point_step", "point_step 0 outside"},
+      {"too_many_points", "exceeds the limit"}};
   ASSERT_EQ(malformed.size(), faults.size());
   for (std::size_t k = 0; k < faults.size(); ++k) {
     EXPECT_NE(malformed[k].find("malformed " + faults[k].first + " bad_input 2 1 0 bad_input: "), std::string::npos)

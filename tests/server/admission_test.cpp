@@ -24,7 +24,7 @@ TEST(DuplicateFilter, ForgetsTheLeastRecentlySeenRobotNotEveryone) {
   f.seen("b", 1);
   f.seen("c", 1);
   EXPECT_TRUE(f.seen("a", 1));  // a is now the most recently seen; b the least
-  EXPECT_FALSE(f.seen("d", 1)); // a fourth robot: b is forgotten
+  EXPECT_FALSE(f.seen("d", 1));  // a fourth robot: b is forgotten
   EXPECT_EQ(f.robots(), 3u);
   EXPECT_TRUE(f.seen("a", 1));
   EXPECT_TRUE(f.seen("c", 1));

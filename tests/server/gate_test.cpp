@@ -66,9 +66,9 @@ TEST(Gate, PassesAtTheThresholdsAndBelowEitherIsLowConfidence) {
   SceneGate g;
   g.min_inliers = 37;
   g.min_inlier_ratio = 0.25;
-  EXPECT_TRUE(gate_passes(g, 37, 0.25));   // at both: ok (what the calibration counted as passed)
+  EXPECT_TRUE(gate_passes(g, 37, 0.25));  // at both: ok (what the calibration counted as passed)
   EXPECT_TRUE(gate_passes(g, 500, 0.9));
-  EXPECT_FALSE(gate_passes(g, 36, 0.9));   // too few inliers
+  EXPECT_FALSE(gate_passes(g, 36, 0.9));  // too few inliers
   EXPECT_FALSE(gate_passes(g, 500, 0.2499));  // ratio too low
   EXPECT_FALSE(gate_passes(g, 0, 0.0));
 }

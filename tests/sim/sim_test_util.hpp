@@ -12,8 +12,8 @@ namespace reloc::sim::testing {
 
 // A fresh, empty directory under the system temp dir.
 inline std::string temp_dir(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("reloc_sim_test_" + name + "_" + std::to_string(::getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("reloc_sim_test_" + name + "_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir.string();
@@ -28,8 +28,7 @@ inline GenConfig tiny_hdl32(int scans = 30) {
   return c;
 }
 
-inline Scan scan_of(const Plan& plan, const Raycaster& caster, const GenConfig& cfg, std::size_t drive,
-                    std::size_t k) {
+inline Scan scan_of(const Plan& plan, const Raycaster& caster, const GenConfig& cfg, std::size_t drive, std::size_t k) {
   const Drive& d = plan.drives.at(drive);
   const DynamicScene dyn(dynamic_prims(plan.world, d, k), d.poses.at(k).translation(), cfg.sensor.max_range);
   return simulate_scan(caster, cfg.sensor, d.poses[k], d.group_on, &dyn,

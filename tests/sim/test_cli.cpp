@@ -47,7 +47,8 @@ TEST_F(SimCli, HelpDocumentsSubcommandsAndFlags) {
   EXPECT_NE(out.find("preview"), std::string::npos);
   std::tie(rc, out) = run("generate --help");
   EXPECT_EQ(rc, 0);
-  for (const char* flag : {"--preset", "--seed", "--train", "--test", "--scans", "--sensor", "--beams", "--az-res", "--out"})
+  for (const char* flag :
+       {"--preset", "--seed", "--train", "--test", "--scans", "--sensor", "--beams", "--az-res", "--out"})
     EXPECT_NE(out.find(flag), std::string::npos) << flag;
 }
 
@@ -89,7 +90,8 @@ TEST_F(SimCli, UnwritableOutputDirectory) {
 
 TEST_F(SimCli, GeneratesAndPreviews) {
   const std::string dir = reloc::sim::testing::temp_dir("cli_ok");
-  auto [rc, out] = run("generate --preset tiny --scans 3 --train 1 --test 1 --seed 5 --no-progress --out " + dir + "/ds");
+  auto [rc, out] =
+      run("generate --preset tiny --scans 3 --train 1 --test 1 --seed 5 --no-progress --out " + dir + "/ds");
   ASSERT_EQ(rc, 0) << out;
   EXPECT_TRUE(fs::exists(fs::path(dir) / "ds" / "dataset.json"));
   EXPECT_TRUE(fs::exists(fs::path(dir) / "ds" / "test_00" / "velodyne" / "000002.bin"));
@@ -161,7 +163,8 @@ TEST_F(SimCli, SitePresetGeneratesAndPreviews) {
 TEST_F(SimCli, KilledRunLeavesNoManifest) {
   const std::string dir = reloc::sim::testing::temp_dir("cli_kill");
   // The bench preset takes minutes; killing it after a second interrupts it mid-way.
-  const std::string cmd = "timeout -s KILL 1.5 " + exe() + " generate --preset bench --no-progress --out " + dir + " >/dev/null 2>&1";
+  const std::string cmd =
+      "timeout -s KILL 1.5 " + exe() + " generate --preset bench --no-progress --out " + dir + " >/dev/null 2>&1";
   const int st = std::system(cmd.c_str());
   EXPECT_NE(st, 0);
   EXPECT_FALSE(fs::exists(fs::path(dir) / "dataset.json"));

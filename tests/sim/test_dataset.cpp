@@ -48,7 +48,8 @@ TEST(SimDataset, NativeLayoutReadableByCommon) {
     ASSERT_EQ(s.times.size(), 4u);
     for (std::size_t k = 0; k < s.size(); ++k) {
       const PointCloud c = s.scan(k);
-      const auto labels = read_labels((fs::path(out) / s.name / "labels" / fs::path(s.scan_paths[k]).stem()).string() + ".label");
+      const auto labels =
+          read_labels((fs::path(out) / s.name / "labels" / fs::path(s.scan_paths[k]).stem()).string() + ".label");
       EXPECT_GT(c.size(), 5000u);
       EXPECT_EQ(labels.size(), c.size());
     }

@@ -69,9 +69,8 @@ TEST(SimLidar, RingsRangesAndIntensity) {
     EXPECT_GE(r, fx().cfg.sensor.min_range);
     EXPECT_LE(r, fx().cfg.sensor.max_range);
     const double e = std::atan2(p.z(), std::hypot(p.x(), p.y())) * 180.0 / M_PI;
-    const auto it = std::min_element(el.begin(), el.end(), [&](double a, double b) {
-      return std::abs(a - e) < std::abs(b - e);
-    });
+    const auto it =
+        std::min_element(el.begin(), el.end(), [&](double a, double b) { return std::abs(a - e) < std::abs(b - e); });
     ASSERT_LT(std::abs(*it - e), 0.01) << "elevation " << e << " is on no beam";
     ++per_beam[static_cast<std::size_t>(it - el.begin())];
     EXPECT_GE(s.cloud.intensity[i], 0.f);
@@ -122,9 +121,8 @@ TEST(SimLidar, OtherSensorPresetsScan) {
     std::vector<int> per_beam(el.size(), 0);
     for (const auto& p : s.cloud.xyz) {
       const double e = std::atan2(p.z(), std::hypot(p.x(), p.y())) * 180.0 / M_PI;
-      const auto it = std::min_element(el.begin(), el.end(), [&](double a, double b) {
-        return std::abs(a - e) < std::abs(b - e);
-      });
+      const auto it =
+          std::min_element(el.begin(), el.end(), [&](double a, double b) { return std::abs(a - e) < std::abs(b - e); });
       ASSERT_LT(std::abs(*it - e), 0.01) << name;
       ++per_beam[static_cast<std::size_t>(it - el.begin())];
     }

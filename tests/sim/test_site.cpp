@@ -89,8 +89,8 @@ TEST(SimSite, LivoxPresetDrawsARosetteInsideTheCone) {
     lo = std::min(lo, off_axis_deg(d)), hi = std::max(hi, off_axis_deg(d));
   }
   EXPECT_LE(hi, 35.2 + 1e-9);  // a 70.4 deg cone around x
-  EXPECT_GT(hi, 34.0);         // out to its edge
-  EXPECT_LT(lo, 2.0);          // and through its centre (r1 = r2)
+  EXPECT_GT(hi, 34.0);  // out to its edge
+  EXPECT_LT(lo, 2.0);  // and through its centre (r1 = r2)
 }
 
 TEST(SimSite, SuccessiveScansCoverOtherDirections) {
@@ -248,8 +248,10 @@ TEST(SimSite, TrainAndTestWalksDifferAndGoBothWays) {
   for (const Drive& d : f.plan.drives) {
     const double dir = direction(d, 0, d.poses.size() / 3);
     EXPECT_GT(std::abs(dir), 0.8) << d.spec.name;
-    if (d.spec.role == "train") (dir > 0 ? train_fwd : train_rev) += 1;
-    else test_rev += dir < 0;
+    if (d.spec.role == "train")
+      (dir > 0 ? train_fwd : train_rev) += 1;
+    else
+      test_rev += dir < 0;
   }
   EXPECT_GE(train_fwd, 1);
   EXPECT_GE(train_rev, 1);
@@ -286,7 +288,8 @@ TEST(SimSite, SameSeedSameSiteOtherSeedOther) {
     for (std::size_t k = 0; k < pa.drives[d].poses.size(); ++k)
       ASSERT_TRUE(pa.drives[d].poses[k].isApprox(pb.drives[d].poses[k], 0)) << d << " " << k;
   bool differs = pa.world.prims.size() != pc.world.prims.size();
-  for (std::size_t i = 0; !differs && i < pa.world.prims.size(); ++i) differs = pa.world.prims[i].c != pc.world.prims[i].c;
+  for (std::size_t i = 0; !differs && i < pa.world.prims.size(); ++i)
+    differs = pa.world.prims[i].c != pc.world.prims[i].c;
   EXPECT_TRUE(differs) << "seed 2 gives the same layout as seed 1";
   EXPECT_FALSE(pa.drives[0].poses[0].isApprox(pc.drives[0].poses[0], 1e-6));
 }
@@ -341,7 +344,8 @@ TEST(SimSite, ManySeedsGiveWalkableSites) {
     const World& w = p.world;
     int inside = 0;
     for (const Primitive& q : w.prims)
-      inside += q.c.x() > w.walk_lo.x() && q.c.x() < w.walk_hi.x() && q.c.y() > w.walk_lo.y() && q.c.y() < w.walk_hi.y();
+      inside +=
+          q.c.x() > w.walk_lo.x() && q.c.x() < w.walk_hi.x() && q.c.y() > w.walk_lo.y() && q.c.y() < w.walk_hi.y();
     min_inside = std::min(min_inside, inside);
     EXPECT_GT(inside, 20) << "seed " << seed;
     EXPECT_GT(w.num_buildings, 2) << "seed " << seed;

@@ -38,7 +38,8 @@ Fixture& fx() {
 struct Grid {
   std::unordered_map<int64_t, std::vector<Eigen::Vector3d>> cells;
   static int64_t key(const Eigen::Vector3d& p) {
-    const int64_t x = static_cast<int64_t>(std::floor(p.x() * 2)) + 100000, y = static_cast<int64_t>(std::floor(p.y() * 2)) + 100000,
+    const int64_t x = static_cast<int64_t>(std::floor(p.x() * 2)) + 100000,
+                  y = static_cast<int64_t>(std::floor(p.y() * 2)) + 100000,
                   z = static_cast<int64_t>(std::floor(p.z() * 2)) + 1000;
     return (x << 40) | (y << 16) | z;
   }
@@ -163,9 +164,12 @@ TEST(SimTraversal, StaticStructureReobservedWithinNoise) {
     if (dist < 2 || dist > 90) continue;
     Hit hit;
     const bool found = f.caster->cast(ob, (p - ob) / dist, 0.5, 100, db.group_on, &dyn, k, &hit);
-    if (!found || hit.t > dist + 0.1) ++missing;
-    else if (hit.t < dist - 0.1) ++occluded;
-    else ++same;
+    if (!found || hit.t > dist + 0.1)
+      ++missing;
+    else if (hit.t < dist - 0.1)
+      ++occluded;
+    else
+      ++same;
   }
   EXPECT_GT(same, 1000);
   EXPECT_LT(missing, (same + occluded + missing) / 50) << "static structure changed between traversals";
@@ -173,8 +177,8 @@ TEST(SimTraversal, StaticStructureReobservedWithinNoise) {
   // And in the recorded scans themselves: points on facades and poles of A have a neighbour in
   // B (vertical surfaces: ring spacing there is ~0.2 m at 10 m, unlike on the ground).
   const auto vertical = [](const PointLabel& l) {
-    return l.flags == 0 && (l.cls == static_cast<uint16_t>(PointClass::kBuilding) ||
-                            l.cls == static_cast<uint16_t>(PointClass::kPole));
+    return l.flags == 0 &&
+           (l.cls == static_cast<uint16_t>(PointClass::kBuilding) || l.cls == static_cast<uint16_t>(PointClass::kPole));
   };
   Grid gb;
   for (std::size_t k = 0; k < b.cloud.size(); ++k)
@@ -188,8 +192,8 @@ TEST(SimTraversal, StaticStructureReobservedWithinNoise) {
   ASSERT_GT(nn.size(), 200u);
   std::sort(nn.begin(), nn.end());
   EXPECT_LT(nn[nn.size() / 2], 0.15) << "median NN distance of static points";
-  std::printf("re-observed %d, occluded %d, missing %d; facade NN median %.3f m over %zu points\n", same,
-              occluded, missing, nn[nn.size() / 2], nn.size());
+  std::printf("re-observed %d, occluded %d, missing %d; facade NN median %.3f m over %zu points\n", same, occluded,
+              missing, nn[nn.size() / 2], nn.size());
 }
 
 namespace {

@@ -24,9 +24,9 @@ WorldParams small_world(uint64_t seed) {
 }
 
 bool same_prim(const Primitive& a, const Primitive& b) {
-  return a.type == b.type && a.material == b.material && a.cls == b.cls && a.group == b.group &&
-         a.c == b.c && a.h == b.h && a.cos_yaw == b.cos_yaw && a.sin_yaw == b.sin_yaw &&
-         a.porosity == b.porosity && a.reflect == b.reflect;
+  return a.type == b.type && a.material == b.material && a.cls == b.cls && a.group == b.group && a.c == b.c &&
+         a.h == b.h && a.cos_yaw == b.cos_yaw && a.sin_yaw == b.sin_yaw && a.porosity == b.porosity &&
+         a.reflect == b.reflect;
 }
 }  // namespace
 

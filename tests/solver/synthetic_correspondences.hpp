@@ -25,10 +25,10 @@ inline Eigen::Vector3d random_scene_point(std::mt19937& rng) {
 inline Eigen::Isometry3d random_pose(std::mt19937& rng) {
   std::uniform_real_distribution<double> yaw(-M_PI, M_PI), tilt(-0.05, 0.05), pos(-500, 500);
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = (Eigen::AngleAxisd(yaw(rng), Eigen::Vector3d::UnitZ()) *
-                Eigen::AngleAxisd(tilt(rng), Eigen::Vector3d::UnitY()) *
-                Eigen::AngleAxisd(tilt(rng), Eigen::Vector3d::UnitX()))
-                   .toRotationMatrix();
+  t.linear() =
+      (Eigen::AngleAxisd(yaw(rng), Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(tilt(rng), Eigen::Vector3d::UnitY()) *
+       Eigen::AngleAxisd(tilt(rng), Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
   t.translation() = Eigen::Vector3d(pos(rng), pos(rng), 0.1 * pos(rng));
   return t;
 }

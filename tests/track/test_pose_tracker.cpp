@@ -33,8 +33,8 @@ Vector6d sample(std::mt19937& rng, const Matrix6d& cov) {
 // Ground truth of a drive along a gentle arc, 1 m per scan.
 std::vector<Eigen::Isometry3d> arc_drive(int n) {
   std::vector<Eigen::Isometry3d> poses;
-  for (int i = 0; i < n; ++i) poses.push_back(pose_xyyaw(0, 0, 0.3) * pose_xyyaw(i * 1.0, 0, 0) *
-                                              pose_xyyaw(0, 0, 0.01 * i));
+  for (int i = 0; i < n; ++i)
+    poses.push_back(pose_xyyaw(0, 0, 0.3) * pose_xyyaw(i * 1.0, 0, 0) * pose_xyyaw(0, 0, 0.01 * i));
   return poses;
 }
 
@@ -171,7 +171,7 @@ TEST(PoseTracker, AKidnappedRobotIsRelocalizedAfterRelocalizeAfterScans) {
   EXPECT_EQ(updates[15].state, TrackState::kTracking);  // first disagreement: rejected, coasting
   EXPECT_TRUE(updates[15].scan_rejected);
   EXPECT_EQ(updates[16].state, TrackState::kTracking);
-  EXPECT_EQ(updates[17].state, TrackState::kGlobal);    // third agreeing rejection: re-localized
+  EXPECT_EQ(updates[17].state, TrackState::kGlobal);  // third agreeing rejection: re-localized
   EXPECT_TRUE(updates[17].relocalized);
   EXPECT_EQ(updates[18].state, TrackState::kTracking);
   EXPECT_TRUE(updates[18].scan_used);
@@ -189,7 +189,9 @@ TEST(PoseTracker, ScansThatAgreeWithNothingNeitherMoveTheTrackNorReplaceItThenIt
     if (i > 0) odo = OdometryStep{truth[i - 1].inverse() * truth[i], diag_cov(0.0005, 0.01)};
     ScanPose s{truth[i], diag_cov(0.001, 0.01)};
     // Scans 8..15: wrong, each in another direction (a stretch where the regressor is weak).
-    if (i >= 8 && i < 16) s.T_world_lidar = pose_plus(truth[i], (Vector6d() << 0, 0, 0.3 * (i % 3), 5.0 * (i % 4) - 7, 4.0 * (i % 2) + 3, 0).finished());
+    if (i >= 8 && i < 16)
+      s.T_world_lidar =
+          pose_plus(truth[i], (Vector6d() << 0, 0, 0.3 * (i % 3), 5.0 * (i % 4) - 7, 4.0 * (i % 2) + 3, 0).finished());
     updates.push_back(tracker.update(odo, s));
   }
   for (std::size_t i = 8; i < 13; ++i) {
@@ -208,7 +210,8 @@ TEST(PoseTracker, MissingScanPosesCoastOnOdometryWithGrowingCovariance) {
   tracker.update(std::nullopt, ScanPose{truth[0], diag_cov(0.001, 0.01)});
   double last_var = 0;
   for (int i = 1; i < 6; ++i) {
-    const TrackUpdate u = tracker.update(OdometryStep{truth[i - 1].inverse() * truth[i], diag_cov(0.001, 0.05)}, std::nullopt);
+    const TrackUpdate u =
+        tracker.update(OdometryStep{truth[i - 1].inverse() * truth[i], diag_cov(0.001, 0.05)}, std::nullopt);
     EXPECT_EQ(u.state, TrackState::kTracking);
     EXPECT_FALSE(u.scan_used);
     EXPECT_GT(u.covariance(3, 3), last_var);
@@ -225,7 +228,7 @@ TEST(PoseTracker, TheSolverCovarianceIsScaledAndFloored) {
   PoseTracker tracker(p);
   const Matrix6d c = tracker.measurement_covariance(diag_cov(0.001, 0.5));
   EXPECT_NEAR(c(0, 0), 1e-4, 1e-12);  // 4 * 1e-6 is below the floor 1e-4
-  EXPECT_NEAR(c(3, 3), 1.0, 1e-12);   // 4 * 0.25
+  EXPECT_NEAR(c(3, 3), 1.0, 1e-12);  // 4 * 0.25
   Matrix6d bad = Matrix6d::Zero();
   bad(0, 0) = std::nan("");
   EXPECT_NEAR(tracker.measurement_covariance(bad)(4, 4), 0.09, 1e-12);

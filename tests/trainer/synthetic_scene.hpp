@@ -75,8 +75,8 @@ inline void write_synthetic_dataset(const std::string& root, uint32_t seed, int 
       const double x = reverse ? 58.0 - 2.0 * i : 2.0 * i + 0.3 * s;
       // The reversed traversal stays clear of yaw = pi, where the w >= 0 log-quaternion flips sign.
       const double yaw = (reverse ? 0.8 * M_PI : 0.0) + 0.05 * std::sin(0.4 * i + s);
-      const Pose pose = make_pose(Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())),
-                                  Eigen::Vector3d(x, y, 1.8));
+      const Pose pose =
+          make_pose(Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(x, y, 1.8));
       const Eigen::Matrix3f rt = pose.rotation().cast<float>().transpose();
       const Eigen::Vector3f t = pose.translation().cast<float>();
       PointCloud c;
@@ -101,8 +101,8 @@ inline void write_synthetic_dataset(const std::string& root, uint32_t seed, int 
 inline std::string make_tiny_dataset(const std::string& root, uint32_t seed, int train_seqs = 3, int scans = 24) {
   const std::string sim = build_dir() + "/tools/sim/reloc_sim";
   if (std::filesystem::exists(sim) && std::getenv("RELOC_TRAINER_TEST_NO_SIM") == nullptr) {
-    const std::string cmd = sim + " generate --preset tiny --out " + root + " --seed " + std::to_string(seed) +
-                            " > " + root + ".log 2>&1";
+    const std::string cmd =
+        sim + " generate --preset tiny --out " + root + " --seed " + std::to_string(seed) + " > " + root + ".log 2>&1";
     if (std::system(cmd.c_str()) == 0 && std::filesystem::exists(root + "/dataset.json")) return "reloc_sim tiny";
     std::filesystem::remove_all(root);
   }

@@ -25,8 +25,7 @@ struct Plane {
   int axis;
   double value;
 };
-double cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const std::vector<Plane>& planes,
-            double max_range) {
+double cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const std::vector<Plane>& planes, double max_range) {
   double best = INFINITY;
   for (const Plane& p : planes) {
     if (std::abs(d[p.axis]) < 1e-9) continue;
@@ -123,7 +122,8 @@ TEST(SceneGeometry, SmallDenseSiteGetsAFinerVoxelThanAStreetWithinTheClamp) {
   far[0] = {Eigen::Vector3f(1000, 0, 0), Eigen::Vector3f(0, 1000, 0), Eigen::Vector3f(-1000, 5, 3)};
   EXPECT_FLOAT_EQ(choose_scene_geometry(far, origin, rule).voxel_size, rule.max_voxel);
   std::vector<std::vector<Eigen::Vector3f>> tiny(1);
-  for (int i = 0; i < 2000; ++i) tiny[0].emplace_back(0.5f * (i % 10) / 10, 0.5f * (i / 10 % 10) / 10, 0.5f * (i / 100) / 20);
+  for (int i = 0; i < 2000; ++i)
+    tiny[0].emplace_back(0.5f * (i % 10) / 10, 0.5f * (i / 10 % 10) / 10, 0.5f * (i / 100) / 20);
   EXPECT_FLOAT_EQ(choose_scene_geometry(tiny, origin, rule).voxel_size, rule.min_voxel);
   EXPECT_THROW(choose_scene_geometry(std::vector<std::vector<Eigen::Vector3f>>(1), {}, rule), std::invalid_argument);
 }

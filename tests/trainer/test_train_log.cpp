@@ -39,9 +39,9 @@ TEST(TrainLog, OneRowPerStepWithLossComponentsLearningRateAndTime) {
     ASSERT_EQ(m.size(), 3u);
     EXPECT_DOUBLE_EQ(m[0], 1.5);
   }
-  EXPECT_EQ(read_lines(path), (std::vector<std::string>{"epoch,step,loss,pose,barlow,lr,time_s",
-                                                         "1,0,3.5,3,0.5,0.0001,0.25", "1,1,2.5,2,0.5,0.0002,0.5",
-                                                         "2,0,1.5,1.25,0.25,5e-05,0.75"}));
+  EXPECT_EQ(read_lines(path),
+            (std::vector<std::string>{"epoch,step,loss,pose,barlow,lr,time_s", "1,0,3.5,3,0.5,0.0001,0.25",
+                                      "1,1,2.5,2,0.5,0.0002,0.5", "2,0,1.5,1.25,0.25,5e-05,0.75"}));
 }
 
 TEST(TrainLog, ResumeKeepsTheFinishedEpochsAndDropsThePartialOne) {
@@ -58,8 +58,8 @@ TEST(TrainLog, ResumeKeepsTheFinishedEpochsAndDropsThePartialOne) {
     log.add(2, 0, {2.5}, 5e-4, 3.5);
     log.flush();
   }
-  EXPECT_EQ(read_lines(path), (std::vector<std::string>{"epoch,step,loss,lr,time_s", "1,0,4,0.001,1",
-                                                         "1,1,3,0.001,2", "2,0,2.5,0.0005,3.5"}));
+  EXPECT_EQ(read_lines(path), (std::vector<std::string>{"epoch,step,loss,lr,time_s", "1,0,4,0.001,1", "1,1,3,0.001,2",
+                                                        "2,0,2.5,0.0005,3.5"}));
 }
 
 TEST(TrainLog, ResumeDropsRowsThatAreNotAllNumbers) {

@@ -31,8 +31,15 @@ struct Submitted {
   std::string log;
 };
 Submitted submit(const std::string& dom, const fs::path& log, std::vector<std::string> args) {
-  std::vector<std::string> a = {bin("trainer/reloc_trainer"), "submit", "--domain", dom, "--dds-profile", "udp",
-                                "--no-progress", "--timeout", "150"};
+  std::vector<std::string> a = {bin("trainer/reloc_trainer"),
+                                "submit",
+                                "--domain",
+                                dom,
+                                "--dds-profile",
+                                "udp",
+                                "--no-progress",
+                                "--timeout",
+                                "150"};
   a.insert(a.end(), args.begin(), args.end());
   Process p(a, log.string());
   const int rc = p.wait(180);
@@ -54,8 +61,8 @@ TEST(TrainServe, ServerFirstThenStage1AndStage2JobsServeTheNewScene) {
   }
   const int domain = test::test_domain();
   const std::string dom = std::to_string(domain);
-  Process server({bin("server/reloc_server"), "--model-root", models.string(), "--domain", dom, "--dds-profile",
-                  "udp", "--server-id", "fresh", "--heartbeat", "0.25", "--workers", "1"},
+  Process server({bin("server/reloc_server"), "--model-root", models.string(), "--domain", dom, "--dds-profile", "udp",
+                  "--server-id", "fresh", "--heartbeat", "0.25", "--workers", "1"},
                  tmp.str("server.log"));
   ASSERT_TRUE(server.wait_for_log("ready", 60)) << server.log();
   EXPECT_NE(server.log().find("serving 0 scenes"), std::string::npos) << server.log();

@@ -31,7 +31,7 @@ class TrainerCli : public ::testing::Test {
     test::write_synthetic_dataset(tmp_->str("data"), 21, 3, 16);
     // A quickly pre-trained backbone for the stage-1 jobs below.
     const CmdResult r = run("run --stage 0 --profile tiny --epochs 1 --no-progress --dataset " + tmp_->str("data") +
-                      " --out " + tmp_->str("bb"));
+                            " --out " + tmp_->str("bb"));
     ASSERT_EQ(r.rc, 0) << r.output;
   }
   static void TearDownTestSuite() { delete tmp_; }
@@ -145,7 +145,8 @@ TEST_F(TrainerCli, BadJobsFailWithClearMessages) {
 }
 
 TEST_F(TrainerCli, PrintConfigShowsOverrides) {
-  const CmdResult r = run("run --stage 2 --profile tiny --epochs 7 --set augment.p_yaw=0.25 --no-lfe --print-config --dataset x --out y");
+  const CmdResult r = run(
+      "run --stage 2 --profile tiny --epochs 7 --set augment.p_yaw=0.25 --no-lfe --print-config --dataset x --out y");
   ASSERT_EQ(r.rc, 0) << r.output;
   const auto j = nlohmann::json::parse(r.output);
   EXPECT_EQ(j["stage2"]["epochs"], 7);

@@ -93,8 +93,8 @@ TEST(TrainerTiny, StagesLearnAndBundleLocalizes) {
       errs.push_back(e);
       good += e < 2.0;
     }
-  std::cout << "localized " << good << "/" << total << " training scans within 2 m (median error "
-            << median(errs) << " m)\n";
+  std::cout << "localized " << good << "/" << total << " training scans within 2 m (median error " << median(errs)
+            << " m)\n";
   // tiny on 60 scans learns the scene coarsely: 4 of 16 training scans within 2 m (median 4.4 m)
   // when this was written; an untrained model places none.
   EXPECT_GE(good, total / 5);

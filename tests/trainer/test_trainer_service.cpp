@@ -38,7 +38,8 @@ TEST(TrainerService, JobsThroughDdsToDoneAndFailed) {
   test::write_synthetic_dataset(data + "/town", 31, 3, 12);
   test::write_synthetic_dataset(data + "/other", 32, 2, 8);
   fs::create_directories(models);
-  const CmdResult bb = run("run --stage 0 --profile tiny --epochs 1 --no-progress --dataset " + data + "/other --out " + models);
+  const CmdResult bb =
+      run("run --stage 0 --profile tiny --epochs 1 --no-progress --dataset " + data + "/other --out " + models);
   ASSERT_EQ(bb.rc, 0) << bb.output;
 
   int domain_lock = -1;  // held for the test: no other suite's server on this domain
@@ -55,7 +56,8 @@ TEST(TrainerService, JobsThroughDdsToDoneAndFailed) {
   }
   const std::string tiny = R"('{"profile": "tiny", "stage1": {"epochs": 3}, "stage2": {"epochs": 3}}')";
 
-  CmdResult r = run("submit" + dom + " --no-progress --timeout 120 --stage 1 --dataset missing --scene x --config-json " + tiny);
+  CmdResult r =
+      run("submit" + dom + " --no-progress --timeout 120 --stage 1 --dataset missing --scene x --config-json " + tiny);
   EXPECT_EQ(r.rc, 1) << r.output;
   EXPECT_NE(r.output.find("failed"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("does not exist"), std::string::npos) << r.output;

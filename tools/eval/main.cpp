@@ -51,8 +51,10 @@ int calibrate_gate_command(const GateArgs& a) {
   }
   const nlohmann::json j = gate_report_json(in);
   const std::string text = j.dump(2) + "\n";
-  if (a.out.empty() || a.out == "-") std::cout << text;
-  else write_text(a.out, text);
+  if (a.out.empty() || a.out == "-")
+    std::cout << text;
+  else
+    write_text(a.out, text);
   if (!a.markdown.empty()) write_text(a.markdown, gate_report_markdown(in, a.title));
   if (!in.fit.reachable) {
     spdlog::error("{}", j["message"].get<std::string>());
@@ -62,8 +64,8 @@ int calibrate_gate_command(const GateArgs& a) {
                in.fit.gate.min_inliers, in.fit.gate.min_inlier_ratio, in.fit.counts.precision(),
                in.fit.counts.coverage(), in.fit.counts.passed, in.fit.counts.queries);
   if (a.loo)
-    spdlog::info("held out (leave one sequence out), pooled: precision {:.4f}, coverage {:.4f}",
-                 loo.pooled.precision(), loo.pooled.coverage());
+    spdlog::info("held out (leave one sequence out), pooled: precision {:.4f}, coverage {:.4f}", loo.pooled.precision(),
+                 loo.pooled.coverage());
   return 0;
 }
 
@@ -94,11 +96,14 @@ int main(int argc, char** argv) {
   cal->add_option("--dataset", gate.dataset, "dataset root (dataset.json)")->required();
   cal->add_option("--results", gate.results, "one method's results CSV")->required();
   cal->add_option("--target", gate.target, "precision target: passed poses within the criterion")
-      ->capture_default_str()->check(CLI::Range(1e-6, 1.0));
+      ->capture_default_str()
+      ->check(CLI::Range(1e-6, 1.0));
   cal->add_option("--max-t", gate.criterion.t_m, "success criterion: translation error (m)")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   cal->add_option("--max-r", gate.criterion.r_deg, "success criterion: rotation error (deg)")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   cal->add_flag("--leave-one-out", gate.loo,
                 "also the held-out estimate: each sequence gated by the thresholds fitted on the others");
   cal->add_option("--out", gate.out, "JSON file (default: stdout)");
@@ -116,8 +121,7 @@ int main(int argc, char** argv) {
     }
   }
   if (opt.dataset_root.empty() || opt.out_dir.empty()) {
-    std::cerr << "reloc_eval: --dataset and --out are required (or a subcommand: calibrate-gate)\n"
-              << app.help();
+    std::cerr << "reloc_eval: --dataset and --out are required (or a subcommand: calibrate-gate)\n" << app.help();
     return static_cast<int>(CLI::ExitCodes::RequiredError);  // as when CLI11 checked them
   }
   try {

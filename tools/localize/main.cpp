@@ -20,8 +20,7 @@ using namespace reloc;
 
 int main(int argc, char** argv) {
   CLI::App app{"Localize a dataset's test scans in-process and write a results CSV"};
-  std::string backbone, scene_bundle, dataset, sequence, out, corr_out, timings_out, solver = "sc2pcr",
-      log_level;
+  std::string backbone, scene_bundle, dataset, sequence, out, corr_out, timings_out, solver = "sc2pcr", log_level;
   LocalizerOptions opt;
   int every = 1, batch = 1;
   app.add_option("--backbone", backbone, "shared backbone bundle")->required()->check(CLI::ExistingFile);
@@ -93,8 +92,10 @@ int main(int argc, char** argv) {
       spdlog::info("scene '{}': voxel {:.4g} m, RANSAC inlier threshold {:.4g} m ({})", info.scene, info.voxel_size,
                    info.ransac_inlier_threshold, info.scene_thresholds ? "scene bundle" : "defaults");
     std::vector<const Sequence*> seqs;
-    if (!sequence.empty()) seqs.push_back(&ds.sequence(sequence));
-    else seqs = ds.with_role("test");
+    if (!sequence.empty())
+      seqs.push_back(&ds.sequence(sequence));
+    else
+      seqs = ds.with_role("test");
     if (track) {
       if (!corr_out.empty() || !timings_out.empty() || batch != 1)
         throw std::invalid_argument("--track localizes one scan at a time: no --correspondences, --timings, --batch");
@@ -146,10 +147,9 @@ int main(int argc, char** argv) {
           append_result_row(out, row);
           if (timings.is_open()) {
             const PhaseTimings& t = r.timings;
-            timings << s->name << ',' << i << ',' << results.size() << ',' << r.num_voxels << ','
-                    << t.voxelize_ms << ',' << t.backbone_ms << ',' << t.global_ms << ',' << t.lfe_ms
-                    << ',' << t.regressor_ms << ',' << t.solver_ms << ',' << t.total_ms << ','
-                    << r.voxel_size << '\n';
+            timings << s->name << ',' << i << ',' << results.size() << ',' << r.num_voxels << ',' << t.voxelize_ms
+                    << ',' << t.backbone_ms << ',' << t.global_ms << ',' << t.lfe_ms << ',' << t.regressor_ms << ','
+                    << t.solver_ms << ',' << t.total_ms << ',' << r.voxel_size << '\n';
           }
           if (corr) {
             std::vector<bool> inl(r.corr_lidar.size(), false);

@@ -17,9 +17,9 @@
 namespace reloc::tools {
 namespace {
 
-constexpr double kFixT = 2.0, kFixR = 5.0;        // the (2 m, 5 deg) recall bound: "a fix"
-constexpr double kFineT = 0.5, kFineR = 1.0;      // (0.5 m, 1 deg)
-constexpr int kRecoveryScans = 5;                 // the kidnap goal
+constexpr double kFixT = 2.0, kFixR = 5.0;  // the (2 m, 5 deg) recall bound: "a fix"
+constexpr double kFineT = 0.5, kFineR = 1.0;  // (0.5 m, 1 deg)
+constexpr int kRecoveryScans = 5;  // the kidnap goal
 
 // Odometry from scan a to scan b > a: the steps a+1..b composed.
 OdometryStep compose(const Sequence& s, int a, int b) {
@@ -57,7 +57,8 @@ void run_tracked(const Localizer& localizer, const SceneInfo& scene, const std::
     throw std::invalid_argument("with kidnaps a scan can be visited twice: write --track-out, not --out");
   for (const Sequence* s : seqs)
     if (s->odometry.size() != s->size())
-      throw std::runtime_error("sequence '" + s->name + "' has no odometry.txt (reloc_sim odometry --dataset DIR adds it)");
+      throw std::runtime_error("sequence '" + s->name +
+                               "' has no odometry.txt (reloc_sim odometry --dataset DIR adds it)");
   if (!opt.results_csv.empty()) std::remove(opt.results_csv.c_str());
   std::ofstream track;
   if (!opt.track_csv.empty()) {
@@ -169,9 +170,9 @@ void run_tracked(const Localizer& localizer, const SceneInfo& scene, const std::
       }
       if (track.is_open())
         track << s->name << ',' << step << ',' << pos << ',' << track_state_name(u.state) << ',' << (scan ? 1 : 0)
-              << ',' << u.scan_used << ',' << u.scan_rejected << ',' << u.mahalanobis2 << ',' << r.num_prior_kept
-              << ',' << kidnap << ',' << t_err << ',' << r_err << ',' << st_err << ',' << sr_err << ',' << nees
-              << ',' << scan_nees_raw << ',' << track_us << '\n';
+              << ',' << u.scan_used << ',' << u.scan_rejected << ',' << u.mahalanobis2 << ',' << r.num_prior_kept << ','
+              << kidnap << ',' << t_err << ',' << r_err << ',' << st_err << ',' << sr_err << ',' << nees << ','
+              << scan_nees_raw << ',' << track_us << '\n';
       bar.update(++done, s->name);
     }
     if (kidnap_step >= 0) tot.recoveries.push_back(-1);  // the drive ended before it recovered
@@ -187,30 +188,35 @@ void run_tracked(const Localizer& localizer, const SceneInfo& scene, const std::
     std::sort(sorted.begin(), sorted.end());
     p99_us = sorted[static_cast<std::size_t>(0.99 * static_cast<double>(sorted.size() - 1))];
   }
-  nlohmann::json j = {
-      {"scene", scene.scene},
-      {"scans", tot.steps},
-      {"with_pose", tot.with_pose},
-      {"states", {{"global", tot.global}, {"tracking", tot.tracking}, {"lost", tot.lost}}},
-      {"scan_poses_rejected", tot.rejected},
-      {"scans_to_first_fix", tot.first_fix},
-      {"after_first_fix", {{"scans", tot.after_fix},
-                           {"within_2m_5deg", frac(tot.after_fix_within, tot.after_fix)},
-                           {"within_0.5m_1deg", frac(tot.after_fix_fine, tot.after_fix)}}},
-      {"single_scan_within_2m_5deg", frac(tot.scan_within, tot.steps)},
-      {"kidnaps", {{"count", tot.kidnaps}, {"recovery_scans", tot.recoveries},
-                   {"recovered_within_5", frac(tot.recovered, tot.kidnaps)}}},
-      {"nees", {{"scans", tot.nees_n}, {"mean", tot.nees_sum / n},
-                // The mean of N chi-square(6) values: N * mean ~ chi-square(6 N).
-                {"mean_bounds_95", {chi2_quantile(6 * n, -1.959964) / n, chi2_quantile(6 * n, 1.959964) / n}},
-                {"fraction_inside_95", frac(tot.nees_inside, tot.nees_n)}}},
-      {"track_us", {{"mean", mean_us}, {"median", median(tot.track_us)}, {"p99", p99_us}}}};
-  spdlog::info("tracked: {} scans, after the first fix {:.1f} % within (2 m, 5 deg) and {:.1f} % within "
-               "(0.5 m, 1 deg) (single scans {:.1f} %); kidnaps {} recovered within 5 scans {:.0f} %; "
-               "NEES mean {:.2f}; filter {:.0f} us/scan",
-               tot.steps, 100 * frac(tot.after_fix_within, tot.after_fix), 100 * frac(tot.after_fix_fine, tot.after_fix),
-               100 * frac(tot.scan_within, tot.steps), tot.kidnaps, 100 * frac(tot.recovered, tot.kidnaps),
-               tot.nees_sum / n, mean_us);
+  nlohmann::json j = {{"scene", scene.scene},
+                      {"scans", tot.steps},
+                      {"with_pose", tot.with_pose},
+                      {"states", {{"global", tot.global}, {"tracking", tot.tracking}, {"lost", tot.lost}}},
+                      {"scan_poses_rejected", tot.rejected},
+                      {"scans_to_first_fix", tot.first_fix},
+                      {"after_first_fix",
+                       {{"scans", tot.after_fix},
+                        {"within_2m_5deg", frac(tot.after_fix_within, tot.after_fix)},
+                        {"within_0.5m_1deg", frac(tot.after_fix_fine, tot.after_fix)}}},
+                      {"single_scan_within_2m_5deg", frac(tot.scan_within, tot.steps)},
+                      {"kidnaps",
+                       {{"count", tot.kidnaps},
+                        {"recovery_scans", tot.recoveries},
+                        {"recovered_within_5", frac(tot.recovered, tot.kidnaps)}}},
+                      {"nees",
+                       {{"scans", tot.nees_n},
+                        {"mean", tot.nees_sum / n},
+                        // The mean of N chi-square(6) values: N * mean ~ chi-square(6 N).
+                        {"mean_bounds_95", {chi2_quantile(6 * n, -1.959964) / n, chi2_quantile(6 * n, 1.959964) / n}},
+                        {"fraction_inside_95", frac(tot.nees_inside, tot.nees_n)}}},
+                      {"track_us", {{"mean", mean_us}, {"median", median(tot.track_us)}, {"p99", p99_us}}}};
+  spdlog::info(
+      "tracked: {} scans, after the first fix {:.1f} % within (2 m, 5 deg) and {:.1f} % within "
+      "(0.5 m, 1 deg) (single scans {:.1f} %); kidnaps {} recovered within 5 scans {:.0f} %; "
+      "NEES mean {:.2f}; filter {:.0f} us/scan",
+      tot.steps, 100 * frac(tot.after_fix_within, tot.after_fix), 100 * frac(tot.after_fix_fine, tot.after_fix),
+      100 * frac(tot.scan_within, tot.steps), tot.kidnaps, 100 * frac(tot.recovered, tot.kidnaps), tot.nees_sum / n,
+      mean_us);
   if (!opt.summary_json.empty()) write_file_atomic(opt.summary_json, j.dump(2) + "\n");
 }
 

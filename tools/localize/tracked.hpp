@@ -12,14 +12,14 @@ namespace reloc::tools {
 struct TrackedRunOptions {
   TrackerParams tracker;
   bool use_prior = true;  // the solver sees only the pairs the prediction explains
-  int every = 1;          // localize every N-th scan (the odometry is composed over the skipped ones)
+  int every = 1;  // localize every N-th scan (the odometry is composed over the skipped ones)
   // Every kidnap_every localized scans the robot is teleported kidnap_jump scans further along its
   // drive (modulo its length) while its odometry reports an ordinary step; 0 = no kidnaps.
   int kidnap_every = 0;
   int kidnap_jump = 0;  // 0 = a third of the drive
   std::string results_csv;  // tracked poses in the results format (reloc_eval); not with kidnaps
-  std::string track_csv;    // per scan: state, gate, errors, NEES, filter time
-  std::string summary_json; // the benchmark's tracking figures
+  std::string track_csv;  // per scan: state, gate, errors, NEES, filter time
+  std::string summary_json;  // the benchmark's tracking figures
 };
 
 // Runs every sequence in `seqs` (ground truth from their poses) and writes what the options name.

@@ -37,15 +37,16 @@ int main(int argc, char** argv) {
     if (build->parsed()) {
       auto m = mapbase::MapLocalizer::build(ds, p, stride);
       m->save(map_path);
-      spdlog::info("map: {} points, {} bytes -> {}", m->map_points(),
-                   std::filesystem::file_size(map_path), map_path);
+      spdlog::info("map: {} points, {} bytes -> {}", m->map_points(), std::filesystem::file_size(map_path), map_path);
       return 0;
     }
     auto m = mapbase::MapLocalizer::load(map_path, p);
     std::filesystem::remove(out);
     std::vector<const Sequence*> seqs;
-    if (!sequence.empty()) seqs.push_back(&ds.sequence(sequence));
-    else seqs = ds.with_role("test");
+    if (!sequence.empty())
+      seqs.push_back(&ds.sequence(sequence));
+    else
+      seqs = ds.with_role("test");
     long total = 0;
     for (auto* s : seqs) total += (static_cast<long>(s->size()) + every - 1) / every;
     ProgressBar bar("mapbase", total);

@@ -65,16 +65,18 @@ int info(const std::string& bundle, const std::string& profile_name, long voxels
     std::printf("bundle %s: kind %s, scene '%s', version '%s', head %s, lfe %s, %zu bytes\n", bundle.c_str(),
                 man.kind.c_str(), man.scene.c_str(), man.version.c_str(), man.global_head.c_str(),
                 man.lfe ? "on" : "off", static_cast<std::size_t>(std::filesystem::file_size(bundle)));
-    std::printf("coord mean (%.3f, %.3f, %.3f), checksum %s, training %s\n", man.coord_mean.x(),
-                man.coord_mean.y(), man.coord_mean.z(), man.checksum.c_str(), man.training.dump().c_str());
+    std::printf("coord mean (%.3f, %.3f, %.3f), checksum %s, training %s\n", man.coord_mean.x(), man.coord_mean.y(),
+                man.coord_mean.z(), man.checksum.c_str(), man.training.dump().c_str());
     if (!man.solver.empty())
-      std::printf("scene solver thresholds: SC2-PCR d_thre %g m, inlier %g m; RANSAC inlier %g m (0 = the Localizer's)\n",
-                  man.solver.sc2pcr_d_thre, man.solver.sc2pcr_inlier_threshold, man.solver.ransac_inlier_threshold);
+      std::printf(
+          "scene solver thresholds: SC2-PCR d_thre %g m, inlier %g m; RANSAC inlier %g m (0 = the Localizer's)\n",
+          man.solver.sc2pcr_d_thre, man.solver.sc2pcr_inlier_threshold, man.solver.ransac_inlier_threshold);
     if (man.gate)
-      std::printf("confidence gate: min_inliers %d, min_inlier_ratio %g (calibrated %s: target precision %g, "
-                  "precision %g, coverage %g)\n",
-                  man.gate->min_inliers, man.gate->min_inlier_ratio, man.gate->date.c_str(),
-                  man.gate->target_precision, man.gate->precision, man.gate->coverage);
+      std::printf(
+          "confidence gate: min_inliers %d, min_inlier_ratio %g (calibrated %s: target precision %g, "
+          "precision %g, coverage %g)\n",
+          man.gate->min_inliers, man.gate->min_inlier_ratio, man.gate->date.c_str(), man.gate->target_precision,
+          man.gate->precision, man.gate->coverage);
   } else {
     p = Profile::builtin(profile_name);
     man.global_head = "reloc";
@@ -115,10 +117,11 @@ int info(const std::string& bundle, const std::string& profile_name, long voxels
               static_cast<long long>(r.cells), voxel_size,
               voxels > 0 ? (", scaled linearly to " + std::to_string(voxels) + " voxels").c_str() : "");
   for (const auto& [n, f] : r.convs) std::printf("  %-10s %9.3f GFLOP\n", n.c_str(), f * s / 1e9);
-  std::printf("  backbone   %9.3f GFLOP\n  global     %9.3f GFLOP\n  lfe        %9.3f GFLOP\n"
-              "  regressor  %9.3f GFLOP\n  total      %9.3f GFLOP\n",
-              r.backbone * s / 1e9, r.global * s / 1e9, lfe / 1e9, r.regressor * s / 1e9,
-              (r.backbone * s + r.global * s + lfe + r.regressor * s) / 1e9);
+  std::printf(
+      "  backbone   %9.3f GFLOP\n  global     %9.3f GFLOP\n  lfe        %9.3f GFLOP\n"
+      "  regressor  %9.3f GFLOP\n  total      %9.3f GFLOP\n",
+      r.backbone * s / 1e9, r.global * s / 1e9, lfe / 1e9, r.regressor * s / 1e9,
+      (r.backbone * s + r.global * s + lfe + r.regressor * s) / 1e9);
   return 0;
 }
 

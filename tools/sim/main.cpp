@@ -25,8 +25,8 @@ struct Flags {
   long long seed = 1;
   int train = 0, test = 0, scans = 0, beams = 0, threads = 0, lead_cars = 0, points = 0;
   std::string sensor = "hdl32", out, log_level;
-  double az_res = 0, rate = 0, max_range = 0, noise = 0, dropout = 0, world_size = 0, speed_min = 0,
-         speed_max = 0, car_spacing = 0, ped_spacing = 0, mount = 0, odom_drift = 0, odom_rot_drift = 0;
+  double az_res = 0, rate = 0, max_range = 0, noise = 0, dropout = 0, world_size = 0, speed_min = 0, speed_max = 0,
+         car_spacing = 0, ped_spacing = 0, mount = 0, odom_drift = 0, odom_rot_drift = 0;
   bool no_progress = false;
   int train_reverse = -1;
   int train_cover = -1;
@@ -62,7 +62,8 @@ void add_common(CLI::App* cmd, Flags& f, std::vector<CLI::Option*>* opts) {
                       "(demo/bench presets), 0: every drive gets --scans"));
   add(cmd->add_option("--odom-drift", f.odom_drift,
                       "odometry drift, fraction of the distance driven (scale error and white noise; default 0.01)"));
-  add(cmd->add_option("--odom-rot-drift", f.odom_rot_drift, "odometry rotation noise per metre, rad/m (default 0.001)"));
+  add(cmd->add_option("--odom-rot-drift", f.odom_rot_drift,
+                      "odometry rotation noise per metre, rad/m (default 0.001)"));
   cmd->add_option("--log-level", f.log_level, "trace | debug | info | warn | error");
 }
 
@@ -154,7 +155,8 @@ int main(int argc, char** argv) {
   add_common(p, pre, &pre_opts);
   p->add_option("--out,-o", pre.out, "output file (.json)")->required();
   std::string show_scan;
-  p->add_option("--scan", show_scan, "also simulate one scan and include its points, as SEQUENCE:INDEX (e.g. train_00:5)");
+  p->add_option("--scan", show_scan,
+                "also simulate one scan and include its points, as SEQUENCE:INDEX (e.g. train_00:5)");
 
   CLI::App* od = app.add_subcommand(
       "odometry", "(re)write SEQ/odometry.txt for every sequence of an existing dataset, from its poses");
@@ -206,8 +208,8 @@ int main(int argc, char** argv) {
     if (g->parsed()) {
       const auto m = reloc::sim::generate_dataset(cfg);
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      spdlog::info("wrote {} ({} sequences, {} points/scan mean) in {:.1f} s", cfg.out,
-                   m["sequences"].size(), m["points_per_scan_mean"].get<long>(), s);
+      spdlog::info("wrote {} ({} sequences, {} points/scan mean) in {:.1f} s", cfg.out, m["sequences"].size(),
+                   m["points_per_scan_mean"].get<long>(), s);
     } else {
       const auto plan = reloc::sim::make_plan(cfg);
       const std::string title = "preset " + cfg.preset + ", seed " + std::to_string(cfg.seed);
@@ -229,15 +231,16 @@ int main(int argc, char** argv) {
         const reloc::sim::Raycaster caster(plan.world);
         const reloc::sim::DynamicScene dyn(reloc::sim::dynamic_prims(plan.world, *drive, ku),
                                            drive->poses[ku].translation(), cfg.sensor.max_range);
-        const auto scan = reloc::sim::simulate_scan(caster, cfg.sensor, drive->poses[ku], drive->group_on, &dyn,
-                                                    reloc::sim::scan_key(cfg.seed, drive->spec.index, static_cast<int>(k)),
-                                                    reloc::sim::sensor_time(cfg.seed, *drive, ku));
+        const auto scan =
+            reloc::sim::simulate_scan(caster, cfg.sensor, drive->poses[ku], drive->group_on, &dyn,
+                                      reloc::sim::scan_key(cfg.seed, drive->spec.index, static_cast<int>(k)),
+                                      reloc::sim::sensor_time(cfg.seed, *drive, ku));
         const reloc::sim::PreviewScan shown{scan, drive->poses[ku], show_scan};
         reloc::sim::write_preview(plan, cfg.out, title, &shown);
         spdlog::info("scan {}: {} points", show_scan, scan.cloud.size());
       }
-      spdlog::info("wrote {} ({} primitives, {} buildings, {} traversals)", cfg.out,
-                   plan.world.prims.size(), plan.world.num_buildings, plan.drives.size());
+      spdlog::info("wrote {} ({} primitives, {} buildings, {} traversals)", cfg.out, plan.world.prims.size(),
+                   plan.world.num_buildings, plan.drives.size());
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "reloc_sim: error: %s\n", e.what());

@@ -43,15 +43,17 @@ JobConfig config_from_request(const JobRequestData& r, const ServiceRoots& roots
   if (ov.contains("stage1_bundle")) {
     if (!ov["stage1_bundle"].is_string()) throw JobError("config_json: 'stage1_bundle' must be a string");
     const std::string p = confined_path(roots.model_root, ov["stage1_bundle"].get<std::string>(), "stage1_bundle");
-    if (!fs::is_regular_file(p)) throw JobError("stage1_bundle '" + ov["stage1_bundle"].get<std::string>() +
-                                                "' does not exist under the model root");
+    if (!fs::is_regular_file(p))
+      throw JobError("stage1_bundle '" + ov["stage1_bundle"].get<std::string>() +
+                     "' does not exist under the model root");
     ov["stage1_bundle"] = p;
   }
   if (ov.contains("stage1_job")) {
     if (!ov["stage1_job"].is_string() || ov["stage1_job"].get<std::string>().empty())
       throw JobError("config_json: 'stage1_job' must be a job id");
     if (ov.contains("stage1_bundle")) throw JobError("config_json: give 'stage1_job' or 'stage1_bundle', not both");
-    if (r.stage != "2") throw JobError("stage1_job names what a stage-2 job builds on (this job is stage '" + r.stage + "')");
+    if (r.stage != "2")
+      throw JobError("stage1_job names what a stage-2 job builds on (this job is stage '" + r.stage + "')");
     if (!stage1_job) throw JobError("config_json: 'stage1_job' is not accepted here");
     *stage1_job = ov["stage1_job"].get<std::string>();
     ov.erase("stage1_job");
@@ -105,7 +107,8 @@ void JobQueue::submit(const JobRequestData& r) {
     std::lock_guard<std::mutex> lock(mu_);
     // Jobs run in order, so a stage-1 job still queued or running is done by the time this starts.
     if (!it.stage1_job.empty() && !known(it.stage1_job))
-      throw JobError("stage1_job '" + it.stage1_job + "' is not a job of this service (it knows the jobs since it "
+      throw JobError("stage1_job '" + it.stage1_job +
+                     "' is not a job of this service (it knows the jobs since it "
                      "started; name the bundle with stage1_bundle instead)");
   } catch (const std::exception& e) {
     st.state = JobStateKind::kFailed;

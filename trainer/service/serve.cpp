@@ -54,15 +54,16 @@ class RequestListener : public fdds::DataReaderListener {
 int serve(const ServeArgs& a) {
   namespace fs = std::filesystem;
   using RootName = std::pair<std::string, const char*>;
-  for (const auto& [root, what] : std::initializer_list<RootName>{{a.data_root, "--data-root"}, {a.model_root, "--model-root"}})
+  for (const auto& [root, what] :
+       std::initializer_list<RootName>{{a.data_root, "--data-root"}, {a.model_root, "--model-root"}})
     if (!fs::is_directory(root)) {
       std::cerr << "reloc_trainer serve: " << what << " '" << root << "' is not a directory\n";
       return 2;
     }
   try {
     dds::Participant part(dds::resolve_dds_config(a.dds), "reloc_trainer");
-    auto* status_w = part.writer(part.topic<msg::TrainJobStatusPubSubType>(dds::kTrainJobStatusTopic),
-                                 dds::kStatusWriterQos);
+    auto* status_w =
+        part.writer(part.topic<msg::TrainJobStatusPubSubType>(dds::kTrainJobStatusTopic), dds::kStatusWriterQos);
     auto* ready_w = part.writer(part.topic<msg::ModelReadyPubSubType>(dds::kModelReadyTopic), dds::kEventWriterQos);
     std::mutex write_mu;
     auto publish = [&](const JobStatusData& s) {
@@ -102,7 +103,9 @@ int serve(const ServeArgs& a) {
       while (r->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data) continue;
         std::lock_guard<std::mutex> lock(queue_mu);
-        if (queue) queue->submit({m.job_id(), m.requester(), m.stage(), m.dataset(), m.scene(), m.output_dir(), m.config_json()});
+        if (queue)
+          queue->submit(
+              {m.job_id(), m.requester(), m.stage(), m.dataset(), m.scene(), m.output_dir(), m.config_json()});
       }
     });
     RequestListener cancel_l([&](fdds::DataReader* r) {
@@ -110,13 +113,14 @@ int serve(const ServeArgs& a) {
       fdds::SampleInfo info;
       while (r->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK) {
         std::lock_guard<std::mutex> lock(queue_mu);
-        if (info.valid_data && queue && !queue->cancel(m.job_id())) spdlog::info("cancel for unknown job {}", m.job_id());
+        if (info.valid_data && queue && !queue->cancel(m.job_id()))
+          spdlog::info("cancel for unknown job {}", m.job_id());
       }
     });
-    part.reader(part.topic<msg::TrainJobRequestPubSubType>(dds::kTrainJobRequestTopic), dds::kRequestReaderQos,
-                &req_l, fdds::StatusMask::data_available());
-    part.reader(part.topic<msg::TrainJobCancelPubSubType>(dds::kTrainJobCancelTopic), dds::kEventReaderQos,
-                &cancel_l, fdds::StatusMask::data_available());
+    part.reader(part.topic<msg::TrainJobRequestPubSubType>(dds::kTrainJobRequestTopic), dds::kRequestReaderQos, &req_l,
+                fdds::StatusMask::data_available());
+    part.reader(part.topic<msg::TrainJobCancelPubSubType>(dds::kTrainJobCancelTopic), dds::kEventReaderQos, &cancel_l,
+                fdds::StatusMask::data_available());
     std::signal(SIGINT, [](int) { g_stop = 1; });
     std::signal(SIGTERM, [](int) { g_stop = 1; });
     spdlog::info("trainer service on domain {} (data root {}, model root {})", part.config().domain, a.data_root,

@@ -67,7 +67,8 @@ int submit(SubmitArgs a) {
       return 2;
     }
     try {
-      nlohmann::json ov = a.config_json.empty() ? nlohmann::json::object() : parse_json_text(a.config_json, "--config-json");
+      nlohmann::json ov =
+          a.config_json.empty() ? nlohmann::json::object() : parse_json_text(a.config_json, "--config-json");
       if (!ov.is_object()) throw std::invalid_argument("--config-json must be a JSON object");
       if (!a.from_job.empty()) ov["stage1_job"] = a.from_job;
       if (!a.stage1_bundle.empty()) ov["stage1_bundle"] = a.stage1_bundle;
@@ -85,12 +86,12 @@ int submit(SubmitArgs a) {
   }
   try {
     dds::Participant part(dds::resolve_dds_config(a.dds), "reloc_trainer_submit");
-    auto* req_w = part.writer(part.topic<msg::TrainJobRequestPubSubType>(dds::kTrainJobRequestTopic),
-                              dds::kRequestWriterQos);
-    auto* cancel_w = part.writer(part.topic<msg::TrainJobCancelPubSubType>(dds::kTrainJobCancelTopic),
-                                 dds::kEventWriterQos);
-    auto* status_r = part.reader(part.topic<msg::TrainJobStatusPubSubType>(dds::kTrainJobStatusTopic),
-                                 dds::kStatusReaderQos);
+    auto* req_w =
+        part.writer(part.topic<msg::TrainJobRequestPubSubType>(dds::kTrainJobRequestTopic), dds::kRequestWriterQos);
+    auto* cancel_w =
+        part.writer(part.topic<msg::TrainJobCancelPubSubType>(dds::kTrainJobCancelTopic), dds::kEventWriterQos);
+    auto* status_r =
+        part.reader(part.topic<msg::TrainJobStatusPubSubType>(dds::kTrainJobStatusTopic), dds::kStatusReaderQos);
     // Requests are volatile: wait until a service's reader is matched before writing.
     const auto t0 = std::chrono::steady_clock::now();
     fdds::PublicationMatchedStatus pm;
@@ -127,8 +128,7 @@ int submit(SubmitArgs a) {
         cancel_sent = true;
         std::cerr << "\ncancel sent for job " << a.job_id << "\n";
       }
-      if (a.timeout_s > 0 &&
-          std::chrono::steady_clock::now() - t0 > std::chrono::duration<double>(a.timeout_s)) {
+      if (a.timeout_s > 0 && std::chrono::steady_clock::now() - t0 > std::chrono::duration<double>(a.timeout_s)) {
         std::cerr << "reloc_trainer submit: no end of job " << a.job_id << " after " << a.timeout_s << " s\n";
         return 5;
       }
@@ -144,10 +144,10 @@ int submit(SubmitArgs a) {
           if (key != bar_key) {
             if (bar) bar->finish();
             bar_key = key;
-            const std::string label = st.message() == "training"
-                                          ? "stage " + st.stage() + " epoch " + std::to_string(st.epoch()) + "/" +
-                                                std::to_string(st.epochs())
-                                          : "stage " + st.stage() + " " + st.message();
+            const std::string label =
+                st.message() == "training"
+                    ? "stage " + st.stage() + " epoch " + std::to_string(st.epoch()) + "/" + std::to_string(st.epochs())
+                    : "stage " + st.stage() + " " + st.message();
             bar = std::make_unique<ProgressBar>(label, static_cast<long>(st.steps()), !a.no_progress);
             // Without a bar (logs, CI) a line per stage/epoch still shows the job is running.
             if (a.no_progress) std::cerr << "job " << a.job_id << ": running " << label << "\n";
@@ -187,7 +187,8 @@ Command add_submit_command(CLI::App& app) {
   c->add_option("--config-json", a->config_json, "config overrides as a JSON object");
   c->add_option("--config", a->config_file, "config overrides from a JSON file");
   c->add_option("--from-job", a->from_job, "stage 2: build on the stage-1 bundle of this earlier job of the service");
-  c->add_option("--stage1-bundle", a->stage1_bundle, "stage 2: build on this stage-1 bundle (relative to the model root)")
+  c->add_option("--stage1-bundle", a->stage1_bundle,
+                "stage 2: build on this stage-1 bundle (relative to the model root)")
       ->excludes("--from-job");
   c->add_option("--job-id", a->job_id, "job id (default: generated)");
   c->add_option("--requester", a->requester, "who asks (default $USER)");

@@ -65,8 +65,8 @@ Augmentation sample_augmentation(const AugmentConfig& a, std::mt19937_64& rng) {
   return g;
 }
 
-PreparedScan prepare_scan(const PointCloud& cloud, const Pose& pose, const Eigen::Vector3d& mean,
-                          float voxel_size, const Augmentation& aug) {
+PreparedScan prepare_scan(const PointCloud& cloud, const Pose& pose, const Eigen::Vector3d& mean, float voxel_size,
+                          const Augmentation& aug) {
   PreparedScan out;
   const Eigen::Matrix3f r = pose.rotation().cast<float>();
   const Eigen::Vector3f t = (pose.translation() - mean).cast<float>();
@@ -172,9 +172,8 @@ KMeans kmeans(const std::vector<Eigen::Vector3d>& pts, int k, uint64_t seed, int
 }
 
 std::mt19937_64 make_rng(uint64_t seed, uint64_t stream, uint64_t index) {
-  std::seed_seq seq{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32),
-                    static_cast<uint32_t>(stream), static_cast<uint32_t>(index),
-                    static_cast<uint32_t>(index >> 32)};
+  std::seed_seq seq{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32), static_cast<uint32_t>(stream),
+                    static_cast<uint32_t>(index), static_cast<uint32_t>(index >> 32)};
   return std::mt19937_64(seq);
 }
 

@@ -15,8 +15,8 @@
 namespace reloc::trainer {
 
 struct ScanRef {
-  int seq = 0;             // index into TrainSet::sequences
-  std::size_t index = 0;   // scan index within its sequence
+  int seq = 0;  // index into TrainSet::sequences
+  std::size_t index = 0;  // scan index within its sequence
   Pose pose = Pose::Identity();
 };
 
@@ -48,7 +48,7 @@ Augmentation sample_augmentation(const AugmentConfig& a, std::mt19937_64& rng);
 // un-augmented points (labels first, then the input is augmented).
 struct PreparedScan {
   VoxelGrid grid;
-  std::vector<Eigen::Vector3f> labels;    // world, minus coord_mean
+  std::vector<Eigen::Vector3f> labels;  // world, minus coord_mean
   std::vector<Eigen::Vector3f> cell_xyz;  // mean LiDAR-frame input point (after augmentation)
 };
 PreparedScan prepare_scan(const PointCloud& cloud, const Pose& pose, const Eigen::Vector3d& coord_mean,
@@ -71,7 +71,7 @@ KMeans kmeans(const std::vector<Eigen::Vector3d>& pts, int k, uint64_t seed, int
 // had to guess the heading from a local patch (loss 19.4 against 23 at the start after 420 steps).
 // segment_m <= 0: one segment per drive.
 struct Segments {
-  std::vector<int> of_scan;             // segment of each TrainSet scan
+  std::vector<int> of_scan;  // segment of each TrainSet scan
   std::vector<Eigen::Vector3d> centre;  // mean scan position per segment (world)
 };
 Segments segment_scans(const TrainSet& set, double segment_m, uint64_t seed);

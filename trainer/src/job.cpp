@@ -56,9 +56,8 @@ JobResult run_job(const JobConfig& c, const JobHooks& hooks) {
     r.final_losses["stage2"] = o.losses;
   }
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  nlohmann::json summary = {{"config", c.to_json()},   {"backbone", r.backbone_path},
-                            {"scene_bundle", r.scene_path}, {"scene", r.scene},
-                            {"version", r.version},    {"seconds", r.seconds},
+  nlohmann::json summary = {{"config", c.to_json()}, {"backbone", r.backbone_path}, {"scene_bundle", r.scene_path},
+                            {"scene", r.scene},      {"version", r.version},        {"seconds", r.seconds},
                             {"stages", stages}};
   write_file_atomic((fs::path(c.out) / "job.json").string(), summary.dump(2) + "\n");
   spdlog::info("job done in {:.1f} s: {}", r.seconds, r.scene_path.empty() ? r.backbone_path : r.scene_path);

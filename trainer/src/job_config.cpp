@@ -12,15 +12,19 @@ using nlohmann::json;
 namespace {
 
 json stage_to_json(const StageConfig& s) {
-  return {{"epochs", s.epochs},       {"batch", s.batch},     {"lr_min", s.lr_min},
-          {"lr_max", s.lr_max},       {"weight_decay", s.weight_decay},
-          {"warmup", s.warmup},       {"grad_clip", s.grad_clip}, {"final_div", s.final_div}};
+  return {{"epochs", s.epochs},
+          {"batch", s.batch},
+          {"lr_min", s.lr_min},
+          {"lr_max", s.lr_max},
+          {"weight_decay", s.weight_decay},
+          {"warmup", s.warmup},
+          {"grad_clip", s.grad_clip},
+          {"final_div", s.final_div}};
 }
 
 StageConfig stage_from_json(const json& j, const std::string& ctx) {
   if (!j.is_object()) throw std::invalid_argument(ctx + ": expected an object");
-  reject_unknown_keys(j, {"epochs", "batch", "lr_min", "lr_max", "weight_decay", "warmup", "grad_clip",
-                          "final_div"},
+  reject_unknown_keys(j, {"epochs", "batch", "lr_min", "lr_max", "weight_decay", "warmup", "grad_clip", "final_div"},
                       ctx);
   StageConfig s;
   get_if_present(j, "epochs", s.epochs, ctx);
@@ -106,13 +110,44 @@ json JobConfig::to_json() const {
 JobConfig JobConfig::from_json(const json& j, const std::string& ctx) {
   if (!j.is_object()) throw std::invalid_argument(ctx + ": expected a JSON object");
   reject_unknown_keys(j,
-                      {"stage", "profile", "datasets", "backbone_datasets", "out", "scene", "backbone", "stage1_bundle",
-                       "global_head", "lfe", "clusters", "device", "threads", "seed", "resume",
-                       "progress", "voxel_size", "scene_geometry", "scan_step", "max_scans",
-                       "cache_mem_gb", "aug_variants", "stage1_aug_variants", "probe_dataset",
-                       "stage0_segment_m", "stage0_init", "lfe_feature_scale", "stage0", "stage1", "stage2",
-                       "samples_per_scan", "global_noise", "pose_beta",
-                       "barlow_weight", "barlow_lambda", "positives", "label_smoothing", "augment"},
+                      {"stage",
+                       "profile",
+                       "datasets",
+                       "backbone_datasets",
+                       "out",
+                       "scene",
+                       "backbone",
+                       "stage1_bundle",
+                       "global_head",
+                       "lfe",
+                       "clusters",
+                       "device",
+                       "threads",
+                       "seed",
+                       "resume",
+                       "progress",
+                       "voxel_size",
+                       "scene_geometry",
+                       "scan_step",
+                       "max_scans",
+                       "cache_mem_gb",
+                       "aug_variants",
+                       "stage1_aug_variants",
+                       "probe_dataset",
+                       "stage0_segment_m",
+                       "stage0_init",
+                       "lfe_feature_scale",
+                       "stage0",
+                       "stage1",
+                       "stage2",
+                       "samples_per_scan",
+                       "global_noise",
+                       "pose_beta",
+                       "barlow_weight",
+                       "barlow_lambda",
+                       "positives",
+                       "label_smoothing",
+                       "augment"},
                       ctx);
   JobConfig c = defaults(j.value("profile", std::string("cpu")));
   get_if_present(j, "stage", c.stage, ctx);
@@ -151,8 +186,8 @@ JobConfig JobConfig::from_json(const json& j, const std::string& ctx) {
   get_if_present(j, "label_smoothing", c.label_smoothing, ctx);
   // Stage objects merge over the profile's defaults so {"stage1": {"epochs": 3}} keeps the rest.
   using KeyStage = std::pair<const char*, StageConfig*>;
-  for (auto [key, dst] : std::initializer_list<KeyStage>{
-           {"stage0", &c.stage0}, {"stage1", &c.stage1}, {"stage2", &c.stage2}}) {
+  for (auto [key, dst] :
+       std::initializer_list<KeyStage>{{"stage0", &c.stage0}, {"stage1", &c.stage1}, {"stage2", &c.stage2}}) {
     if (!j.contains(key)) continue;
     json merged = stage_to_json(*dst);
     if (!j[key].is_object()) throw std::invalid_argument(ctx + "." + key + ": expected an object");
@@ -250,8 +285,7 @@ std::string JobConfig::validate() const {
   if (!(augment.yaw_deg >= 0 && augment.yaw_deg <= 180) || !(augment.shift_m >= 0))
     return "augment.yaw_deg must be in [0, 180] and shift_m >= 0";
   using StageName = std::pair<const StageConfig*, const char*>;
-  for (auto [s, n] : std::initializer_list<StageName>{
-           {&stage0, "stage0"}, {&stage1, "stage1"}, {&stage2, "stage2"}}) {
+  for (auto [s, n] : std::initializer_list<StageName>{{&stage0, "stage0"}, {&stage1, "stage1"}, {&stage2, "stage2"}}) {
     const std::string e = stage_problem(*s, n);
     if (!e.empty()) return e;
   }
@@ -287,8 +321,7 @@ void apply_override(json& j, const std::string& a) {
   }
 }
 
-JobConfig resolve_config(const std::string& profile, const std::string& config_file,
-                         const json& overrides) {
+JobConfig resolve_config(const std::string& profile, const std::string& config_file, const json& overrides) {
   json file = json::object();
   if (!config_file.empty()) {
     file = load_json_file(config_file);
@@ -296,8 +329,7 @@ JobConfig resolve_config(const std::string& profile, const std::string& config_f
   }
   std::string prof = profile.empty() ? "cpu" : profile;
   if (file.contains("profile") && file["profile"].is_string()) prof = file["profile"].get<std::string>();
-  if (overrides.contains("profile") && overrides["profile"].is_string())
-    prof = overrides["profile"].get<std::string>();
+  if (overrides.contains("profile") && overrides["profile"].is_string()) prof = overrides["profile"].get<std::string>();
   json j = json::object();
   j["profile"] = prof;
   merge(j, file);

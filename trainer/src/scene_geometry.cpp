@@ -51,8 +51,7 @@ int stride8_cells(const std::vector<Eigen::Vector3f>& scan, float voxel) {
 }
 
 SceneGeometry choose_scene_geometry(const std::vector<std::vector<Eigen::Vector3f>>& scans,
-                                    const std::vector<Eigen::Vector3d>& positions,
-                                    const SceneGeometryRule& rule) {
+                                    const std::vector<Eigen::Vector3d>& positions, const SceneGeometryRule& rule) {
   SceneGeometry g;
   g.mode = "auto";
   std::vector<double> points, med_range, far_range;

@@ -17,16 +17,16 @@ namespace reloc::trainer {
 struct SceneGeometryRule {
   double min_voxel = 0.05, max_voxel = 0.5;  // clamp (m)
   double far_range_cells = 10;  // the scan's 90th-percentile range spans this many cells
-  double extent_cells = 16;     // at least this many cells across the mapped area
-  int target_cells = 1000;      // stride-8 cells a typical scan should give ...
-  double points_per_cell = 5;   // ... as far as its points allow at this many points per cell
-  int max_scans = 16;           // scans sampled (evenly spread) for the statistics
+  double extent_cells = 16;  // at least this many cells across the mapped area
+  int target_cells = 1000;  // stride-8 cells a typical scan should give ...
+  double points_per_cell = 5;  // ... as far as its points allow at this many points per cell
+  int max_scans = 16;  // scans sampled (evenly spread) for the statistics
 };
 
 struct SceneGeometry {
   std::string mode = "fixed";  // "fixed" | "auto"
-  float voxel_size = 0.25f;    // m
-  double cell_size = 2.0;      // stride-8 cell = 8 x voxel_size (m)
+  float voxel_size = 0.25f;  // m
+  double cell_size = 2.0;  // stride-8 cell = 8 x voxel_size (m)
   // Solver thresholds for the scene manifest (m); 0 = not written: the Localizer's options apply.
   double sc2pcr_d_thre = 0, sc2pcr_inlier_threshold = 0, ransac_inlier_threshold = 0;
   // What the auto choice saw (medians over the sampled scans) and which term set the size:
@@ -54,8 +54,7 @@ int stride8_cells(const std::vector<Eigen::Vector3f>& scan, float voxel);
 // Thresholds follow the cell: SC2-PCR d_thre = inlier_threshold = RANSAC inlier_threshold = 8 v
 // (2 m = 8 x 0.25 m today). Throws std::invalid_argument when no scan has a finite point.
 SceneGeometry choose_scene_geometry(const std::vector<std::vector<Eigen::Vector3f>>& scans,
-                                    const std::vector<Eigen::Vector3d>& positions,
-                                    const SceneGeometryRule& rule = {});
+                                    const std::vector<Eigen::Vector3d>& positions, const SceneGeometryRule& rule = {});
 
 // The job's geometry for `set`: fixed -> c.voxel_size, no thresholds; auto -> choose_scene_geometry
 // on up to rule.max_scans evenly spread training scans and all training positions.

@@ -75,8 +75,9 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
   }
   auto head_of = [&](int s, int i) { return head_base[s] + segs[s].of_scan[static_cast<std::size_t>(i)]; };
   auto centre_of = [&](int s, int i) {  // segment centre, in the scene's label frame (minus coord_mean)
-    return (segs[s].centre[static_cast<std::size_t>(segs[s].of_scan[static_cast<std::size_t>(i)])] -
-            sets[s].coord_mean).cast<float>().eval();
+    return (segs[s].centre[static_cast<std::size_t>(segs[s].of_scan[static_cast<std::size_t>(i)])] - sets[s].coord_mean)
+        .cast<float>()
+        .eval();
   };
   spdlog::info("stage 0: {} scenes, {} segment heads (segment_m {})", sets.size(), heads, c.stage0_segment_m);
   Stage0Net net(p, heads);
@@ -89,8 +90,9 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
         const auto h = static_cast<std::size_t>(head_of(int(s), int(i)));
         if (seen[h]++ >= 2) continue;
         const Eigen::Vector3f ctr = centre_of(int(s), int(i));
-        for (const auto& l : prepare_scan(sets[s].cloud(i), sets[s].scans[i].pose, sets[s].coord_mean,
-                                          c.voxel_size, Augmentation{}).labels)
+        for (const auto& l :
+             prepare_scan(sets[s].cloud(i), sets[s].scans[i].pose, sets[s].coord_mean, c.voxel_size, Augmentation{})
+                 .labels)
           sq[h] += (l - ctr).cast<double>().squaredNorm(), rows[h] += 3;
       }
     for (int h = 0; h < heads; ++h)
@@ -129,10 +131,11 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
     if (!probe) return;
     json r = probe->measure(*net->backbone, dev);
     r["epoch"] = epoch;
-    spdlog::info("stage 0: epoch {} probe (held-out scene, nearest feature across drives): median {:.2f} m, "
-                 "{:.1f} % within 2 m (constant predictor {:.2f} m)",
-                 epoch, r["probe_median_m"].get<double>(), 100.0 * r["probe_within_2m"].get<double>(),
-                 r["constant_median_m"].get<double>());
+    spdlog::info(
+        "stage 0: epoch {} probe (held-out scene, nearest feature across drives): median {:.2f} m, "
+        "{:.1f} % within 2 m (constant predictor {:.2f} m)",
+        epoch, r["probe_median_m"].get<double>(), 100.0 * r["probe_within_2m"].get<double>(),
+        r["constant_median_m"].get<double>());
     std::ofstream((fs::path(c.out) / "stage0_probe.jsonl").string(), std::ios::app) << r.dump() << "\n";
     probes.push_back(r);
   };
@@ -169,8 +172,7 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
         const torch::Tensor ctr = torch::tensor({centre[b].x(), centre[b].y(), centre[b].z()});
         targets.push_back(labels.narrow(0, off[b], off[b + 1] - off[b]) - ctr);
       }
-      const torch::Tensor loss =
-          torch::nn::functional::l1_loss(torch::cat(preds, 0), torch::cat(targets, 0).to(dev));
+      const torch::Tensor loss = torch::nn::functional::l1_loss(torch::cat(preds, 0), torch::cat(targets, 0).to(dev));
       opt.zero_grad();
       loss.backward();
       if (sc.grad_clip > 0) torch::nn::utils::clip_grad_norm_(net->parameters(), sc.grad_clip);
@@ -179,8 +181,7 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
       sched.step();
       const double l = loss.item<double>();
       rep.step(s, l);
-      log.add(epoch, s, {l}, lr,
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      log.add(epoch, s, {l}, lr, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     }
     rep.end_epoch();
     log.flush();

@@ -27,8 +27,8 @@ struct Batch {
 };
 
 // `variant[k]`: which cached view of scans[k] (0 = un-augmented).
-Batch gather(const FeatureStore& store, const std::vector<std::vector<std::size_t>>& ids,
-             const std::vector<int>& scans, const std::vector<int>& variant, torch::Device dev) {
+Batch gather(const FeatureStore& store, const std::vector<std::vector<std::size_t>>& ids, const std::vector<int>& scans,
+             const std::vector<int>& variant, torch::Device dev) {
   std::vector<torch::Tensor> f;
   Batch b;
   b.off.push_back(0);
@@ -55,14 +55,14 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
   // The scene's voxel size and solver thresholds (fixed: the job's voxel size; auto: from the scans).
   const SceneGeometry geo = scene_geometry_for(c, set);
   if (geo.mode == "auto")
-    spdlog::info("stage 1: scene geometry auto: voxel {:.3f} m (cells {:.2f} m, {:.0f} per scan; limited by {}), "
-                 "solver thresholds {:.2f} m, from {} scans: {:.0f} points, ranges {:.1f} / {:.1f} m "
-                 "(median / p90), area {:.0f} m",
-                 geo.voxel_size, geo.cell_size, geo.median_cells, geo.limited_by, geo.sc2pcr_d_thre, geo.scans,
-                 geo.median_points, geo.median_range, geo.p90_range, geo.scene_extent);
+    spdlog::info(
+        "stage 1: scene geometry auto: voxel {:.3f} m (cells {:.2f} m, {:.0f} per scan; limited by {}), "
+        "solver thresholds {:.2f} m, from {} scans: {:.0f} points, ranges {:.1f} / {:.1f} m "
+        "(median / p90), area {:.0f} m",
+        geo.voxel_size, geo.cell_size, geo.median_cells, geo.limited_by, geo.sc2pcr_d_thre, geo.scans,
+        geo.median_points, geo.median_range, geo.p90_range, geo.scene_extent);
   else
-    spdlog::info("stage 1: scene geometry fixed: voxel {:.3f} m, the Localizer's solver thresholds",
-                 geo.voxel_size);
+    spdlog::info("stage 1: scene geometry fixed: voxel {:.3f} m, the Localizer's solver thresholds", geo.voxel_size);
   const models::Profile& p = bb.manifest.profile;
   const bool lightloc = c.global_head == "lightloc";
 
@@ -96,8 +96,8 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
                                         : static_cast<torch::nn::Module*>(scene->global.get())})
     for (auto& prm : m->parameters()) params.push_back(prm);
   if (!lightloc)
-    for (torch::nn::Module* m : {static_cast<torch::nn::Module*>(scene->pose.get()),
-                                 static_cast<torch::nn::Module*>(scene->proj.get())})
+    for (torch::nn::Module* m :
+         {static_cast<torch::nn::Module*>(scene->pose.get()), static_cast<torch::nn::Module*>(scene->proj.get())})
       for (auto& prm : m->parameters()) params.push_back(prm);
 
   // Positive groups (anchor + nearest scan of each other sequence), truncated to a common size.
@@ -138,7 +138,8 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
         correct += pred.eq(cluster_labels.narrow(0, i0, pred.size(0))).sum().item<double>();
       } else {
         const auto pred = scene->pose->forward(scene->global->forward(b.feats, b.off));
-        terr += (pred.t.to(torch::kCPU) - t_all.narrow(0, i0, pred.t.size(0))).pow(2).sum(1).sqrt().sum().item<double>();
+        terr +=
+            (pred.t.to(torch::kCPU) - t_all.narrow(0, i0, pred.t.size(0))).pow(2).sum(1).sqrt().sum().item<double>();
       }
     }
     return lightloc ? correct / n : terr / n;
@@ -157,8 +158,7 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
   const int done = c.resume ? load_checkpoint(ckpt, *scene, opt, sched, fp) : 0;
   if (done) spdlog::info("stage 1: resuming after epoch {} from {}", done, ckpt);
   TrainLog log((fs::path(c.out) / "stage1_log.csv").string(),
-               lightloc ? std::vector<std::string>{"loss"} : std::vector<std::string>{"loss", "pose", "barlow"},
-               done);
+               lightloc ? std::vector<std::string>{"loss"} : std::vector<std::string>{"loss", "pose", "barlow"}, done);
   const auto dev_t = t_all.to(dev), dev_q = q_all.to(dev);
   const auto dev_lbl = lightloc ? cluster_labels.to(dev) : torch::Tensor();
 
@@ -190,9 +190,8 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
         parts = {loss.item<double>()};
       } else {
         const torch::Tensor g = scene->global->forward(b.feats, b.off);
-        const torch::Tensor pl =
-            models::pose_loss(scene->pose->forward(g), dev_t.index_select(0, sel), dev_q.index_select(0, sel),
-                              c.pose_beta);
+        const torch::Tensor pl = models::pose_loss(scene->pose->forward(g), dev_t.index_select(0, sel),
+                                                   dev_q.index_select(0, sel), c.pose_beta);
         torch::Tensor bl = torch::zeros({}, pl.options());
         if (gs > 1 && c.barlow_weight > 0) {
           const torch::Tensor z = scene->proj->forward(g).view({anchors, static_cast<int64_t>(gs), -1});

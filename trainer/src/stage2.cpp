@@ -57,15 +57,17 @@ models::SceneBundle open_stage1(const JobConfig& c, const std::string& scene, co
     const models::BundleManifest m = models::read_manifest(s1);
     const json stage = m.training.is_object() ? m.training.value("stage", json()) : json();
     if (m.kind != "scene" || stage != 1)
-      throw JobError("'" + s1 + "' is not a stage-1 bundle (kind '" + m.kind + "', training.stage " + stage.dump() + ")");
+      throw JobError("'" + s1 + "' is not a stage-1 bundle (kind '" + m.kind + "', training.stage " + stage.dump() +
+                     ")");
     if (m.scene != scene)
       throw JobError("stage-1 bundle '" + s1 + "' is scene '" + m.scene + "', this job trains '" + scene + "'");
     if (m.profile.name != bb.profile.name)
       throw JobError("stage-1 bundle '" + s1 + "' is profile '" + m.profile.name + "', the backbone's is '" +
                      bb.profile.name + "'");
     if (!m.backbone_sha256.empty() && m.backbone_sha256 != bb_sha256)
-      throw JobError("stage-1 bundle '" + s1 + "' was trained against backbone sha256 " + short_hash(m.backbone_sha256) +
-                     ", this job's backbone '" + backbone_path(c) + "' is " + short_hash(bb_sha256));
+      throw JobError("stage-1 bundle '" + s1 + "' was trained against backbone sha256 " +
+                     short_hash(m.backbone_sha256) + ", this job's backbone '" + backbone_path(c) + "' is " +
+                     short_hash(bb_sha256));
     prev = models::load_scene(s1, bb, dev);
   } catch (const JobError&) {
     throw;
@@ -98,8 +100,10 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
   // the same grid rather than choosing again.
   const float voxel = prev.manifest.voxel_size;
   if (c.scene_geometry == "fixed" && voxel != c.voxel_size)
-    spdlog::warn("stage 2: the stage-1 bundle uses voxel {} m, not the job's {} m (scene_geometry auto "
-                 "in stage 1?): keeping stage 1's", voxel, c.voxel_size);
+    spdlog::warn(
+        "stage 2: the stage-1 bundle uses voxel {} m, not the job's {} m (scene_geometry auto "
+        "in stage 1?): keeping stage 1's",
+        voxel, c.voxel_size);
   spdlog::info("stage 2: scene voxel {:.3f} m (from stage 1)", voxel);
 
   // Fresh LFE/regressor (--no-lfe drops the LFE); the stage-1 head is copied in and frozen.
@@ -158,7 +162,12 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
       std::vector<std::pair<torch::Tensor, torch::Tensor>> e;
       for (std::size_t i = i0; i < std::min(eval_ids.size(), i0 + 8); ++i) e.push_back(store.get(eval_ids[i][0]));
       const Batch b = cat_entries(e, dev);
-      const torch::Tensor err = (scene->forward(b.feats, b.off, b.cell_xyz, 0.0) - b.labels).pow(2).sum(1).sqrt().to(torch::kCPU).contiguous();
+      const torch::Tensor err = (scene->forward(b.feats, b.off, b.cell_xyz, 0.0) - b.labels)
+                                    .pow(2)
+                                    .sum(1)
+                                    .sqrt()
+                                    .to(torch::kCPU)
+                                    .contiguous();
       errs.insert(errs.end(), err.data_ptr<float>(), err.data_ptr<float>() + err.numel());
     }
     std::vector<double> d(errs.begin(), errs.end());
@@ -240,8 +249,7 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
       }
       const torch::Tensor sel = torch::cat(pick_global).to(dev);
       const torch::Tensor local = scene->local(b.feats, b.off, pick);
-      const torch::Tensor pred = scene->regress(g, local, soff, b.cell_xyz.index_select(0, sel),
-                                                global_noise);
+      const torch::Tensor pred = scene->regress(g, local, soff, b.cell_xyz.index_select(0, sel), global_noise);
       const torch::Tensor loss = torch::nn::functional::l1_loss(pred, b.labels.index_select(0, sel));
       opt.zero_grad();
       loss.backward();

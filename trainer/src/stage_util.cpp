@@ -58,9 +58,13 @@ void seed_epoch(const JobConfig& c, int stage, int epoch) {
 
 // ---- one-cycle ---------------------------------------------------------------------------------
 
-OneCycleLR::OneCycleLR(torch::optim::Optimizer& opt, long total, double lo, double hi, double warm,
-                       double final_div)
-    : LRScheduler(opt), opt_(opt), total_(std::max(1L, total)), lo_(lo), hi_(hi), warm_(warm),
+OneCycleLR::OneCycleLR(torch::optim::Optimizer& opt, long total, double lo, double hi, double warm, double final_div)
+    : LRScheduler(opt),
+      opt_(opt),
+      total_(std::max(1L, total)),
+      lo_(lo),
+      hi_(hi),
+      warm_(warm),
       end_(lo / std::max(1.0, final_div)) {
   for (auto& g : opt_.param_groups()) g.options().set_lr(lr_at(0));
 }
@@ -115,15 +119,16 @@ void save_checkpoint(const std::string& path, torch::nn::Module& net, torch::opt
     ar.write("rng_cpu", gen.get_state());
   }
   const std::string text = fp.dump();
-  ar.write("config", torch::from_blob(const_cast<char*>(text.data()), {static_cast<int64_t>(text.size())},
-                                      torch::kUInt8).clone());
+  ar.write(
+      "config",
+      torch::from_blob(const_cast<char*>(text.data()), {static_cast<int64_t>(text.size())}, torch::kUInt8).clone());
   const std::string tmp = path + ".tmp";
   ar.save_to(tmp);
   fs::rename(tmp, path);  // readers (and a resume after a crash) never see half a checkpoint
 }
 
-int load_checkpoint(const std::string& path, torch::nn::Module& net, torch::optim::Optimizer& opt,
-                    OneCycleLR& sched, const json& fp) {
+int load_checkpoint(const std::string& path, torch::nn::Module& net, torch::optim::Optimizer& opt, OneCycleLR& sched,
+                    const json& fp) {
   if (!fs::exists(path)) return 0;
   torch::serialize::InputArchive ar;
   try {
@@ -135,8 +140,9 @@ int load_checkpoint(const std::string& path, torch::nn::Module& net, torch::opti
   ar.read("config", cfg);
   const std::string text(static_cast<const char*>(cfg.data_ptr()), static_cast<std::size_t>(cfg.numel()));
   if (json::parse(text, nullptr, false) != fp)
-    throw JobError(path + ": checkpoint was written by a job with a different config; remove it or "
-                          "run without --resume");
+    throw JobError(path +
+                   ": checkpoint was written by a job with a different config; remove it or "
+                   "run without --resume");
   torch::serialize::InputArchive m, o;
   ar.read("model", m);
   ar.read("optimizer", o);
@@ -170,8 +176,7 @@ void load_checkpoint_weights(const std::string& path, torch::nn::Module& net) {
 
 // ---- feature store -----------------------------------------------------------------------------
 
-FeatureStore::FeatureStore(std::string spill, std::size_t budget)
-    : spill_path_(std::move(spill)), budget_(budget) {}
+FeatureStore::FeatureStore(std::string spill, std::size_t budget) : spill_path_(std::move(spill)), budget_(budget) {}
 
 FeatureStore::~FeatureStore() {
   if (spill_.is_open()) spill_.close();
@@ -243,8 +248,7 @@ torch::Tensor InputBatch::labels() const {
 }
 
 std::vector<std::pair<torch::Tensor, torch::Tensor>> backbone_features(models::BackboneImpl& bb,
-                                                                      const InputBatch& batch,
-                                                                      torch::Device dev) {
+                                                                       const InputBatch& batch, torch::Device dev) {
   torch::NoGradGuard no_grad;
   const models::SparseTensor f = bb.forward(batch.input(dev));
   const auto off = f.offsets();
@@ -298,10 +302,10 @@ models::BackboneBundle open_backbone(const JobConfig& c, torch::Device dev) {
 }
 
 std::vector<std::vector<std::size_t>> cache_features(models::BackboneImpl& bb, const TrainSet& set,
-                                                     const std::vector<std::size_t>& scans,
-                                                     const JobConfig& c, float voxel_size, int variants,
-                                                     bool first_identity, uint64_t stream, FeatureStore& store,
-                                                     StepReporter& rep, torch::Device dev) {
+                                                     const std::vector<std::size_t>& scans, const JobConfig& c,
+                                                     float voxel_size, int variants, bool first_identity,
+                                                     uint64_t stream, FeatureStore& store, StepReporter& rep,
+                                                     torch::Device dev) {
   constexpr std::size_t kBatch = 4;
   std::vector<std::vector<std::size_t>> ids(scans.size(), std::vector<std::size_t>(variants));
   std::vector<std::pair<std::size_t, int>> work;  // (position in `scans`, variant)
@@ -319,8 +323,7 @@ std::vector<std::vector<std::size_t>> cache_features(models::BackboneImpl& bb, c
         auto rng = make_rng(c.seed, stream, scan * 64 + static_cast<std::size_t>(v));
         aug = sample_augmentation(c.augment, rng);
       }
-      batch.scans.push_back(prepare_scan(set.cloud(scan), set.scans[scan].pose, set.coord_mean,
-                                         voxel_size, aug));
+      batch.scans.push_back(prepare_scan(set.cloud(scan), set.scans[scan].pose, set.coord_mean, voxel_size, aug));
     }
     auto feats = backbone_features(bb, batch, dev);
     for (std::size_t w = w0; w < w1; ++w)
@@ -332,35 +335,38 @@ std::vector<std::vector<std::size_t>> cache_features(models::BackboneImpl& bb, c
 
 std::string checked_scene_name(const JobConfig& c, const TrainSet& set) {
   const std::string s = c.scene.empty() ? set.name : c.scene;
-  if (s.empty() || s.size() > 128 || s.find('/') != std::string::npos || s == "." || s == ".." ||
-      s == "backbone")
+  if (s.empty() || s.size() > 128 || s.find('/') != std::string::npos || s == "." || s == ".." || s == "backbone")
     throw JobError("invalid scene name '" + s + "' (1..128 characters, no '/', not 'backbone')");
   return s;
 }
 
 // ---- progress ----------------------------------------------------------------------------------
 
-StepReporter::StepReporter(const JobHooks& hooks, const JobConfig& c, std::string stage, int epochs,
-                           long steps, int first_epoch)
-    : hooks_(hooks), stage_(std::move(stage)), epochs_(epochs), first_epoch_(first_epoch),
-      steps_(std::max(1L, steps)), bar_enabled_(c.progress), start_(std::chrono::steady_clock::now()) {}
+StepReporter::StepReporter(const JobHooks& hooks, const JobConfig& c, std::string stage, int epochs, long steps,
+                           int first_epoch)
+    : hooks_(hooks),
+      stage_(std::move(stage)),
+      epochs_(epochs),
+      first_epoch_(first_epoch),
+      steps_(std::max(1L, steps)),
+      bar_enabled_(c.progress),
+      start_(std::chrono::steady_clock::now()) {}
 
 void StepReporter::begin_epoch(int epoch) {
   epoch_ = epoch;
   sum_ = 0;
   n_ = 0;
-  bar_ = std::make_unique<ProgressBar>("stage " + stage_ + " epoch " + std::to_string(epoch) + "/" +
-                                           std::to_string(epochs_),
-                                       steps_, bar_enabled_);
+  bar_ = std::make_unique<ProgressBar>(
+      "stage " + stage_ + " epoch " + std::to_string(epoch) + "/" + std::to_string(epochs_), steps_, bar_enabled_);
 }
 
 void StepReporter::step(long step, double loss) {
-  if (hooks_.cancel && hooks_.cancel->load()) throw JobCancelled("cancelled at stage " + stage_ + " epoch " +
-                                                                 std::to_string(epoch_) + " step " +
-                                                                 std::to_string(step));
+  if (hooks_.cancel && hooks_.cancel->load())
+    throw JobCancelled("cancelled at stage " + stage_ + " epoch " + std::to_string(epoch_) + " step " +
+                       std::to_string(step));
   if (!std::isfinite(loss))
-    throw std::runtime_error("stage " + stage_ + ": loss is not finite (" + std::to_string(loss) +
-                             ") at epoch " + std::to_string(epoch_) + " step " + std::to_string(step));
+    throw std::runtime_error("stage " + stage_ + ": loss is not finite (" + std::to_string(loss) + ") at epoch " +
+                             std::to_string(epoch_) + " step " + std::to_string(step));
   sum_ += loss;
   ++n_;
   ++done_steps_;
@@ -369,8 +375,7 @@ void StepReporter::step(long step, double loss) {
   const double eta = el / static_cast<double>(done_steps_) * static_cast<double>(std::max(0L, remaining));
   std::ostringstream s;
   s.precision(4);
-  s << "step " << step + 1 << "/" << steps_ << " loss " << epoch_mean() << " eta " << static_cast<long>(eta)
-    << "s";
+  s << "step " << step + 1 << "/" << steps_ << " loss " << epoch_mean() << " eta " << static_cast<long>(eta) << "s";
   bar_->update(step + 1, s.str());
   if (hooks_.on_progress) {
     Progress p{stage_, "train", epoch_, epochs_, step + 1, steps_, epoch_mean(), eta};

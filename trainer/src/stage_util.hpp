@@ -54,8 +54,8 @@ void save_checkpoint(const std::string& path, torch::nn::Module& net, torch::opt
                      const OneCycleLR& sched, int epoch, const nlohmann::json& fingerprint);
 // Returns the epoch stored (0 when there is no checkpoint). Throws JobError if the checkpoint was
 // written for a different config.
-int load_checkpoint(const std::string& path, torch::nn::Module& net, torch::optim::Optimizer& opt,
-                    OneCycleLR& sched, const nlohmann::json& fingerprint);
+int load_checkpoint(const std::string& path, torch::nn::Module& net, torch::optim::Optimizer& opt, OneCycleLR& sched,
+                    const nlohmann::json& fingerprint);
 // The config fields that must match for a resume to be valid.
 nlohmann::json fingerprint(const JobConfig& c, int stage);
 // Only the weights of a checkpoint (for a warm restart); throws JobError when it does not fit `net`.
@@ -77,7 +77,7 @@ class FeatureStore {
   struct Entry {
     torch::Tensor feats, labels;  // undefined when on disk
     int64_t rows = 0, dim = 0, label_dim = 0;
-    std::size_t offset = 0;       // into the spill file
+    std::size_t offset = 0;  // into the spill file
   };
   std::string spill_path_;
   std::size_t budget_, mem_bytes_ = 0, disk_bytes_ = 0;
@@ -98,8 +98,7 @@ struct InputBatch {
 // Runs the frozen backbone (no grad, fused CPU kernel) and splits the output per scan; checks the
 // row counts against the labels. Returns (feats, labels) per scan, on the CPU.
 std::vector<std::pair<torch::Tensor, torch::Tensor>> backbone_features(models::BackboneImpl& bb,
-                                                                      const InputBatch& batch,
-                                                                      torch::Device dev);
+                                                                       const InputBatch& batch, torch::Device dev);
 
 class StepReporter;
 
@@ -110,10 +109,10 @@ models::BackboneBundle open_backbone(const JobConfig& c, torch::Device dev);
 // `variants` times (variant 0 un-augmented when first_identity, the others with augmentation drawn
 // from seed-derived generators) and stores the features; returns ids[scan][variant].
 std::vector<std::vector<std::size_t>> cache_features(models::BackboneImpl& bb, const TrainSet& set,
-                                                     const std::vector<std::size_t>& scans,
-                                                     const JobConfig& c, float voxel_size, int variants,
-                                                     bool first_identity, uint64_t stream, FeatureStore& store,
-                                                     StepReporter& rep, torch::Device dev);
+                                                     const std::vector<std::size_t>& scans, const JobConfig& c,
+                                                     float voxel_size, int variants, bool first_identity,
+                                                     uint64_t stream, FeatureStore& store, StepReporter& rep,
+                                                     torch::Device dev);
 
 // Checks a scene name is usable as a file name.
 std::string checked_scene_name(const JobConfig& c, const TrainSet& set);
@@ -121,8 +120,8 @@ std::string checked_scene_name(const JobConfig& c, const TrainSet& set);
 // Progress bar + hook + cancel + NaN check + ETA for one stage's training loop.
 class StepReporter {
  public:
-  StepReporter(const JobHooks& hooks, const JobConfig& c, std::string stage, int epochs,
-               long steps_per_epoch, int first_epoch);
+  StepReporter(const JobHooks& hooks, const JobConfig& c, std::string stage, int epochs, long steps_per_epoch,
+               int first_epoch);
   void begin_epoch(int epoch);
   // Throws JobCancelled when cancel is set, std::runtime_error for a non-finite loss.
   void step(long step, double loss);

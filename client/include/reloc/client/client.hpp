@@ -23,31 +23,31 @@ namespace reloc::client {
 struct ClientOptions {
   dds::DdsConfig dds;
   std::string robot_id = "robot";
-  double timeout_s = 10.0;         // a request with no reply by then resolves as "timeout"
-  double retry_interval_s = 2.0;   // re-send a still unanswered request this often
-  int max_retries = 3;             // timed re-sends per request (a newly matched server always gets the pending ones)
-  double server_timeout_s = 3.0;   // no heartbeat for this long: server gone, requests fail over
+  double timeout_s = 10.0;  // a request with no reply by then resolves as "timeout"
+  double retry_interval_s = 2.0;  // re-send a still unanswered request this often
+  int max_retries = 3;  // timed re-sends per request (a newly matched server always gets the pending ones)
+  double server_timeout_s = 3.0;  // no heartbeat for this long: server gone, requests fail over
 };
 
 struct ScanOptions {
-  bool raw = false;          // send raw points instead of voxelizing
-  float voxel_size = 0.f;    // > 0 overrides the voxel size the server declares for the scene
+  bool raw = false;  // send raw points instead of voxelizing
+  float voxel_size = 0.f;  // > 0 overrides the voxel size the server declares for the scene
   bool with_intensity = false;  // raw layout only
-  double stamp = 0;          // sensor time (s)
+  double stamp = 0;  // sensor time (s)
   std::string frame_id = "lidar";
 };
 
 struct ClientResult {
-  std::string status;        // reply status name, or "timeout" / "send_failed"
+  std::string status;  // reply status name, or "timeout" / "send_failed"
   bool replied = false;
   msg::ReplyStatus code = msg::STATUS_INTERNAL;
   std::string message;
   uint64_t request_id = 0;
-  LocalizeResult result;     // pose, counts, timings, scene, model version (valid when replied)
+  LocalizeResult result;  // pose, counts, timings, scene, model version (valid when replied)
   std::string server_id;
-  std::string robot_id;      // as received in the reply (must be ours)
-  double latency_ms = 0;     // send -> reply, client clock
-  int attempts = 0;          // sends of this request (1 + retries)
+  std::string robot_id;  // as received in the reply (must be ours)
+  double latency_ms = 0;  // send -> reply, client clock
+  int attempts = 0;  // sends of this request (1 + retries)
   bool ok() const { return replied && code == msg::STATUS_OK; }
 };
 
@@ -72,8 +72,7 @@ class Client {
 
   // Voxelizes (at the scene's declared voxel size, unless raw / overridden) and sends.
   // Throws std::runtime_error when voxelizing is requested and no server declared the scene.
-  std::future<ClientResult> localize(const PointCloud& scan, const std::string& scene,
-                                     const ScanOptions& options = {});
+  std::future<ClientResult> localize(const PointCloud& scan, const std::string& scene, const ScanOptions& options = {});
   // Sends a request as given except robot_id and request_id (set here); for tools and tests.
   std::future<ClientResult> send(msg::ScanRequest request);
 
@@ -82,7 +81,7 @@ class Client {
   uint64_t foreign_replies() const;
   uint64_t unmatched_replies() const;
   bool content_filtered() const;  // false: the fallback reader-side filter is in use
-  uint64_t failovers() const;     // requests re-addressed because their server went away
+  uint64_t failovers() const;  // requests re-addressed because their server went away
   std::vector<ServerEntry> servers() const;  // the server directory (heartbeats seen)
 
  private:

@@ -20,11 +20,11 @@ struct ServerEntry {
   std::string server_id;
   std::vector<std::string> scenes;
   uint32_t queue_depth = 0, queue_capacity = 0;
-  uint64_t seq = 0;                                 // last heartbeat counter seen
+  uint64_t seq = 0;  // last heartbeat counter seen
   std::chrono::steady_clock::time_point last_seen;  // local receive time (no cross-host clocks)
-  bool gone = false;                                // its status writer went away (clean stop)
-  double age_s = 0;                                 // filled by ServerDirectory::servers()
-  bool alive = false;                               // ditto
+  bool gone = false;  // its status writer went away (clean stop)
+  double age_s = 0;  // filled by ServerDirectory::servers()
+  bool alive = false;  // ditto
 };
 
 class ServerDirectory {

@@ -40,11 +40,11 @@ struct VelodynePoint {
 
 struct VelodynePacket {
   bool ok = false;
-  std::string error;          // why not ok (wrong size); per-block problems count in bad_blocks
+  std::string error;  // why not ok (wrong size); per-block problems count in bad_blocks
   std::vector<VelodynePoint> points;  // returns with distance > 0, in packet order
   uint32_t timestamp_us = 0;
   uint8_t return_mode = 0, product_id = 0;
-  int bad_blocks = 0;         // blocks skipped for a wrong flag or an azimuth >= 36000
+  int bad_blocks = 0;  // blocks skipped for a wrong flag or an azimuth >= 36000
   uint16_t first_azimuth = 0, last_azimuth = 0;  // of the valid blocks
 };
 

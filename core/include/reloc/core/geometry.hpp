@@ -32,7 +32,7 @@ struct ErrorSummary {
 double median(std::vector<double> v);
 ErrorSummary summarize_errors(const std::vector<double>& t_err, const std::vector<double>& r_err);
 // Fraction of queries with t_err <= t_max AND r_err <= r_max; `total` counts failed queries too.
-double recall_at(const std::vector<double>& t_err, const std::vector<double>& r_err, double t_max,
-                 double r_max, int total = -1);
+double recall_at(const std::vector<double>& t_err, const std::vector<double>& r_err, double t_max, double r_max,
+                 int total = -1);
 
 }  // namespace reloc

@@ -24,16 +24,16 @@ using Vector6d = Eigen::Matrix<double, 6, 1>;
 
 // What a reply says about the pose it carries.
 enum class TrackState {
-  kNone,      // no pose: no track and this scan gave none
-  kGlobal,    // the first fix, or a re-localization (the track replaced by the scans that agree)
+  kNone,  // no pose: no track and this scan gave none
+  kGlobal,  // the first fix, or a re-localization (the track replaced by the scans that agree)
   kTracking,  // fused: the track's prediction corrected by this scan, or coasting on odometry
-  kLost,      // the track was dropped this scan (lost_after inconsistent scans); the scan's pose
+  kLost,  // the track was dropped this scan (lost_after inconsistent scans); the scan's pose
 };
 const char* track_state_name(TrackState state);
 
 struct OdometryStep {
   Eigen::Isometry3d T_prev_curr = Eigen::Isometry3d::Identity();  // lidar(prev) <- lidar(now)
-  Matrix6d covariance = Matrix6d::Zero();                          // [rot; trans], current frame
+  Matrix6d covariance = Matrix6d::Zero();  // [rot; trans], current frame
 };
 
 struct ScanPose {
@@ -48,8 +48,8 @@ struct TrackerParams {
   // quick bench's test drives is then 5.7 (6 is consistent); 25 makes the median scan NEES 5.3 but
   // the track's 18 (issue #16's closing note).
   double measurement_scale = 150.0;
-  double min_sigma_t = 0.25;        // m
-  double min_sigma_r = 0.004;       // rad (0.23 deg)
+  double min_sigma_t = 0.25;  // m
+  double min_sigma_r = 0.004;  // rad (0.23 deg)
   // Chi-square bound on the innovation's squared Mahalanobis distance (6 DOF): 16.81 = 99 %.
   double gate_chi2 = 16.81;
   // Rejected scans in a row that agree with each other (through the odometry) and so replace the
@@ -59,7 +59,7 @@ struct TrackerParams {
   int lost_after = 10;
   // Extra process noise per scan on top of the odometry's own (1 sigma): keeps the filter from
   // becoming overconfident when the odometry understates its drift.
-  double process_sigma_t = 0.02;    // m
+  double process_sigma_t = 0.02;  // m
   double process_sigma_r = 0.0005;  // rad
   // What prior() allows a correspondence (PosePrior): this radius plus prior_sigmas of the
   // prediction's spread.
@@ -73,11 +73,11 @@ struct TrackUpdate {
   TrackState state = TrackState::kNone;
   Eigen::Isometry3d T_world_lidar = Eigen::Isometry3d::Identity();  // valid unless kNone
   Matrix6d covariance = Matrix6d::Zero();
-  bool scan_used = false;      // the scan's pose was fused or (re)started the track
+  bool scan_used = false;  // the scan's pose was fused or (re)started the track
   bool scan_rejected = false;  // the scan gave a pose and the gate refused it
-  bool relocalized = false;    // the rejected scans' hypothesis replaced the track this scan
-  double mahalanobis2 = 0;     // the scan's innovation against the prediction (0 without a track)
-  int rejections = 0;          // rejected scans in a row, after this update
+  bool relocalized = false;  // the rejected scans' hypothesis replaced the track this scan
+  double mahalanobis2 = 0;  // the scan's innovation against the prediction (0 without a track)
+  int rejections = 0;  // rejected scans in a row, after this update
 };
 
 class PoseTracker {
@@ -119,7 +119,7 @@ class PoseTracker {
   Eigen::Isometry3d T_world_lidar_ = Eigen::Isometry3d::Identity();
   Matrix6d covariance_ = Matrix6d::Zero();
   bool has_candidate_ = false;  // the hypothesis of the scans the track rejected
-  int candidate_support_ = 0;   // rejected scans in a row that agree with it
+  int candidate_support_ = 0;  // rejected scans in a row that agree with it
   Eigen::Isometry3d candidate_T_world_lidar_ = Eigen::Isometry3d::Identity();
   Matrix6d candidate_covariance_ = Matrix6d::Zero();
 };

@@ -23,8 +23,7 @@ int layout_stride(msg::PointLayout layout);
 // Fills layout, voxel_size, num_points and points of `req`. voxel_size > 0 voxelizes first
 // (LAYOUT_VOXELS_XYZ_F32, one mean point per voxel); else raw points, XYZI when the cloud has
 // intensities and with_intensity is set, XYZ otherwise.
-void fill_scan_points(const PointCloud& cloud, float voxel_size, bool with_intensity,
-                      msg::ScanRequest& req);
+void fill_scan_points(const PointCloud& cloud, float voxel_size, bool with_intensity, msg::ScanRequest& req);
 // The request's points as a cloud (assumes validate_scan_request passed).
 PointCloud scan_request_to_cloud(const msg::ScanRequest& req);
 
@@ -33,9 +32,9 @@ struct ScanLimits {
   uint32_t max_points = 2'000'000;
   float max_abs_coordinate = 1e4f;  // metres; beyond is a unit or corruption error
   uint32_t max_scene_name = 128;
-  uint32_t max_robot_id = 128;      // characters; the server remembers robot ids (duplicates, fair share)
+  uint32_t max_robot_id = 128;  // characters; the server remembers robot ids (duplicates, fair share)
   uint32_t max_frame_id = 256;
-  float voxel_tolerance = 1e-4f;    // |declared - model| allowed for voxelized requests
+  float voxel_tolerance = 1e-4f;  // |declared - model| allowed for voxelized requests
 };
 
 struct ValidationError {

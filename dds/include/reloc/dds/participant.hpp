@@ -53,9 +53,9 @@ class DdsError : public std::runtime_error {
 
 struct DdsConfig {
   int domain = 0;
-  std::string profile;        // "shm" | "udp"; empty: $RELOC_DDS_PROFILE, else "shm"
+  std::string profile;  // "shm" | "udp"; empty: $RELOC_DDS_PROFILE, else "shm"
   std::string profiles_file;  // empty: $RELOC_DDS_PROFILES_FILE, else the shipped file
-  SecurityConfig security;    // off unless a PKI dir is given (security.hpp)
+  SecurityConfig security;  // off unless a PKI dir is given (security.hpp)
 };
 
 // Adds --domain (default $RELOC_DOMAIN, else 0), --dds-profile, --dds-profiles-file and the
@@ -89,8 +89,7 @@ class Participant {
   }
   // A content-filtered view of `topic`; nullptr when the filter cannot be created (e.g. no type
   // object), so the caller can fall back to filtering in its reader.
-  fdds::ContentFilteredTopic* filtered_topic(fdds::Topic* topic, const std::string& name,
-                                             const std::string& expression,
+  fdds::ContentFilteredTopic* filtered_topic(fdds::Topic* topic, const std::string& name, const std::string& expression,
                                              const std::vector<std::string>& params);
   // Throws DdsError naming the topic and QoS profile on failure.
   fdds::DataWriter* writer(fdds::Topic* topic, const std::string& qos_profile,

@@ -13,7 +13,7 @@ class App;
 namespace reloc::dds {
 
 struct SecurityConfig {
-  std::string dir;       // empty: $RELOC_SECURITY_DIR; still empty: security off
+  std::string dir;  // empty: $RELOC_SECURITY_DIR; still empty: security off
   std::string identity;  // empty: $RELOC_SECURITY_IDENTITY, else derived from the participant name
 };
 

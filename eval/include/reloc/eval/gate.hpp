@@ -24,10 +24,10 @@ struct GateCriterion {
 struct GateSample {
   std::string sequence;
   int index = 0;
-  bool has_pose = false;    // a pose the gate could pass: status ok or low_confidence, pose finite
+  bool has_pose = false;  // a pose the gate could pass: status ok or low_confidence, pose finite
   int inliers = 0;
   double inlier_ratio = 0;  // a non-finite ratio passes every ratio threshold (as in the server)
-  bool correct = false;     // has_pose and within the criterion
+  bool correct = false;  // has_pose and within the criterion
 };
 
 struct GateThresholds {
@@ -39,12 +39,12 @@ struct GateThresholds {
 bool gate_passes(const GateThresholds& gate, const GateSample& s);
 
 struct GateCounts {
-  int queries = 0;    // every query (rows of the results CSV)
+  int queries = 0;  // every query (rows of the results CSV)
   int with_pose = 0;  // queries with a pose (the gate can only pass these)
-  int passed = 0;     // passed by the gate (would be answered `ok`)
-  int correct = 0;    // passed and within the criterion
+  int passed = 0;  // passed by the gate (would be answered `ok`)
+  int correct = 0;  // passed and within the criterion
   double precision() const;  // correct / passed; NaN when nothing passed
-  double coverage() const;   // passed / queries; NaN without queries
+  double coverage() const;  // passed / queries; NaN without queries
   GateCounts& operator+=(const GateCounts& o);
 };
 GateCounts apply_gate(const GateThresholds& gate, const std::vector<GateSample>& samples);
@@ -75,7 +75,7 @@ struct HeldOutFold {
 };
 struct LeaveOneOut {
   std::vector<HeldOutFold> folds;  // first-appearance order
-  GateCounts pooled;               // sums over the folds
+  GateCounts pooled;  // sums over the folds
 };
 // Throws std::invalid_argument with fewer than 2 sequences.
 LeaveOneOut leave_one_sequence_out(const std::vector<GateSample>& samples, double target);
@@ -89,9 +89,9 @@ std::vector<GateSample> gate_samples(const std::vector<ResultRow>& rows, const D
 struct GateReportInput {
   std::string dataset, results;  // paths, as given
   GateCriterion criterion;
-  GateFit fit;                     // on every sequence
+  GateFit fit;  // on every sequence
   const LeaveOneOut* loo = nullptr;  // optional
-  std::string date;                // ISO 8601 UTC
+  std::string date;  // ISO 8601 UTC
 };
 nlohmann::json gate_report_json(const GateReportInput& in);
 // A short markdown section (bench results): the held-out gate per sequence and pooled, and the gate

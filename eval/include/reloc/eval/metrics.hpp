@@ -52,10 +52,8 @@ double percentile(std::vector<double> v, double p);
 // source for an unknown sequence, an index out of range, or a (sequence, index) given twice.
 // score_low_confidence: a pose the server returned as low_confidence is scored like an ok one
 // (to see what the confidence thresholds reject); otherwise it counts as a failure.
-std::vector<QueryEval> match_to_ground_truth(const std::vector<ResultRow>& rows,
-                                             const Dataset& dataset,
-                                             const std::string& source = "results",
-                                             bool score_low_confidence = false);
+std::vector<QueryEval> match_to_ground_truth(const std::vector<ResultRow>& rows, const Dataset& dataset,
+                                             const std::string& source = "results", bool score_low_confidence = false);
 
 SequenceMetrics compute_metrics(const std::string& sequence, const std::vector<QueryEval>& qs);
 // Average row: means/medians/recalls are the mean of the per-sequence values (the paper's "Avg."
@@ -64,8 +62,7 @@ SequenceMetrics compute_metrics(const std::string& sequence, const std::vector<Q
 SequenceMetrics average_metrics(const std::vector<SequenceMetrics>& per_sequence,
                                 const std::vector<std::vector<QueryEval>>& queries);
 
-MethodEval evaluate_method(const std::string& method, const std::vector<ResultRow>& rows,
-                           const Dataset& dataset, const std::string& source = "results",
-                           bool score_low_confidence = false);
+MethodEval evaluate_method(const std::string& method, const std::vector<ResultRow>& rows, const Dataset& dataset,
+                           const std::string& source = "results", bool score_low_confidence = false);
 
 }  // namespace reloc::eval

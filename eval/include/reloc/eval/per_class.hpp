@@ -26,8 +26,8 @@ struct CellLabel {
 class CellClassifier {
  public:
   // Throws std::invalid_argument when labels and points differ in count or sizes are bad.
-  CellClassifier(const PointCloud& cloud, const std::vector<PointLabel>& labels,
-                 float voxel_size = 0.25f, int stride = 8);
+  CellClassifier(const PointCloud& cloud, const std::vector<PointLabel>& labels, float voxel_size = 0.25f,
+                 int stride = 8);
   // The cell holding a LiDAR-frame point (a cell's mean point lies in its cell; a point that
   // rounding put just across a face is given the nearest occupied neighbour within one voxel).
   // nullptr when no occupied cell is that close.
@@ -37,8 +37,7 @@ class CellClassifier {
  private:
   struct KeyHash {
     std::size_t operator()(const Eigen::Vector3i& k) const {
-      return std::size_t(k.x()) * 73856093u ^ std::size_t(k.y()) * 19349663u ^
-             std::size_t(k.z()) * 83492791u;
+      return std::size_t(k.x()) * 73856093u ^ std::size_t(k.y()) * 19349663u ^ std::size_t(k.z()) * 83492791u;
     }
   };
   float voxel_size_;
@@ -54,8 +53,8 @@ struct ClassifiedCorrespondence {
   bool inlier = false;
 };
 
-std::vector<ClassifiedCorrespondence> classify_records(
-    const std::vector<CorrespondenceRecord>& records, const CellClassifier& cells, const Pose& gt);
+std::vector<ClassifiedCorrespondence> classify_records(const std::vector<CorrespondenceRecord>& records,
+                                                       const CellClassifier& cells, const Pose& gt);
 
 struct ClassStats {
   std::string name;  // a point_class_name(), or "static", "dynamic", "all"
@@ -72,7 +71,7 @@ struct PerClassResult {
 };
 // Groups records by scan, reads each scan and its labels from the dataset and classifies.
 // Throws std::runtime_error for an unknown sequence, index out of range or a sequence without labels.
-PerClassResult evaluate_per_class(const std::vector<CorrespondenceRecord>& records,
-                                  const Dataset& dataset, float voxel_size = 0.25f, int stride = 8);
+PerClassResult evaluate_per_class(const std::vector<CorrespondenceRecord>& records, const Dataset& dataset,
+                                  float voxel_size = 0.25f, int stride = 8);
 
 }  // namespace reloc::eval

@@ -22,8 +22,7 @@ std::string markdown_failure_latency_table(const std::vector<MethodEval>& method
 std::string markdown_per_class_table(const std::vector<std::string>& methods,
                                      const std::vector<std::vector<ClassStats>>& stats);
 // The whole table.md: the tables above with a short legend.
-std::string markdown_report(const std::vector<MethodEval>& methods,
-                            const std::vector<std::string>& class_methods,
+std::string markdown_report(const std::vector<MethodEval>& methods, const std::vector<std::string>& class_methods,
                             const std::vector<std::vector<ClassStats>>& class_stats);
 
 // One row per (method, sequence) plus each method's "average" row; every number of SequenceMetrics.
@@ -35,7 +34,6 @@ void write_per_class_csv(const std::string& path, const std::vector<std::string>
 // trajectory and error-CDF pictures are drawn from (tools/plot/reloc_plot.py).
 void write_queries_csv(const std::string& path, const std::vector<MethodEval>& methods);
 // The GT position of every scan of the given sequences (the whole trajectory, answered or not).
-void write_ground_truth_csv(const std::string& path, const Dataset& dataset,
-                            const std::vector<std::string>& sequences);
+void write_ground_truth_csv(const std::string& path, const Dataset& dataset, const std::vector<std::string>& sequences);
 
 }  // namespace reloc::eval

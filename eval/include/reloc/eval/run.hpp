@@ -32,8 +32,8 @@ struct EvalOptions {
 
 struct EvalOutput {
   std::vector<MethodEval> methods;
-  std::string table_markdown;           // what table.md holds (also printed by the CLI)
-  std::vector<std::string> files;       // everything written under out_dir
+  std::string table_markdown;  // what table.md holds (also printed by the CLI)
+  std::vector<std::string> files;  // everything written under out_dir
 };
 
 // Throws std::runtime_error / reloc::IoError with a clear message on bad input.

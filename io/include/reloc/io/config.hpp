@@ -8,8 +8,7 @@
 namespace reloc {
 
 // Throws std::invalid_argument("<context>: unknown key 'x' (known: a, b, c)").
-void reject_unknown_keys(const nlohmann::json& j, std::initializer_list<const char*> known,
-                         const std::string& context);
+void reject_unknown_keys(const nlohmann::json& j, std::initializer_list<const char*> known, const std::string& context);
 // Parses a JSON file; throws IoError with the file and line of a syntax error.
 nlohmann::json load_json_file(const std::string& path);
 nlohmann::json parse_json_text(const std::string& text, const std::string& name);

@@ -17,10 +17,10 @@ struct Sequence {
   std::string name;
   std::string role;  // "train" or "test"
   CloudFormat format = CloudFormat::kKittiBin;
-  std::vector<std::string> scan_paths;   // absolute/relative paths, one per scan
+  std::vector<std::string> scan_paths;  // absolute/relative paths, one per scan
   std::vector<std::string> label_paths;  // empty or one per scan
   std::vector<Pose, Eigen::aligned_allocator<Pose>> poses;  // world <- lidar, one per scan
-  std::vector<double> times;                                // seconds, one per scan
+  std::vector<double> times;  // seconds, one per scan
   // Odometry since the previous scan (odometry.txt), empty or one per scan (the first: identity).
   std::vector<OdometryStep> odometry;
   std::size_t size() const { return scan_paths.size(); }
@@ -39,8 +39,7 @@ struct Dataset {
 // KITTI poses.txt: 12 numbers per line. Throws IoError naming file:line for a wrong column
 // count, a non-number or a non-finite value.
 std::vector<Pose, Eigen::aligned_allocator<Pose>> read_kitti_poses(const std::string& path);
-void write_kitti_poses(const std::string& path,
-                       const std::vector<Pose, Eigen::aligned_allocator<Pose>>& poses);
+void write_kitti_poses(const std::string& path, const std::vector<Pose, Eigen::aligned_allocator<Pose>>& poses);
 std::vector<double> read_times(const std::string& path);
 void write_times(const std::string& path, const std::vector<double>& times);
 // odometry.txt: per scan, the KITTI row of T_prev_curr and the 1-sigma rotation (rad) and
@@ -48,12 +47,10 @@ void write_times(const std::string& path, const std::vector<double>& times);
 // 14 numbers; '#' lines are comments. Throws IoError naming
 // file:line for a wrong count, a non-finite or a negative sigma.
 std::vector<OdometryStep> read_odometry(const std::string& path);
-void write_odometry(const std::string& path, const std::vector<OdometryStep>& steps,
-                    const std::string& comment = {});
+void write_odometry(const std::string& path, const std::vector<OdometryStep>& steps, const std::string& comment = {});
 
 // One native sequence directory (velodyne/, poses.txt, times.txt). Scan and pose counts must match.
-Sequence load_native_sequence(const std::string& dir, const std::string& name,
-                              const std::string& role);
+Sequence load_native_sequence(const std::string& dir, const std::string& name, const std::string& role);
 // ROOT/dataset.json with {"name", "sequences": [{"name", "role"}], ...}.
 Dataset load_dataset(const std::string& root);
 void write_manifest(const std::string& root, const nlohmann::json& manifest);  // atomic write
@@ -61,10 +58,10 @@ void write_manifest(const std::string& root, const nlohmann::json& manifest);  /
 // NCLT: DIR/velodyne_sync/<utime>.bin with a groundtruth_<date>.csv (utime,x,y,z,roll,pitch,yaw);
 // each scan gets the ground-truth row nearest in time; scans whose nearest row is NaN or farther
 // than max_dt_s are dropped.
-Sequence load_nclt_sequence(const std::string& dir, const std::string& groundtruth_csv,
-                            const std::string& role, double max_dt_s = 0.1);
+Sequence load_nclt_sequence(const std::string& dir, const std::string& groundtruth_csv, const std::string& role,
+                            double max_dt_s = 0.1);
 // Oxford: DIR/velodyne_left/<ts>.bin with a pose CSV (timestamp,x,y,z,qx,qy,qz,qw; header line).
-Sequence load_oxford_sequence(const std::string& dir, const std::string& pose_csv,
-                              const std::string& role, double max_dt_s = 0.1);
+Sequence load_oxford_sequence(const std::string& dir, const std::string& pose_csv, const std::string& role,
+                              double max_dt_s = 0.1);
 
 }  // namespace reloc

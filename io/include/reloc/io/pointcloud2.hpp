@@ -16,7 +16,14 @@ namespace reloc {
 
 // sensor_msgs/PointField datatype constants.
 enum class Pc2Type : uint8_t {
-  kInt8 = 1, kUint8 = 2, kInt16 = 3, kUint16 = 4, kInt32 = 5, kUint32 = 6, kFloat32 = 7, kFloat64 = 8
+  kInt8 = 1,
+  kUint8 = 2,
+  kInt16 = 3,
+  kUint16 = 4,
+  kInt32 = 5,
+  kUint32 = 6,
+  kFloat32 = 7,
+  kFloat64 = 8
 };
 // Bytes of one element of `datatype`, 0 when it is not a PointField datatype.
 std::size_t pc2_type_size(uint8_t datatype);
@@ -41,18 +48,17 @@ struct Pc2View {
 };
 
 struct Pc2Limits {
-  std::size_t max_points = 2'000'000;     // width * height above this: refused
-  std::size_t max_point_step = 4096;      // bytes per point
+  std::size_t max_points = 2'000'000;  // width * height above this: refused
+  std::size_t max_point_step = 4096;  // bytes per point
 };
 
 struct Pc2Decoded {
-  PointCloud cloud;          // finite points only; intensity filled when the message has one
-  std::size_t skipped = 0;   // points with a non-finite x, y or z
+  PointCloud cloud;  // finite points only; intensity filled when the message has one
+  std::size_t skipped = 0;  // points with a non-finite x, y or z
   bool has_intensity = false;
 };
 
 // The cloud, or the fault in `error` (one sentence naming the field and the values).
-std::optional<Pc2Decoded> decode_pointcloud2(const Pc2View& msg, std::string& error,
-                                             const Pc2Limits& limits = {});
+std::optional<Pc2Decoded> decode_pointcloud2(const Pc2View& msg, std::string& error, const Pc2Limits& limits = {});
 
 }  // namespace reloc

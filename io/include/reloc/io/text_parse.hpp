@@ -25,8 +25,8 @@ inline double parse_double(const std::string& tok, const std::string& path, long
 }
 
 // A base-10 integer in [lo, hi], the whole token.
-inline long parse_long(const std::string& tok, const std::string& path, long line, const char* what,
-                       long lo = LONG_MIN, long hi = LONG_MAX) {
+inline long parse_long(const std::string& tok, const std::string& path, long line, const char* what, long lo = LONG_MIN,
+                       long hi = LONG_MAX) {
   const char* b = tok.c_str();
   char* e = nullptr;
   errno = 0;

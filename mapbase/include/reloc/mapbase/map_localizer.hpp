@@ -13,15 +13,15 @@
 namespace reloc::mapbase {
 
 struct MapParams {
-  float map_voxel = 1.0f;      // map downsampling (m)
-  float query_voxel = 1.0f;    // query downsampling (m)
+  float map_voxel = 1.0f;  // map downsampling (m)
+  float query_voxel = 1.0f;  // query downsampling (m)
   float normal_radius = 2.0f;  // normals for FPFH (m)
-  float feature_radius = 4.0f; // FPFH support (m)
+  float feature_radius = 4.0f;  // FPFH support (m)
   int ransac_iterations = 50000;
   int correspondence_randomness = 5;  // nearest features per sample point
   float similarity_threshold = 0.8f;  // polygonal edge-length prerejection
-  float inlier_distance = 1.5f;       // RANSAC inlier threshold (m)
-  float inlier_fraction = 0.25f;      // minimum fraction of query points explained
+  float inlier_distance = 1.5f;  // RANSAC inlier threshold (m)
+  float inlier_fraction = 0.25f;  // minimum fraction of query points explained
   float icp_max_distance = 1.0f;
   int icp_iterations = 30;
   unsigned seed = 0;
@@ -31,7 +31,7 @@ struct MapResult {
   bool valid = false;
   std::string reason;
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // world <- lidar
-  double fitness = 0;         // ICP mean squared distance of matched points
+  double fitness = 0;  // ICP mean squared distance of matched points
   int query_points = 0;
   double time_ms = 0;
 };

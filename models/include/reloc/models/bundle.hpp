@@ -38,7 +38,7 @@ constexpr double kMinSolverThreshold = 1e-3, kMaxSolverThreshold = 100.0;
 // set (bundles from before these fields, or trained with fixed geometry): the Localizer's
 // LocalizerOptions value applies. JSON: "solver": {"sc2pcr_d_thre": .., ...}, unset keys omitted.
 struct SolverThresholds {
-  double sc2pcr_d_thre = 0;            // Sc2PcrParams::d_thre
+  double sc2pcr_d_thre = 0;  // Sc2PcrParams::d_thre
   double sc2pcr_inlier_threshold = 0;  // Sc2PcrParams::inlier_threshold
   double ransac_inlier_threshold = 0;  // RansacParams::inlier_threshold
   bool empty() const { return sc2pcr_d_thre == 0 && sc2pcr_inlier_threshold == 0 && ransac_inlier_threshold == 0; }
@@ -53,8 +53,8 @@ constexpr int kMaxGateInliers = 1000000;
 // "target_precision": .., "precision": .., "coverage": .., "date": "..", "sequences": [..]}; a
 // manifest without the key has no gate (the server's own thresholds apply).
 struct ConfidenceGate {
-  int min_inliers = 0;           // [0, kMaxGateInliers]
-  double min_inlier_ratio = 0;   // [0, 1]
+  int min_inliers = 0;  // [0, kMaxGateInliers]
+  double min_inlier_ratio = 0;  // [0, 1]
   // Provenance: the calibration's precision target, its precision and coverage on the calibration
   // queries (all in [0, 1], target > 0), when (ISO 8601) and on which sequences.
   double target_precision = 0;
@@ -75,26 +75,26 @@ ConfidenceGate gate_from_calibration(const nlohmann::json& calibration, const st
 
 struct BundleManifest {
   int format_version = kBundleFormatVersion;
-  std::string kind;              // "backbone" or "scene"
-  std::string scene;             // scene bundles only
-  std::string version;           // model version string (e.g. a timestamp or training job id)
+  std::string kind;  // "backbone" or "scene"
+  std::string scene;  // scene bundles only
+  std::string version;  // model version string (e.g. a timestamp or training job id)
   Profile profile;
   std::string global_head = "reloc";  // "reloc" or "lightloc" (scene bundles)
   bool lfe = true;
-  int num_clusters = 0;          // LightLoc head: cluster count C
+  int num_clusters = 0;  // LightLoc head: cluster count C
   // Backbone: the voxel size it was trained at. Scene: the voxel size its queries are voxelized at
   // (the Localizer follows it per scene). A scene manifest without the field decodes as 0 = the
   // backbone's (load_scene resolves it); 0 is never written.
   float voxel_size = 0.25f;
-  SolverThresholds solver;       // scene bundles: per-scene solver thresholds (see above)
+  SolverThresholds solver;  // scene bundles: per-scene solver thresholds (see above)
   // Scene bundles: SHA-256 (64 lowercase hex digits) of the backbone file it was trained against;
   // the server compares it with its own backbone's bytes, so a copy at another path is the same
   // backbone. Empty: a bundle from before the field, or an untrained `reloc_model init` scene.
   std::string backbone_sha256;
   std::optional<ConfidenceGate> gate;  // scene bundles: the calibrated confidence gate (see above)
   Eigen::Vector3d coord_mean = Eigen::Vector3d::Zero();  // regressor output + mean = world xyz
-  nlohmann::json training = nlohmann::json::object();    // free-form training data summary
-  std::string checksum;          // "crc32:xxxxxxxx" of the data section (filled by the writer)
+  nlohmann::json training = nlohmann::json::object();  // free-form training data summary
+  std::string checksum;  // "crc32:xxxxxxxx" of the data section (filled by the writer)
 
   nlohmann::json to_json() const;
   // Throws BundleError naming the field.
@@ -102,13 +102,13 @@ struct BundleManifest {
 };
 
 enum class DType { kF32, kF64, kI32, kI64, kU8 };
-const char* dtype_name(DType t);   // safetensors spelling: "F32", "I64", ...
+const char* dtype_name(DType t);  // safetensors spelling: "F32", "I64", ...
 std::size_t dtype_size(DType t);
 
 struct TensorEntry {
   DType dtype = DType::kF32;
   std::vector<int64_t> shape;
-  std::size_t begin = 0, end = 0;   // byte offsets into the data section
+  std::size_t begin = 0, end = 0;  // byte offsets into the data section
   std::size_t numel() const;
 };
 
@@ -125,7 +125,7 @@ struct SafetensorsFile {
 // range, size == numel * dtype size). `name` is used in messages.
 SafetensorsFile decode_safetensors(const uint8_t* bytes, std::size_t size, const std::string& name);
 std::vector<uint8_t> encode_safetensors(const SafetensorsFile& f);  // recomputes offsets in map order
-SafetensorsFile read_safetensors(const std::string& path);           // throws BundleError
+SafetensorsFile read_safetensors(const std::string& path);  // throws BundleError
 void write_safetensors(const std::string& path, const SafetensorsFile& f);  // atomic (tmp + rename)
 
 uint32_t crc32(const uint8_t* data, std::size_t size);

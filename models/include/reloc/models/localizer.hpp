@@ -16,7 +16,7 @@ enum class SolverKind { kSc2Pcr, kRansac };
 
 struct LocalizerOptions {
   std::string device = "cpu";  // "cpu" or "cuda"
-  int threads = 0;             // torch intra-op threads; 0 = all cores
+  int threads = 0;  // torch intra-op threads; 0 = all cores
   SolverKind solver = SolverKind::kSc2Pcr;
   // Scene geometry rule. Each query is voxelized at its scene's voxel size (the scene model was
   // trained at it, so it is never overridden; a manifest without one: the backbone's). The solver
@@ -44,7 +44,7 @@ struct SceneInfo {
   // they came from the scene manifest.
   double sc2pcr_d_thre = 0, sc2pcr_inlier_threshold = 0, ransac_inlier_threshold = 0;
   bool scene_thresholds = false;
-  std::size_t bytes = 0;    // bundle size on disk
+  std::size_t bytes = 0;  // bundle size on disk
   std::string path;
 };
 
@@ -59,8 +59,7 @@ struct LocalizeQuery {
 class Localizer {
  public:
   // Loads the shared backbone bundle; throws BundleError (see bundle.hpp) with a precise message.
-  static std::unique_ptr<Localizer> open(const std::string& backbone_path,
-                                         const LocalizerOptions& options = {});
+  static std::unique_ptr<Localizer> open(const std::string& backbone_path, const LocalizerOptions& options = {});
   virtual ~Localizer() = default;
   // Loads (or atomically replaces) a scene bundle; returns its info. On failure throws and the
   // previously loaded version of that scene keeps serving.

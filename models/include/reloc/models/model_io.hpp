@@ -14,8 +14,7 @@ namespace reloc::models {
 std::size_t save_module(const std::string& path, torch::nn::Module& m, BundleManifest manifest);
 // Strict load into an already-constructed module: every name present, no extras, same shape and
 // dtype, checksum OK, manifest kind == expected_kind. Throws BundleError naming the tensor.
-BundleManifest load_module(const std::string& path, torch::nn::Module& m,
-                           const std::string& expected_kind);
+BundleManifest load_module(const std::string& path, torch::nn::Module& m, const std::string& expected_kind);
 
 struct BackboneBundle {
   BundleManifest manifest;
@@ -31,16 +30,15 @@ struct SceneBundle {
 };
 // Throws BundleError if the scene's profile does not match the backbone's. The scene keeps its own
 // voxel size (manifest.voxel_size; a manifest without one gets the backbone's).
-SceneBundle load_scene(const std::string& path, const BundleManifest& backbone,
-                       torch::Device device = torch::kCPU);
+SceneBundle load_scene(const std::string& path, const BundleManifest& backbone, torch::Device device = torch::kCPU);
 
 // Randomly initialised (seeded) backbone + scene bundles for tests and for services before a
 // trainer has run: writes DIR/backbone.safetensors and DIR/<scene>.safetensors; returns their paths.
 struct InitPaths {
   std::string backbone, scene;
 };
-InitPaths init_random_bundles(const Profile& p, const std::string& dir, const std::string& scene,
-                              uint64_t seed, const std::string& global_head = "reloc",
-                              bool lfe = true, int num_clusters = 25, float voxel_size = 0.25f);
+InitPaths init_random_bundles(const Profile& p, const std::string& dir, const std::string& scene, uint64_t seed,
+                              const std::string& global_head = "reloc", bool lfe = true, int num_clusters = 25,
+                              float voxel_size = 0.25f);
 
 }  // namespace reloc::models

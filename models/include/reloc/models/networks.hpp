@@ -42,8 +42,7 @@ class GlobalEmbeddingImpl : public torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& feats, const Offsets& offsets);
   torch::Tensor tokens;
   torch::nn::LayerNorm token_ln{nullptr}, channel_ln{nullptr}, out_ln{nullptr};
-  torch::nn::Linear token_fc1{nullptr}, token_fc2{nullptr}, channel_fc1{nullptr},
-      channel_fc2{nullptr}, out_fc{nullptr};
+  torch::nn::Linear token_fc1{nullptr}, token_fc2{nullptr}, channel_fc1{nullptr}, channel_fc2{nullptr}, out_fc{nullptr};
 };
 TORCH_MODULE(GlobalEmbedding);
 
@@ -124,20 +123,16 @@ TORCH_MODULE(Regressor);
 
 // [gain * (normalize(global) (+ N(0, noise_std) if noise_std > 0)), local (, cell_xyz if
 // defined)] per voxel: [N, G + d (+ 3)].
-torch::Tensor regressor_input(const torch::Tensor& global, const torch::Tensor& local,
-                              const Offsets& offsets, double noise_std = 0.0,
-                              const torch::Tensor& cell_xyz = {}, double gain = 1.0);
+torch::Tensor regressor_input(const torch::Tensor& global, const torch::Tensor& local, const Offsets& offsets,
+                              double noise_std = 0.0, const torch::Tensor& cell_xyz = {}, double gain = 1.0);
 
 // Barlow Twins on two [B, D] views: z standardised over the batch (BatchNorm without affine, biased
 // variance), C = z1^T z2 / B, loss = sum_i (1 - C_ii)^2 + lambda * sum_{i != j} C_ij^2.
-torch::Tensor barlow_twins_loss(const torch::Tensor& z1, const torch::Tensor& z2,
-                                double lambda = 5e-3);
+torch::Tensor barlow_twins_loss(const torch::Tensor& z1, const torch::Tensor& z2, double lambda = 5e-3);
 // L1(t) + beta * L1(logq), mean reduction; targets mean-centred.
-torch::Tensor pose_loss(const PoseOutput& pred, const torch::Tensor& t, const torch::Tensor& logq,
-                        double beta = 100.0);
+torch::Tensor pose_loss(const PoseOutput& pred, const torch::Tensor& t, const torch::Tensor& logq, double beta = 100.0);
 // Cross-entropy with label smoothing (labels int64 [B]).
-torch::Tensor lightloc_loss(const torch::Tensor& logits, const torch::Tensor& labels,
-                            double smoothing = 0.1);
+torch::Tensor lightloc_loss(const torch::Tensor& logits, const torch::Tensor& labels, double smoothing = 0.1);
 
 // Everything a scene bundle holds. global_head "reloc": global + pose + proj heads; "lightloc":
 // the LightLoc classifier (its L2-normalised logits are the descriptor). lfe may be off.
@@ -147,8 +142,7 @@ class SceneModelImpl : public torch::nn::Module {
   // Descriptor per scan [B, G] (G = d or C), before normalisation.
   torch::Tensor descriptor(const torch::Tensor& feats, const Offsets& offsets);
   // Local features after LFE (identity when lfe is off); `rows` as in LfeImpl::forward.
-  torch::Tensor local(const torch::Tensor& feats, const Offsets& offsets,
-                      const std::vector<torch::Tensor>& rows = {});
+  torch::Tensor local(const torch::Tensor& feats, const Offsets& offsets, const std::vector<torch::Tensor>& rows = {});
   // Regressor on a descriptor per scan and local features per cell; `cell_xyz` [N, 3] (each
   // cell's mean LiDAR-frame point) is required when profile.cell_xyz, ignored otherwise.
   torch::Tensor regress(const torch::Tensor& global, const torch::Tensor& local, const Offsets& offsets,

@@ -12,15 +12,15 @@ namespace reloc::models {
 struct Profile {
   std::string name = "paper";
   std::array<int, 4> stem = {32, 64, 128, 256};  // conv1..conv4 outputs (strides 1, 2, 4, 8)
-  int d = 512;                // res2 output = per-voxel feature dim (res1 keeps stem[3])
-  int tokens = 128;           // K learnable tokens of the global embedding
-  int pose_layers = 6;        // pose head: pose_layers x [Linear d, BN, ReLU, Dropout]
+  int d = 512;  // res2 output = per-voxel feature dim (res1 keeps stem[3])
+  int tokens = 128;  // K learnable tokens of the global embedding
+  int pose_layers = 6;  // pose head: pose_layers x [Linear d, BN, ReLU, Dropout]
   float pose_dropout = 0.08f;
   int lfe_heads = 8;
   int lfe_ffn_mult = 4;
   float lfe_dropout = 0.1f;
-  float lfe_beta = 0.1f;      // F + beta * normalize(f_E(F))
-  int regressor_width = 0;    // c; 0 = input width (2d for the ReLoc head)
+  float lfe_beta = 0.1f;  // F + beta * normalize(f_E(F))
+  int regressor_width = 0;  // c; 0 = input width (2d for the ReLoc head)
   int regressor_blocks = 3;
   std::array<int, 2> lightloc_hidden = {512, 256};
   float lightloc_dropout = 0.5f;

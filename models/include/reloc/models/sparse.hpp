@@ -26,7 +26,7 @@ struct KernelMap {
   int64_t num_in = 0, num_out = 0;
   // Offset k of a k3 kernel is (dx, dy, dz) = (k / 9 - 1, k / 3 % 3 - 1, k % 3 - 1).
   std::vector<std::vector<int64_t>> in_cpu, out_cpu;  // per offset, sorted by output index
-  std::vector<torch::Tensor> in_idx, out_idx;          // same, int64 on the context's device
+  std::vector<torch::Tensor> in_idx, out_idx;  // same, int64 on the context's device
   int64_t total_pairs = 0;
   bool identity_center = false;  // submanifold: offset 13 is in == out for every row (no gather)
 };
@@ -38,8 +38,8 @@ class CoordContext {
   // coords1: int32 [N, 4] CPU, unique, sorted; batch ids 0..B-1 contiguous. Throws
   // std::invalid_argument on unsorted/duplicate rows or coordinates out of the hashable range.
   CoordContext(torch::Tensor coords1, int64_t batch_size, torch::Device device);
-  const torch::Tensor& coords(int stride);            // int32 [N_s, 4] CPU (computed lazily)
-  std::vector<int64_t> batch_offsets(int stride);     // B + 1 row offsets per scan
+  const torch::Tensor& coords(int stride);  // int32 [N_s, 4] CPU (computed lazily)
+  std::vector<int64_t> batch_offsets(int stride);  // B + 1 row offsets per scan
   // ksize 1 or 3; out_stride == in_stride (submanifold) or 2 * in_stride (strided).
   const KernelMap& kernel_map(int in_stride, int out_stride, int ksize);
   torch::Device device() const { return device_; }
@@ -68,12 +68,11 @@ struct SparseTensor {
 // them): coords get the scan's batch index, features = the voxel's mean point (metres, LiDAR frame).
 SparseTensor make_input(const std::vector<const VoxelGrid*>& scans, torch::Device device);
 // Same with arbitrary per-voxel features (rows in the scans' voxel order, concatenated).
-SparseTensor make_sparse(const std::vector<const std::vector<Eigen::Vector3i>*>& scans,
-                         torch::Tensor feats);
+SparseTensor make_sparse(const std::vector<const std::vector<Eigen::Vector3i>*>& scans, torch::Tensor feats);
 
 // Brute-force kernel map (O(N_in * N_out)) for tests.
-KernelMap brute_force_kernel_map(const torch::Tensor& in_coords, const torch::Tensor& out_coords,
-                                 int ksize, bool strided);
+KernelMap brute_force_kernel_map(const torch::Tensor& in_coords, const torch::Tensor& out_coords, int ksize,
+                                 bool strided);
 
 // out[o] = bias + sum_k sum_{(i,o) in map_k} feats[i] W[k]; weight [K, Cin, Cout]. Autograd path:
 // index_select -> mm -> index_add_ (any device).
@@ -81,8 +80,8 @@ torch::Tensor sparse_conv(const torch::Tensor& feats, const KernelMap& km, const
                           const torch::Tensor& bias);
 // Inference-only CPU kernel (no autograd): OpenMP gather -> one GEMM per offset -> conflict-free
 // scatter-add, same accumulation order as sparse_conv. Tested equal to it.
-torch::Tensor sparse_conv_fused(const torch::Tensor& feats, const KernelMap& km,
-                                const torch::Tensor& weight, const torch::Tensor& bias);
+torch::Tensor sparse_conv_fused(const torch::Tensor& feats, const KernelMap& km, const torch::Tensor& weight,
+                                const torch::Tensor& bias);
 
 // Sparse 3D convolution, kernel 1 or 3, stride 1 (submanifold) or 2. Weight [K, Cin, Cout], Kaiming
 // init. Uses the fused kernel when grad mode is off and the features are on the CPU (set fused=false

@@ -28,8 +28,7 @@ void keep_freed_memory();
 // beside torch's OpenMP pool (above), so one large matmul would otherwise use one core. Falls
 // back to f(x) in grad mode, off the CPU, with one thread, or for fewer than min_rows rows per
 // thread. Results equal f(x) up to BLAS rounding.
-at::Tensor map_rows(const at::Tensor& x, const std::function<at::Tensor(const at::Tensor&)>& f,
-                    int64_t min_rows = 64);
+at::Tensor map_rows(const at::Tensor& x, const std::function<at::Tensor(const at::Tensor&)>& f, int64_t min_rows = 64);
 
 // Sets the BLAS library's own thread count; false when the BLAS has no such knob (not OpenBLAS).
 bool set_blas_threads(int threads);

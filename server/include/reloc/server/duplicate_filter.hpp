@@ -24,8 +24,8 @@ class DuplicateFilter {
  private:
   struct Robot {
     std::unordered_set<uint64_t> ids;
-    std::deque<uint64_t> order;                  // oldest first
-    std::list<std::string>::iterator recency;    // its node in recency_
+    std::deque<uint64_t> order;  // oldest first
+    std::list<std::string>::iterator recency;  // its node in recency_
   };
   mutable std::mutex mutex_;
   const std::size_t max_robots_, ids_per_robot_;

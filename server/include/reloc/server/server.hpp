@@ -16,7 +16,7 @@ namespace reloc::server {
 
 // A ROS 2 robot namespace served by the ROS 2 front (server/src/ros2_front.hpp).
 struct Ros2Robot {
-  std::string ns;     // e.g. "robot1": clouds on rt/robot1/points, poses on rt/robot1/reloc/pose
+  std::string ns;  // e.g. "robot1": clouds on rt/robot1/points, poses on rt/robot1/reloc/pose
   std::string scene;  // empty: ServerOptions::ros2_default_scene
 };
 
@@ -30,17 +30,17 @@ struct Ros2Discovery {
 
 struct ServerOptions {
   dds::DdsConfig dds;
-  std::string server_id;                  // empty: <hostname>-<pid>
-  std::string backbone_path;              // the loaded backbone: scenes must record its SHA-256
-  std::string scenes_dir;                 // every scene bundle (*.safetensors) in it
-  std::vector<std::string> scene_bundles; // and/or explicit bundle files
-  std::string model_root;                 // ModelReady bundles must lie under it (symlinks and
-                                          // '..' resolved); empty: scenes_dir, else the backbone's dir
+  std::string server_id;  // empty: <hostname>-<pid>
+  std::string backbone_path;  // the loaded backbone: scenes must record its SHA-256
+  std::string scenes_dir;  // every scene bundle (*.safetensors) in it
+  std::vector<std::string> scene_bundles;  // and/or explicit bundle files
+  std::string model_root;  // ModelReady bundles must lie under it (symlinks and
+      // '..' resolved); empty: scenes_dir, else the backbone's dir
   // One worker with every core in its torch pool answered faster than one single-threaded worker
   // per core on 2 cores, even with 2 requests in flight (bench/results/speed.md); 0: one per core.
   int workers = 1;
   std::size_t queue_capacity = 32;
-  std::size_t max_batch = 4;              // requests localized together
+  std::size_t max_batch = 4;  // requests localized together
   dds::ScanLimits limits;
   // Confidence gate (reloc/server/gate.hpp): below either, STATUS_LOW_CONFIDENCE. A scene bundle's
   // calibrated gate replaces each value not given by the operator (*_given: from the command line).
@@ -48,15 +48,15 @@ struct ServerOptions {
   double min_inlier_ratio = 0.1;
   bool min_inliers_given = false, min_inlier_ratio_given = false;
   double heartbeat_s = 1.0;
-  std::size_t duplicate_window = 1024;    // request ids remembered per robot (for duplicates)
-  std::size_t max_robots = 1024;          // robots remembered; the least recently seen is forgotten
+  std::size_t duplicate_window = 1024;  // request ids remembered per robot (for duplicates)
+  std::size_t max_robots = 1024;  // robots remembered; the least recently seen is forgotten
   // ROS 2 front: PointCloud2 in, PoseWithCovarianceStamped + DiagnosticArray out.
   std::vector<Ros2Robot> ros2_robots;
   std::vector<Ros2Discovery> ros2_discover;
-  std::size_t ros2_max_robots = 64;       // discovery stops adding robots beyond this many
-  std::string ros2_default_scene;         // for robots without one; empty: the only loaded scene
-  std::string ros2_map_frame = "map";     // header.frame_id of poses; "{scene}" becomes the scene
-  bool ros2_low_confidence_poses = false; // also publish low_confidence poses (diagnostic says so)
+  std::size_t ros2_max_robots = 64;  // discovery stops adding robots beyond this many
+  std::string ros2_default_scene;  // for robots without one; empty: the only loaded scene
+  std::string ros2_map_frame = "map";  // header.frame_id of poses; "{scene}" becomes the scene
+  bool ros2_low_confidence_poses = false;  // also publish low_confidence poses (diagnostic says so)
 };
 
 class Ros2Front;  // server/src/ros2_front.hpp
@@ -94,6 +94,7 @@ struct UnreadableBundle {
 // Scene bundles found in a directory: regular *.safetensors files whose manifest kind is
 // "scene" (backbones and unreadable files are skipped, the latter logged and, when `unreadable`
 // is given, listed there), sorted by path.
-std::vector<std::string> find_scene_bundles(const std::string& dir, std::vector<UnreadableBundle>* unreadable = nullptr);
+std::vector<std::string> find_scene_bundles(const std::string& dir,
+                                            std::vector<UnreadableBundle>* unreadable = nullptr);
 
 }  // namespace reloc::server

@@ -28,8 +28,10 @@ inline std::optional<int> compare_versions(const std::string& a, const std::stri
     while (ei < a.size() && digit(a[ei])) ++ei;
     while (ej < b.size() && digit(b[ej])) ++ej;
     if (order == 0) {
-      if (ei - i != ej - j) order = ei - i < ej - j ? -1 : 1;  // more digits: larger
-      else if (int c = a.compare(i, ei - i, b, j, ej - j); c != 0) order = c < 0 ? -1 : 1;
+      if (ei - i != ej - j)
+        order = ei - i < ej - j ? -1 : 1;  // more digits: larger
+      else if (int c = a.compare(i, ei - i, b, j, ej - j); c != 0)
+        order = c < 0 ? -1 : 1;
     }
     i = ei;
     j = ej;

@@ -22,7 +22,7 @@ class FairQueue {
   struct PushResult {
     // kFull: full, and no other key over its share (more keys than capacity) to make room.
     enum Outcome { kQueued, kOverShare, kFull, kClosed } outcome = kClosed;
-    std::size_t held = 0;   // items this key had queued before the push
+    std::size_t held = 0;  // items this key had queued before the push
     std::size_t share = 0;  // its share: capacity / keys with queued items (itself included), >= 1
     std::optional<T> displaced;  // another key's newest item that made room (kQueued only)
   };

@@ -27,7 +27,7 @@ struct SensorModel {
   double max_range = 100;
   double min_range = 1.0;
   double range_noise = 0.02;  // gaussian sigma, metres
-  double dropout = 0.01;      // base probability that a return is lost
+  double dropout = 0.01;  // base probability that a return is lost
   double mount_height = 2.0;  // above the road surface (walks: the mean hand-held height)
   // Rosette only (Risley prism pair): the beam leaves at angle |d(t)| from the x axis, towards
   // arg d(t), with d(t) = r1 exp(i 2 pi f1 t) + r2 exp(i 2 pi f2 t) and r1 + r2 = fov / 2. An
@@ -62,7 +62,7 @@ struct Scan {
 // not depend on the thread count. sensor_time (s) is when the scan starts on the sensor's clock:
 // it sets the prism angles of a rosette (spinning sensors ignore it).
 Scan simulate_scan(const Raycaster& caster, const SensorModel& sensor, const Pose& T_world_lidar,
-                   const std::vector<uint8_t>& group_on, const DynamicScene* dynamic,
-                   uint64_t scan_key, double sensor_time = 0.0);
+                   const std::vector<uint8_t>& group_on, const DynamicScene* dynamic, uint64_t scan_key,
+                   double sensor_time = 0.0);
 
 }  // namespace reloc::sim

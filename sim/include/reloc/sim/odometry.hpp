@@ -15,8 +15,8 @@ struct OdometryNoise {
   // every step's length by this much (a scale error, sign drawn per drive) and adds white noise of
   // this much per axis (1 sigma). 0.01 = "1 % drift".
   double drift = 0.01;
-  double rot_drift = 0.001;     // rotation noise per metre driven (rad/m, 1 sigma per axis)
-  double min_sigma_t = 0.005;   // noise of a step that barely moves (m, 1 sigma)
+  double rot_drift = 0.001;  // rotation noise per metre driven (rad/m, 1 sigma per axis)
+  double min_sigma_t = 0.005;  // noise of a step that barely moves (m, 1 sigma)
   double min_sigma_r = 0.0005;  // (rad)
   // Empty when valid, else the bad field.
   std::string validate() const;

@@ -19,11 +19,22 @@ namespace reloc::sim {
 constexpr uint16_t kLabelTransientFlag = 2;
 
 enum class Material : uint8_t {
-  kAsphalt, kRoadMarking, kConcrete, kBrick, kPlaster, kGlass, kMetal, kBark, kFoliage,
-  kCarPaint, kSign, kSkin, kCount
+  kAsphalt,
+  kRoadMarking,
+  kConcrete,
+  kBrick,
+  kPlaster,
+  kGlass,
+  kMetal,
+  kBark,
+  kFoliage,
+  kCarPaint,
+  kSign,
+  kSkin,
+  kCount
 };
 double material_reflectivity(Material m);  // 0..1, LiDAR (905 nm) reflectivity
-double material_dropout(Material m);       // extra dropout probability (glass, dark paint)
+double material_dropout(Material m);  // extra dropout probability (glass, dark paint)
 
 enum class PrimType : uint8_t { kBox, kCylinder, kEllipsoid };
 
@@ -31,8 +42,8 @@ struct Primitive {
   PrimType type = PrimType::kBox;
   Material material = Material::kConcrete;
   PointClass cls = PointClass::kUnknown;
-  uint16_t flags = 0;   // label flags for its points
-  int32_t group = -1;   // -1 = always present, else index into a traversal's group switches
+  uint16_t flags = 0;  // label flags for its points
+  int32_t group = -1;  // -1 = always present, else index into a traversal's group switches
   Eigen::Vector3d c{0, 0, 0};  // centre (cylinder: x, y of the axis, z = middle)
   Eigen::Vector3d h{1, 1, 1};  // box half extents / ellipsoid radii / cylinder (r, r, half height)
   double cos_yaw = 1, sin_yaw = 0;  // boxes only: rotation about z
@@ -45,12 +56,9 @@ struct Primitive {
   Eigen::Vector3d hi() const;
 };
 
-Primitive make_box(const Eigen::Vector3d& c, const Eigen::Vector3d& half, double yaw, Material m,
-                   PointClass cls);
-Primitive make_cylinder(double x, double y, double z0, double z1, double r, Material m,
-                        PointClass cls);
-Primitive make_ellipsoid(const Eigen::Vector3d& c, const Eigen::Vector3d& radii, Material m,
-                         PointClass cls);
+Primitive make_box(const Eigen::Vector3d& c, const Eigen::Vector3d& half, double yaw, Material m, PointClass cls);
+Primitive make_cylinder(double x, double y, double z0, double z1, double r, Material m, PointClass cls);
+Primitive make_ellipsoid(const Eigen::Vector3d& c, const Eigen::Vector3d& radii, Material m, PointClass cls);
 
 // A straight road strip along one axis: along_x roads run in x at y = centre (and vice versa).
 struct Road {
@@ -65,10 +73,10 @@ struct Road {
 class Ground {
  public:
   Ground() = default;
-  Ground(double x0, double y0, double cell, int nx, int ny, std::vector<double> heights,
-         std::vector<Road> roads, double curb_height);
+  Ground(double x0, double y0, double cell, int nx, int ny, std::vector<double> heights, std::vector<Road> roads,
+         double curb_height);
   double terrain(double x, double y) const;  // without curbs (clamped to the grid)
-  double height(double x, double y) const;   // with curbs
+  double height(double x, double y) const;  // with curbs
   bool on_road(double x, double y) const;
   // Road markings: centre dashes and edge lines, for intensity.
   Material material_at(double x, double y) const;
@@ -105,7 +113,7 @@ enum class WorldKind : uint8_t { kCity, kSite };
 struct WorldParams {
   uint64_t seed = 1;
   WorldKind kind = WorldKind::kCity;
-  double size = 400;        // metres across (square); a site: the courtyard's nominal width
+  double size = 400;  // metres across (square); a site: the courtyard's nominal width
   double block_min = 55, block_max = 95;  // street spacing
   double building_density = 0.85;  // fraction of street frontage lined with buildings
 };

@@ -23,23 +23,23 @@ class JobError : public std::runtime_error {
 };
 
 struct Progress {
-  std::string stage;        // "0", "1", "2"
-  std::string phase;        // "features", "train", "export"
+  std::string stage;  // "0", "1", "2"
+  std::string phase;  // "features", "train", "export"
   int epoch = 0, epochs = 0;  // epoch is 1-based while training
-  long step = 0, steps = 0;   // within the epoch
-  double loss = 0;          // running mean of the epoch so far
-  double eta_s = 0;         // whole stage remaining
+  long step = 0, steps = 0;  // within the epoch
+  double loss = 0;  // running mean of the epoch so far
+  double eta_s = 0;  // whole stage remaining
 };
 
 struct JobHooks {
   std::function<void(const Progress&)> on_progress;  // called often; keep it cheap
-  const std::atomic<bool>* cancel = nullptr;        // set -> JobCancelled at the next step
+  const std::atomic<bool>* cancel = nullptr;  // set -> JobCancelled at the next step
 };
 
 struct JobResult {
   std::string backbone_path;  // the backbone used / produced
-  std::string scene_path;     // stage 2 (or stage 1 when it is the last stage): the scene bundle
-  std::string stage1_path;    // stage 1 ran: its bundle (what a later stage-2 job builds on)
+  std::string scene_path;  // stage 2 (or stage 1 when it is the last stage): the scene bundle
+  std::string stage1_path;  // stage 1 ran: its bundle (what a later stage-2 job builds on)
   std::string scene;
   std::string version;
   nlohmann::json final_losses = nlohmann::json::object();
