@@ -25,6 +25,15 @@ namespace fdds = eprosima::fastdds::dds;
 
 namespace {
 
+// Calls fn for every valid request the reader holds, taking them.
+template <typename Fn>
+void for_each_request(fdds::DataReader* r, Fn&& fn) {
+  msg::ScanRequest req;
+  fdds::SampleInfo info;
+  while (r->take_next_sample(&req, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+    if (info.valid_data) fn(req);
+}
+
 // Answers every request (or swallows them when `silent`), like a server without compute.
 struct Responder : fdds::DataReaderListener {
   std::unique_ptr<reloc::dds::Participant> p;
@@ -54,13 +63,10 @@ struct Responder : fdds::DataReaderListener {
     writer->write(&rep);
   }
   void on_data_available(fdds::DataReader* r) override {
-    msg::ScanRequest req;
-    fdds::SampleInfo info;
-    while (r->take_next_sample(&req, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
-      if (!info.valid_data) continue;
+    for_each_request(r, [this](const msg::ScanRequest& req) {
       ++received;
       if (!silent) reply(req.robot_id(), req.request_id());
-    }
+    });
   }
 };
 
@@ -258,15 +264,12 @@ struct PacedServer : fdds::DataReaderListener {
     }
   }
   void on_data_available(fdds::DataReader* r) override {
-    msg::ScanRequest req;
-    fdds::SampleInfo info;
-    while (r->take_next_sample(&req, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
-      if (!info.valid_data) continue;
+    for_each_request(r, [this](const msg::ScanRequest& req) {
       std::lock_guard<std::mutex> lock(mu);
       queue.emplace_back(req.robot_id(), req.request_id());
       max_outstanding = std::max(max_outstanding, ++outstanding);
       cv.notify_all();
-    }
+    });
   }
 };
 
