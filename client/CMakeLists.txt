@@ -1,5 +1,6 @@
 # Client library (no libtorch, no models headers) + the reloc_client CLI.
-add_library(reloc_client_lib STATIC src/client.cpp src/server_directory.cpp src/velodyne.cpp src/pcap.cpp)
+add_library(reloc_client_lib STATIC src/client.cpp src/server_directory.cpp src/velodyne.cpp src/pcap.cpp
+  src/odometry_topic.cpp)
 target_include_directories(reloc_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # client.hpp: reloc/dds/participant.hpp, the wire types, PointCloud and LocalizeResult (core).
 target_link_libraries(reloc_client_lib PUBLIC reloc_dds reloc_core PRIVATE reloc_io spdlog::spdlog)

@@ -1,6 +1,7 @@
-# reloc_eval_lib: metrics, tables, per-class join, plot data (CSV), confidence-gate calibration.
+# reloc_eval_lib: metrics, column statistics, tables, per-class join, plot data (CSV), confidence-gate calibration.
 # The reloc_eval program is in tools/eval.
 add_library(reloc_eval_lib STATIC
+  src/column_stats.cpp
   src/correspondences.cpp
   src/gate.cpp
   src/metrics.cpp

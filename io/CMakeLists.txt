@@ -1,5 +1,6 @@
 # reloc_io: point-cloud files (KITTI/NCLT/Oxford bin, PCD/PLY, labels), ROS PointCloud2, datasets,
-# results CSV, JSON config files, SHA-256 of files, logging set-up, progress lines. On reloc_core.
+# results CSV, JSON config files, SHA-256 of files, logging set-up, progress lines, the tracker's
+# command-line options. On reloc_core.
 # PCL (PCD/PLY), spdlog and OpenSSL stay private: no public header includes them.
 add_library(reloc_io STATIC
   src/cloud_io.cpp
@@ -13,12 +14,13 @@ add_library(reloc_io STATIC
   src/config.cpp
   src/sha256.cpp
   src/log.cpp
-  src/progress.cpp)
+  src/progress.cpp
+  src/tracker_options.cpp)
 target_include_directories(reloc_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(reloc_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 # dataset.hpp and config.hpp take nlohmann::json.
 target_link_libraries(reloc_io PUBLIC reloc_core nlohmann_json::nlohmann_json
-  PRIVATE spdlog::spdlog ${PCL_LIBRARIES})
+  PRIVATE spdlog::spdlog CLI11::CLI11 ${PCL_LIBRARIES})
 # SHA-256 of bundles (sha256.hpp); the header does not expose OpenSSL.
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 target_link_libraries(reloc_io PRIVATE OpenSSL::Crypto)

@@ -27,7 +27,8 @@ constexpr double kMaxT = 0.5, kMaxR = 1.0;
 constexpr double kSigma = 0.05;
 
 bool success(const reloc::SolverResult& r, const Eigen::Isometry3d& gt) {
-  return r.valid && reloc::testing::t_error(gt, r.pose) < kMaxT && reloc::testing::r_error_deg(gt, r.pose) < kMaxR;
+  return r.valid && reloc::testing::t_error(gt, r.T_world_lidar) < kMaxT &&
+         reloc::testing::r_error_deg(gt, r.T_world_lidar) < kMaxR;
 }
 
 void BM_Sc2Pcr(benchmark::State& state) {
@@ -37,7 +38,7 @@ void BM_Sc2Pcr(benchmark::State& state) {
   int ok = 0, runs = 0;
   for (auto _ : state) {
     const reloc::SolverResult r = reloc::solve_sc2pcr(s.src, s.dst);
-    benchmark::DoNotOptimize(r.pose);
+    benchmark::DoNotOptimize(r.T_world_lidar);
     ok += success(r, s.gt);
     ++runs;
   }
@@ -55,7 +56,7 @@ void BM_Ransac(benchmark::State& state) {
   for (auto _ : state) {
     ++p.seed;
     const reloc::SolverResult r = reloc::solve_ransac(s.src, s.dst, p);
-    benchmark::DoNotOptimize(r.pose);
+    benchmark::DoNotOptimize(r.T_world_lidar);
     ok += success(r, s.gt);
     ++runs;
   }
@@ -78,8 +79,8 @@ struct Stats {
     ms.push_back(r.time_ms);
     if (!success(r, gt)) return;
     ++ok;
-    t_err.push_back(reloc::testing::t_error(gt, r.pose));
-    r_err.push_back(reloc::testing::r_error_deg(gt, r.pose));
+    t_err.push_back(reloc::testing::t_error(gt, r.T_world_lidar));
+    r_err.push_back(reloc::testing::r_error_deg(gt, r.T_world_lidar));
   }
 };
 

@@ -17,6 +17,7 @@
 
 #include "reloc/client/server_directory.hpp"
 #include "reloc/dds/convert.hpp"
+#include "reloc/dds/motion.hpp"
 
 namespace reloc::client {
 
@@ -47,6 +48,10 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
     Clock::time_point first_sent, last_sent;
     int attempts = 0;
     std::string target;  // server the request is addressed to (empty: any)
+    std::shared_ptr<const msg::MotionHint> hint;  // tracked: written before each send
+    std::optional<msg::TrackReply> track;  // arrived before the PoseReply (the usual order)
+    std::optional<ClientResult> replied;  // the PoseReply, waiting for the TrackReply
+    Clock::time_point replied_at;
   };
 
   ClientOptions opt;
@@ -54,6 +59,13 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
   fdds::DataWriter* writer = nullptr;
   fdds::DataReader* reply_reader = nullptr;
   fdds::DataReader* status_reader = nullptr;
+  // Tracking's topics. Made at the start, so discovery has matched them both ways by the first
+  // tracked request (a TrackReply is VOLATILE: one written before the server knew this reader is
+  // lost); optional, so permissions that predate them only turn tracking off.
+  std::string tracking_error;  // why tracking is unavailable (empty: available)
+  fdds::DataWriter* hint_writer = nullptr;
+  fdds::DataReader* track_reader = nullptr;
+  uint64_t last_tracked = 0;  // the previous tracked request's id (its motion's start)
   bool filtered = false;
 
   mutable std::mutex mutex;
@@ -87,6 +99,7 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
     }
     reply_reader = participant->reader(rep_desc, dds::kReplyReaderQos, this);
     status_reader = participant->reader(st_topic, dds::kStatusReaderQos, this);
+    start_tracking();
     timer = std::thread([this] { timer_loop(); });
   }
 
@@ -116,19 +129,54 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
     }
   }
 
+  // The hint writer and the TrackReply reader (filtered on robot_id, as replies are).
+  void start_tracking() {
+    try {
+      auto* hint_topic = participant->topic<msg::MotionHintPubSubType>(dds::kMotionHintTopic);
+      auto* track_topic = participant->topic<msg::TrackReplyPubSubType>(dds::kTrackReplyTopic);
+      fdds::TopicDescription* desc =
+          participant->filtered_topic(track_topic, std::string(dds::kTrackReplyTopic) + "/" + opt.robot_id,
+                                      "robot_id = %0", {"'" + opt.robot_id + "'"});
+      track_reader = participant->reader(desc ? desc : track_topic, dds::kReplyReaderQos, this);
+      hint_writer = participant->writer(hint_topic, dds::kRequestWriterQos);
+    } catch (const std::exception& e) {
+      tracking_error = e.what();
+      spdlog::warn("tracking unavailable (tracked requests will be refused here): {}", tracking_error);
+    }
+  }
+
   // Without the mutex held (see Pending::request).
-  void write(const std::shared_ptr<const msg::ScanRequest>& req) {
+  void write(const std::shared_ptr<const msg::ScanRequest>& req, const std::shared_ptr<const msg::MotionHint>& hint) {
+    // The hint first: the server looks for it when the scan is localized.
+    if (hint && !hint_writer->write(const_cast<msg::MotionHint*>(hint.get())))
+      spdlog::warn("motion hint {} not written (DDS write failed)", hint->request_id());
     if (!writer->write(const_cast<msg::ScanRequest*>(req.get())))
       spdlog::warn("request {} not written (DDS write failed); will retry", req->request_id());
   }
 
-  std::future<ClientResult> send(msg::ScanRequest req) {
+  struct TrackInput {
+    std::optional<OdometryStep> motion;
+    std::optional<ScanPose> initial_pose;
+  };
+
+  std::future<ClientResult> send(msg::ScanRequest req, const TrackInput* track = nullptr) {
+    if (track && !hint_writer) throw std::runtime_error("tracking unavailable: " + tracking_error);
     std::shared_ptr<const msg::ScanRequest> shared;
+    std::shared_ptr<const msg::MotionHint> hint;
     std::future<ClientResult> fut;
     {
       std::lock_guard<std::mutex> lock(mutex);
       req.robot_id(opt.robot_id);
       req.request_id(fresh_request_id());
+      if (track) {
+        auto h = std::make_shared<msg::MotionHint>();
+        h->robot_id(opt.robot_id);
+        h->request_id(req.request_id());
+        // Motion is relative to the previous tracked request; a first one has nothing to chain to.
+        dds::fill_motion_hint(last_tracked, last_tracked != 0 ? track->motion : std::nullopt, track->initial_pose, *h);
+        last_tracked = req.request_id();
+        hint = std::move(h);
+      }
       if (req.target_server().empty()) req.target_server(directory.choose(req.scene(), Clock::now()));
       const uint64_t id = req.request_id();
       Pending& p = pending[id];
@@ -136,16 +184,22 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
       p.request = shared = std::make_shared<const msg::ScanRequest>(std::move(req));
       p.first_sent = p.last_sent = Clock::now();
       p.attempts = 1;
+      p.hint = hint;
       fut = p.promise.get_future();
     }
-    write(shared);
+    write(shared, hint);
     return fut;
   }
 
   void timer_loop() {
     std::unique_lock<std::mutex> lock(mutex);
     // (first sent, request): re-sent oldest first (ids are random, so the map's order is not age).
-    std::vector<std::pair<Clock::time_point, std::shared_ptr<const msg::ScanRequest>>> resend;
+    struct Resend {
+      Clock::time_point first_sent;
+      std::shared_ptr<const msg::ScanRequest> request;
+      std::shared_ptr<const msg::MotionHint> hint;
+    };
+    std::vector<Resend> resend;
     while (!stopping) {
       cv.wait_for(lock, std::chrono::milliseconds(20));
       if (stopping) break;
@@ -155,6 +209,15 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
       resend_all = false;
       for (auto it = pending.begin(); it != pending.end();) {
         Pending& p = it->second;
+        if (p.replied) {  // answered; its TrackReply did not come within the grace period
+          if (ms_between(p.replied_at, now) > opt.track_grace_s * 1e3) {
+            p.promise.set_value(std::move(*p.replied));
+            it = pending.erase(it);
+          } else {
+            ++it;
+          }
+          continue;
+        }
         if (ms_between(p.first_sent, now) > opt.timeout_s * 1e3) {
           ClientResult r;
           r.status = "timeout";
@@ -168,7 +231,7 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
           continue;
         }
         if (retarget(it->first, p, now)) {
-          resend.emplace_back(p.first_sent, p.request);
+          resend.push_back({p.first_sent, p.request, p.hint});
           ++it;
           continue;
         }
@@ -180,14 +243,15 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
           spdlog::debug("re-sending request {} (attempt {})", it->first, p.attempts + 1);
           p.last_sent = now;
           ++p.attempts;
-          resend.emplace_back(p.first_sent, p.request);
+          resend.push_back({p.first_sent, p.request, p.hint});
         }
         ++it;
       }
       if (!resend.empty()) {
         lock.unlock();
-        std::stable_sort(resend.begin(), resend.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-        for (const auto& r : resend) write(r.second);
+        std::stable_sort(resend.begin(), resend.end(),
+                         [](const Resend& a, const Resend& b) { return a.first_sent < b.first_sent; });
+        for (const auto& r : resend) write(r.request, r.hint);
         lock.lock();
       }
     }
@@ -236,6 +300,31 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
       }
       return;
     }
+    if (reader == track_reader) {
+      msg::TrackReply tr;
+      while (reader->take_next_sample(&tr, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+        if (!info.valid_data) continue;
+        if (tr.robot_id() != opt.robot_id) {
+          ++foreign;
+          continue;
+        }
+        std::lock_guard<std::mutex> lock(mutex);
+        auto it = pending.find(tr.request_id());
+        if (it == pending.end() || !it->second.hint) {
+          ++unmatched;
+          continue;
+        }
+        if (it->second.replied) {  // the PoseReply came first: complete now
+          ClientResult r = std::move(*it->second.replied);
+          r.track = std::move(tr);
+          it->second.promise.set_value(std::move(r));
+          pending.erase(it);
+        } else {
+          it->second.track = std::move(tr);
+        }
+      }
+      return;
+    }
     msg::PoseReply rep;
     while (reader->take_next_sample(&rep, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
@@ -251,6 +340,7 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
       }
       // A re-sent request the server already holds: the real reply is still coming.
       if (rep.status() == msg::STATUS_DUPLICATE && it->second.attempts > 1) continue;
+      if (it->second.replied) continue;  // answered already, waiting for its TrackReply
       ClientResult r;
       r.replied = true;
       r.code = rep.status();
@@ -262,6 +352,14 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
       r.result = dds::reply_to_result(rep);
       r.attempts = it->second.attempts;
       r.latency_ms = ms_between(it->second.first_sent, Clock::now());
+      r.track = std::move(it->second.track);
+      // A localized tracked request also gets a TrackReply; give it the grace period to arrive.
+      const bool localized = rep.status() == msg::STATUS_OK || rep.status() == msg::STATUS_LOW_CONFIDENCE;
+      if (it->second.hint && !r.track && localized && opt.track_grace_s > 0) {
+        it->second.replied = std::move(r);
+        it->second.replied_at = Clock::now();
+        continue;
+      }
       it->second.promise.set_value(std::move(r));
       pending.erase(it);
     }
@@ -284,10 +382,22 @@ bool Client::wait_for_server(double timeout_s) {
     if (impl_->reply_reader->get_subscription_matched_status(st) ==
             eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK &&
         st.current_count > 0)
-      return true;
+      break;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
-  return false;
+  if (st.current_count == 0) return false;
+  // And the track route, for a while: a server without tracking never matches it.
+  const auto track_end = std::min(end, Clock::now() + std::chrono::seconds(1));
+  fdds::PublicationMatchedStatus hints;
+  while (impl_->track_reader && Clock::now() < track_end) {
+    impl_->hint_writer->get_publication_matched_status(hints);
+    if (impl_->track_reader->get_subscription_matched_status(st) ==
+            eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK &&
+        st.current_count > 0 && hints.current_count > 0)
+      break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return true;
 }
 
 std::optional<SceneDeclaration> Client::wait_for_scene(const std::string& scene, double timeout_s) {
@@ -333,6 +443,10 @@ std::future<ClientResult> Client::localize(const PointCloud& scan, const std::st
     }
   }
   dds::fill_scan_points(scan, voxel, o.with_intensity, req);
+  if (o.track || o.motion || o.initial_pose) {
+    const Impl::TrackInput track{o.motion, o.initial_pose};
+    return impl_->send(std::move(req), &track);
+  }
   return impl_->send(std::move(req));
 }
 

@@ -9,9 +9,11 @@
 #include <chrono>
 #include <csignal>
 #include <deque>
+#include <utility>
 
 #include "cli.hpp"
 #include "reloc/client/velodyne.hpp"
+#include "reloc/dds/motion.hpp"
 
 namespace reloc::client::cli {
 
@@ -29,6 +31,9 @@ struct LiveState {
   std::optional<VelodyneModel> model;  // nullopt: from each packet's factory byte
   int max_in_flight;
   bool drop_when_busy;  // a live sensor cannot wait; a pcap can
+  OdometryTopic* odometry;  // null: untracked
+  std::optional<ScanPose> initial_pose;  // sent with the first tracked revolution
+  TrackCsv track_csv;
   RevolutionAssembler assembler;
   std::deque<std::pair<int, std::future<ClientResult>>> flight;
   Summary summary;
@@ -36,8 +41,16 @@ struct LiveState {
   Clock::time_point t0 = Clock::now();
 
   LiveState(const CommonOptions& o_, Client& c, std::string seq, std::optional<VelodyneModel> m, int in_flight,
-            bool drop)
-      : o(o_), client(c), sequence(std::move(seq)), model(m), max_in_flight(in_flight), drop_when_busy(drop) {}
+            bool drop, OdometryTopic* odo, std::optional<ScanPose> initial, const std::string& track_path)
+      : o(o_),
+        client(c),
+        sequence(std::move(seq)),
+        model(m),
+        max_in_flight(in_flight),
+        drop_when_busy(drop),
+        odometry(odo),
+        initial_pose(std::move(initial)),
+        track_csv(track_path) {}
 
   void finish_ready(bool wait_all) {
     while (!flight.empty() &&
@@ -46,12 +59,14 @@ struct LiveState {
       flight.pop_front();
       ClientResult r = fut.get();
       summary.add(r);
-      if (!o.out_csv.empty())
-        append_result_row(o.out_csv,
-                          to_row(r, sequence, idx, std::chrono::duration<double>(Clock::now() - t0).count()));
-      const auto& t = r.result.solve.pose.translation();
-      spdlog::info("revolution {}: {} ({:.2f}, {:.2f}, {:.2f}) {} inliers, {:.1f} ms", idx, r.status, t.x(), t.y(),
-                   t.z(), r.result.solve.num_inliers, r.latency_ms);
+      const double time = std::chrono::duration<double>(Clock::now() - t0).count();
+      ResultRow row = to_row(r, sequence, idx, time);
+      if (odometry) use_track_pose(r, row);
+      if (!o.out_csv.empty()) append_result_row(o.out_csv, row);
+      track_csv.write(r, static_cast<std::size_t>(idx), time);
+      spdlog::info("revolution {}: {}{}{} ({:.2f}, {:.2f}, {:.2f}) {} inliers, {:.1f} ms", idx, r.status,
+                   r.track ? " track " : "", r.track ? dds::track_status_name(r.track->state()) : "", row.t.x(),
+                   row.t.y(), row.t.z(), r.result.solve.num_inliers, r.latency_ms);
     }
   }
 
@@ -72,6 +87,11 @@ struct LiveState {
     so.raw = o.raw;
     so.voxel_size = o.voxel_size;
     so.stamp = std::chrono::duration<double>(Clock::now() - t0).count();
+    if (odometry) {
+      so.track = true;
+      so.motion = odometry->motion_since_last_scan();  // none: stale odometry, the track restarts
+      so.initial_pose = std::exchange(initial_pose, std::nullopt);
+    }
     flight.emplace_back(idx, client.localize(rev, o.scene, so));
   }
 
@@ -93,11 +113,15 @@ struct LiveState {
 
 }  // namespace
 
-int run_live(const CommonOptions& o, int port, const std::string& pcap, const std::string& model, int max_in_flight) {
+int run_live(const CommonOptions& o, int port, const std::string& pcap, const std::string& model, int max_in_flight,
+             const LiveTracking& tracking) {
   std::optional<VelodyneModel> m;
   if (model != "auto") m = parse_velodyne_model(model);
   auto client = connect(o);
-  LiveState st(o, *client, pcap.empty() ? "live" : "pcap", m, max_in_flight, pcap.empty());
+  std::unique_ptr<OdometryTopic> odometry;
+  if (!tracking.odometry.topic.empty()) odometry = std::make_unique<OdometryTopic>(o.client.dds, tracking.odometry);
+  LiveState st(o, *client, pcap.empty() ? "live" : "pcap", m, max_in_flight, pcap.empty(), odometry.get(),
+               tracking.initial_pose, tracking.track_csv);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   if (!pcap.empty()) {
@@ -134,6 +158,9 @@ int run_live(const CommonOptions& o, int port, const std::string& pcap, const st
   if (auto rev = st.assembler.flush(); rev && !g_stop) st.localize(std::move(*rev));
   st.finish_ready(true);
   spdlog::info("{} revolution(s), {} dropped (busy), {} bad packet(s)", st.revolutions, st.dropped, st.bad_packets);
+  if (odometry)
+    spdlog::info("odometry: {} message(s), {} refused (non-finite or non-unit quaternion)", odometry->messages(),
+                 odometry->refused());
   st.summary.print(*client, std::chrono::duration<double>(Clock::now() - st.t0).count());
   return 0;
 }

@@ -2,7 +2,11 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include <cmath>
+#include <iomanip>
+
 #include "cli.hpp"
+#include "reloc/dds/motion.hpp"
 #include "reloc/io/log.hpp"
 
 namespace reloc::client::cli {
@@ -46,14 +50,53 @@ ResultRow to_row(const ClientResult& r, const std::string& sequence, int index, 
   row.timestamp = timestamp;
   row.status = r.status;
   if (r.replied && (r.code == msg::STATUS_OK || r.code == msg::STATUS_LOW_CONFIDENCE)) {
-    row.t = r.result.solve.pose.translation();
-    row.q = Eigen::Quaterniond(r.result.solve.pose.rotation());
+    row.t = r.result.solve.T_world_lidar.translation();
+    row.q = Eigen::Quaterniond(r.result.solve.T_world_lidar.rotation());
   }
   row.inliers = r.result.solve.num_inliers;
   row.correspondences = r.result.num_correspondences;
   row.inlier_ratio = r.result.solve.inlier_ratio;
   row.latency_ms = r.latency_ms;
   return row;
+}
+
+void use_track_pose(const ClientResult& r, ResultRow& row) {
+  if (!r.track) return;
+  const auto state = r.track->state();
+  if (state == msg::TRACK_NONE || state == msg::TRACK_BAD_HINT) {
+    row.t = Eigen::Vector3d::Constant(std::nan(""));
+    row.q = Eigen::Quaterniond(std::nan(""), 0, 0, 0);
+    if (r.ok()) row.status = "low_confidence";
+    return;
+  }
+  const ScanPose fused = dds::track_reply_pose(*r.track);
+  row.t = fused.T_world_lidar.translation();
+  row.q = Eigen::Quaterniond(fused.T_world_lidar.linear());
+  row.status = "ok";
+}
+
+TrackCsv::TrackCsv(const std::string& path) {
+  if (path.empty()) return;
+  out_.open(path, std::ios::trunc);
+  if (!out_) throw std::runtime_error("cannot write " + path);
+  out_ << "index,timestamp,status,state,x,y,z,qx,qy,qz,qw,scan_used,scan_rejected,motion_used,mahalanobis2,"
+          "prior_kept,track_ms\n";
+}
+
+void TrackCsv::write(const ClientResult& r, std::size_t index, double time) {
+  if (!out_.is_open()) return;
+  std::ofstream& out = out_;
+  out << index << ',' << std::fixed << std::setprecision(6) << time << ',' << r.status << ',';
+  if (!r.track) {
+    out << "untracked,nan,nan,nan,nan,nan,nan,nan,0,0,0,nan,0,nan\n";
+    return;
+  }
+  const msg::TrackReply& t = *r.track;
+  out << dds::track_status_name(t.state()) << ',';
+  for (double v : t.position()) out << v << ',';
+  for (double v : t.orientation()) out << v << ',';
+  out << t.scan_used() << ',' << t.scan_rejected() << ',' << t.motion_used() << ',' << t.mahalanobis2() << ','
+      << t.num_prior_kept() << ',' << t.track_ms() << '\n';
 }
 
 void Summary::add(const ClientResult& r) {
@@ -113,6 +156,10 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   replay->add_option("--limit", limit, "replay only the first N scans (0 = all)");
   replay->add_flag("--no-progress", no_progress, "no progress bar");
+  ReplayTracking replay_track;
+  replay->add_flag("--odometry", replay_track.odometry,
+                   "tracked: send the sequence's odometry.txt with each scan; --out then holds the fused poses");
+  replay->add_option("--track-out", replay_track.track_csv, "--odometry: per-scan track state CSV");
   add_common_options(*replay, replay_o);
 
   auto* once = app.add_subcommand("once", "localize one scan file and print the pose");
@@ -127,6 +174,27 @@ int main(int argc, char** argv) {
   live->add_option("--max-in-flight", live_in_flight, "revolutions outstanding; more are dropped")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  LiveTracking live_track;
+  std::string lidar_in_base;
+  live->add_option("--odometry-topic", live_track.odometry.topic,
+                   "tracked: the robot's ROS 2 nav_msgs/Odometry topic (e.g. /robot1/odom), sent with each revolution");
+  live->add_option("--lidar-in-base", lidar_in_base,
+                   "--odometry-topic: the LiDAR in the odometry's child frame, x,y,z,roll,pitch,yaw (m, rad)");
+  live->add_option("--odometry-sigma", live_track.odometry.sigma_t_per_m,
+                   "--odometry-topic: 1-sigma translation error per metre travelled")
+      ->capture_default_str();
+  live->add_option("--odometry-rot-sigma", live_track.odometry.sigma_r_per_m,
+                   "--odometry-topic: 1-sigma rotation error per metre travelled (rad)")
+      ->capture_default_str();
+  live->add_option("--track-out", live_track.track_csv, "--odometry-topic: per-revolution track state CSV");
+  std::string initial_pose;
+  double initial_sigma_t = 1.0, initial_sigma_r = 0.1;
+  live->add_option("--initial-pose", initial_pose,
+                   "--odometry-topic: T_world_lidar at the first revolution, x,y,z,roll,pitch,yaw (m, rad)");
+  live->add_option("--initial-sigma", initial_sigma_t, "--initial-pose: its 1-sigma position error (m)")
+      ->capture_default_str();
+  live->add_option("--initial-rot-sigma", initial_sigma_r, "--initial-pose: its 1-sigma rotation error (rad)")
+      ->capture_default_str();
   add_common_options(*live, live_o);
 
   StatusOptions status_o;
@@ -135,7 +203,8 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   reloc::setup_logging(log_level, "reloc_client");
   try {
-    if (*replay) return run_replay(replay_o, dataset, sequence, format, rate, in_flight, limit, !no_progress);
+    if (*replay)
+      return run_replay(replay_o, dataset, sequence, format, rate, in_flight, limit, !no_progress, replay_track);
     if (*once) return run_once(once_o, once_file, once_format);
     if (*status) return run_status(status_o);
     if (*live) {
@@ -143,7 +212,30 @@ int main(int argc, char** argv) {
         spdlog::error("live: give exactly one of --velodyne-port and --pcap");
         return 2;
       }
-      return run_live(live_o, port, pcap, model, live_in_flight);
+      if (!live_track.odometry.topic.empty() && !pcap.empty()) {
+        spdlog::error(
+            "live: --odometry-topic needs --velodyne-port (odometry is timed as it arrives; a pcap has no "
+            "odometry to match)");
+        return 2;
+      }
+      if (!lidar_in_base.empty()) live_track.odometry.T_base_lidar = reloc::client::parse_extrinsic(lidar_in_base);
+      if (!initial_pose.empty()) {
+        if (live_track.odometry.topic.empty()) {
+          spdlog::error("live: --initial-pose needs --odometry-topic (a pose to track from)");
+          return 2;
+        }
+        if (!(initial_sigma_t > 0) || !(initial_sigma_r > 0)) {
+          spdlog::error("live: --initial-sigma and --initial-rot-sigma must be > 0");
+          return 2;
+        }
+        reloc::ScanPose p;
+        p.T_world_lidar = reloc::client::parse_extrinsic(initial_pose);
+        reloc::Vector6d d;
+        d << initial_sigma_r, initial_sigma_r, initial_sigma_r, initial_sigma_t, initial_sigma_t, initial_sigma_t;
+        p.covariance = d.cwiseProduct(d).asDiagonal();
+        live_track.initial_pose = p;
+      }
+      return run_live(live_o, port, pcap, model, live_in_flight, live_track);
     }
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());

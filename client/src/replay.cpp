@@ -22,6 +22,7 @@ struct ScanList {
   std::string name;
   std::vector<std::string> paths;
   std::vector<double> times;
+  std::vector<OdometryStep> odometry;  // native sequences with odometry.txt
   CloudFormat format = CloudFormat::kKittiBin;
 };
 
@@ -66,6 +67,7 @@ ScanList list_native(const std::string& dir, const std::string& sequence) {
   s.name = seq.name;
   s.paths = seq.scan_paths;
   s.times = seq.times;
+  s.odometry = seq.odometry;
   s.format = seq.format;
   return s;
 }
@@ -73,10 +75,15 @@ ScanList list_native(const std::string& dir, const std::string& sequence) {
 }  // namespace
 
 int run_replay(const CommonOptions& o, const std::string& dataset, const std::string& sequence,
-               const std::string& format, double rate, int max_in_flight, int limit, bool progress) {
+               const std::string& format, double rate, int max_in_flight, int limit, bool progress,
+               const ReplayTracking& tracking) {
   ScanList scans =
       (format == "native" || format == "kitti") ? list_native(dataset, sequence) : list_files(dataset, format);
   if (scans.paths.empty()) throw std::runtime_error(dataset + ": no scans found");
+  if (tracking.odometry && scans.odometry.size() != scans.paths.size())
+    throw std::runtime_error("--odometry: sequence '" + scans.name +
+                             "' has no odometry.txt (reloc_sim odometry --dataset DIR adds it)");
+  TrackCsv track_out(tracking.track_csv);
   const std::size_t n = limit > 0 ? std::min<std::size_t>(limit, scans.paths.size()) : scans.paths.size();
   if (!o.out_csv.empty() && fs::exists(o.out_csv)) fs::remove(o.out_csv);  // a fresh run
   auto client = connect(o);
@@ -99,8 +106,12 @@ int run_replay(const CommonOptions& o, const std::string& dataset, const std::st
     flight.pop_front();
     ClientResult r = f.fut.get();
     summary.add(r);
-    if (!o.out_csv.empty())
-      append_result_row(o.out_csv, to_row(r, scans.name, static_cast<int>(f.index), scans.times.at(f.index)));
+    if (!o.out_csv.empty()) {
+      ResultRow row = to_row(r, scans.name, static_cast<int>(f.index), scans.times.at(f.index));
+      if (tracking.odometry) use_track_pose(r, row);
+      append_result_row(o.out_csv, row);
+    }
+    track_out.write(r, f.index, scans.times.at(f.index));
     bar.update(static_cast<long>(summary.requests), r.status);
   };
   const auto t0 = Clock::now();
@@ -115,6 +126,10 @@ int run_replay(const CommonOptions& o, const std::string& dataset, const std::st
       finish_front();
     PointCloud cloud = read_cloud(scans.paths[i], scans.format);
     so.stamp = scans.times.at(i);
+    if (tracking.odometry) {
+      so.track = true;
+      so.motion = scans.odometry[i];  // since scan i-1 (the client drops it on the first)
+    }
     flight.push_back({i, client->localize(cloud, o.scene, so)});
   }
   while (!flight.empty()) finish_front();
@@ -132,7 +147,7 @@ int run_once(const CommonOptions& o, const std::string& file, const std::string&
   so.voxel_size = o.voxel_size;
   ClientResult r = client->localize(cloud, o.scene, so).get();
   if (!o.out_csv.empty()) append_result_row(o.out_csv, to_row(r, fs::path(file).stem().string(), 0, 0));
-  const auto& T = r.result.solve.pose;
+  const auto& T = r.result.solve.T_world_lidar;
   const Eigen::Quaterniond q(T.rotation());
   std::printf("status: %s%s%s\n", r.status.c_str(), r.message.empty() ? "" : " - ", r.message.c_str());
   if (r.replied && (r.code == msg::STATUS_OK || r.code == msg::STATUS_LOW_CONFIDENCE)) {

@@ -113,6 +113,14 @@ TrackUpdate PoseTracker::start_from(const ScanPose& scan, TrackState state) {
   return u;
 }
 
+void PoseTracker::set_pose(const ScanPose& pose) {
+  has_track_ = true;
+  has_candidate_ = false;
+  rejections_ = 0;
+  T_world_lidar_ = pose.T_world_lidar;
+  covariance_ = pose.covariance;
+}
+
 void PoseTracker::predict(const std::optional<OdometryStep>& odometry) {
   if (!odometry || !has_track_) {
     // No motion to predict with: the scan alone answers, exactly as without a tracker.

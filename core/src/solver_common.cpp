@@ -283,7 +283,7 @@ bool pose_covariance(const CleanSet& set, const std::vector<int>& idx, const Eig
 }
 
 void finalize(const CleanSet& set, const Eigen::Isometry3d& pose, double thr, SolverResult& res) {
-  res.pose = pose;
+  res.T_world_lidar = pose;
   res.inliers.clear();
   res.num_correspondences = set.input_size;
   std::vector<int> local;

@@ -131,7 +131,7 @@ std::optional<ValidationError> validate_scan_request(
 }
 
 void result_to_reply(const LocalizeResult& r, msg::PoseReply& reply) {
-  const Eigen::Isometry3d& T = r.solve.pose;
+  const Eigen::Isometry3d& T = r.solve.T_world_lidar;
   const Eigen::Vector3d t = T.translation();
   const Eigen::Quaterniond q(T.rotation());
   reply.position({t.x(), t.y(), t.z()});
@@ -170,9 +170,9 @@ LocalizeResult reply_to_result(const msg::PoseReply& reply) {
   const auto& p = reply.position();
   const auto& o = reply.orientation();
   Eigen::Quaterniond q(o[3], o[0], o[1], o[2]);
-  r.solve.pose = Eigen::Isometry3d::Identity();
-  if (q.norm() > 0) r.solve.pose.linear() = q.normalized().toRotationMatrix();
-  r.solve.pose.translation() = Eigen::Vector3d(p[0], p[1], p[2]);
+  r.solve.T_world_lidar = Eigen::Isometry3d::Identity();
+  if (q.norm() > 0) r.solve.T_world_lidar.linear() = q.normalized().toRotationMatrix();
+  r.solve.T_world_lidar.translation() = Eigen::Vector3d(p[0], p[1], p[2]);
   r.solve.valid = reply.status() == msg::STATUS_OK || reply.status() == msg::STATUS_LOW_CONFIDENCE;
   for (int i = 0; i < 6; ++i)
     for (int j = 0; j < 6; ++j) r.solve.covariance(i, j) = reply.covariance()[i * 6 + j];

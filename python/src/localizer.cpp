@@ -89,7 +89,7 @@ void bind_localizer(py::module_& m) {
           "corr_world", [](const LocalizeResult& x) { return points_array(x.corr_world); },
           "(K, 3) float32 predicted world points (keep_correspondences=True).")
       .def("__repr__", [](const LocalizeResult& x) {
-        const Eigen::Vector3d t = x.solve.pose.translation();
+        const Eigen::Vector3d t = x.solve.T_world_lidar.translation();
         return "reloc.LocalizeResult(status='" + status_of(x) + "', t=(" + std::to_string(t.x()) + ", " +
                std::to_string(t.y()) + ", " + std::to_string(t.z()) +
                "), inliers=" + std::to_string(x.solve.num_inliers) + "/" + std::to_string(x.num_correspondences) + ")";

@@ -14,19 +14,19 @@ template <class Class, class Get>
 void def_pose_fields(Class& cls, Get get) {
   using C = typename Class::type;
   cls.def_property_readonly(
-         "T_world_lidar", [get](const C& c) { return pose_array(get(c).solve.pose); },
+         "T_world_lidar", [get](const C& c) { return pose_array(get(c).solve.T_world_lidar); },
          "(4, 4) float64 world <- lidar (identity when no pose was solved).")
       .def_property_readonly(
           "translation",
           [get](const C& c) {
-            const Eigen::Vector3d t = get(c).solve.pose.translation();
+            const Eigen::Vector3d t = get(c).solve.T_world_lidar.translation();
             return py::make_tuple(t.x(), t.y(), t.z());
           },
           "(x, y, z) of the LiDAR in the world frame (m).")
       .def_property_readonly(
           "quaternion_xyzw",
           [get](const C& c) {
-            const Eigen::Quaterniond q(get(c).solve.pose.linear());
+            const Eigen::Quaterniond q(get(c).solve.T_world_lidar.linear());
             return py::make_tuple(q.x(), q.y(), q.z(), q.w());
           },
           "Rotation world <- lidar as (qx, qy, qz, qw), the results CSV's order.")

@@ -9,6 +9,7 @@
 #include <pthread.h>
 
 #include "reloc/io/log.hpp"
+#include "reloc/io/tracker_options.hpp"
 #include "reloc/server/server.hpp"
 
 int main(int argc, char** argv) {
@@ -85,6 +86,14 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--ros2-low-confidence-poses", opt.ros2_low_confidence_poses,
                "also publish low_confidence poses to ROS 2 robots (their diagnostic is WARN)");
+  app.add_option("--max-tracks", opt.tracks.max_robots, "robot tracks kept (robots that send motion hints)")
+      ->capture_default_str();
+  app.add_option("--track-idle", opt.tracks.max_idle_s, "a robot's track expires after this long without a scan (s)")
+      ->capture_default_str();
+  app.add_option("--hint-wait", opt.tracks.hint_wait_s,
+                 "how long a tracked robot's scan waits for its motion hint before it is served alone (s)")
+      ->capture_default_str();
+  reloc::add_tracker_options(app, opt.tracks.tracker);
   reloc::dds::add_dds_options(app, opt.dds);
   CLI11_PARSE(app, argc, argv);
   opt.min_inliers_given = min_inliers->count() > 0;

@@ -6,8 +6,11 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <map>
+#include <set>
 #include <stdexcept>
 
+#include "reloc/dds/motion.hpp"
 #include "reloc/io/sha256.hpp"
 #include "ros2_front.hpp"
 #include "server_impl.hpp"
@@ -30,7 +33,8 @@ Server::Impl::Impl(ServerOptions o, std::shared_ptr<Localizer> l)
     : opt(std::move(o)),
       localizer(std::move(l)),
       queue(opt.queue_capacity),
-      duplicates(opt.max_robots, opt.duplicate_window) {}
+      duplicates(opt.max_robots, opt.duplicate_window),
+      tracks(opt.tracks) {}
 Server::Impl::~Impl() = default;
 
 Server::Server(ServerOptions options, std::shared_ptr<Localizer> localizer) {
@@ -81,6 +85,17 @@ void Server::start() {
   auto* mr_t = s.participant->topic<msg::ModelReadyPubSubType>(dds::kModelReadyTopic);
   s.reply_writer = s.participant->writer(rep_t, dds::kReplyWriterQos);
   s.status_writer = s.participant->writer(st_t, dds::kStatusWriterQos);
+  // Tracking's topics are optional: a deployment whose permissions predate them serves every
+  // robot alone (and says so) instead of not starting.
+  fdds::Topic* hint_t = nullptr;
+  try {
+    hint_t = s.participant->topic<msg::MotionHintPubSubType>(dds::kMotionHintTopic);
+    s.track_writer = s.participant->writer(s.participant->topic<msg::TrackReplyPubSubType>(dds::kTrackReplyTopic),
+                                           dds::kReplyWriterQos);
+  } catch (const std::exception& e) {
+    spdlog::warn("tracking off (robots are served scan by scan): {}", e.what());
+    hint_t = nullptr;
+  }
   // Made before the workers (they read s.ros2 on every reply); its DDS entities come later.
   if (!s.opt.ros2_robots.empty() || !s.opt.ros2_discover.empty()) s.ros2 = std::make_unique<Ros2Front>(s);
   s.running = true;
@@ -92,6 +107,13 @@ void Server::start() {
   fdds::StatusMask data = fdds::StatusMask::data_available();
   s.request_reader = s.participant->reader(req_t, dds::kRequestReaderQos, &s, data);
   s.model_ready_reader = s.participant->reader(mr_t, dds::kEventReaderQos, &s, data);
+  if (hint_t && s.track_writer) {
+    try {
+      s.hint_reader = s.participant->reader(hint_t, dds::kRequestReaderQos, &s, data);
+    } catch (const std::exception& e) {
+      spdlog::warn("tracking off (robots are served scan by scan): {}", e.what());
+    }
+  }
   if (s.ros2) s.ros2->start();  // its writers, then its readers
   s.publish_status();
   s.heartbeat = std::thread([&s] { s.heartbeat_loop(); });
@@ -126,6 +148,7 @@ void Server::stop() {
   // Listeners off first so no request slips in, then drain: queued requests still get replies.
   if (s.request_reader) s.request_reader->set_listener(nullptr);
   if (s.model_ready_reader) s.model_ready_reader->set_listener(nullptr);
+  if (s.hint_reader) s.hint_reader->set_listener(nullptr);
   if (s.ros2) s.ros2->stop();
   s.queue.close();
   for (auto& w : s.workers) w.join();
@@ -161,6 +184,12 @@ void Server::Impl::on_data_available(fdds::DataReader* reader) {
       if (info.valid_data) on_model_ready(ev);
     return;
   }
+  if (reader == hint_reader) {
+    msg::MotionHint hint;
+    while (reader->take_next_sample(&hint, &info) == ReturnCode_t::RETCODE_OK)
+      if (info.valid_data) on_motion_hint(hint);
+    return;
+  }
   msg::ScanRequest req;
   while (reader->take_next_sample(&req, &info) == ReturnCode_t::RETCODE_OK) {
     if (!info.valid_data) continue;
@@ -173,6 +202,17 @@ void Server::Impl::on_data_available(fdds::DataReader* reader) {
       req = msg::ScanRequest();
     }
   }
+}
+
+// The DDS receive thread: the hint is checked here and waits in the track table for its scan.
+void Server::Impl::on_motion_hint(const msg::MotionHint& hint) {
+  const std::string& robot = hint.robot_id();
+  // As for requests: ids the server would refuse, and ROS 2 robots' ids, get no track.
+  if (robot.empty() || robot.size() > opt.limits.max_robot_id || robot.rfind(kRos2RobotPrefix, 0) == 0) {
+    spdlog::debug("motion hint of robot id '{}' ignored", robot.substr(0, opt.limits.max_robot_id));
+    return;
+  }
+  tracks.add_hint(robot, hint.request_id(), dds::motion_from_hint(hint), Clock::now());
 }
 
 // Runs on the DDS receive thread: only cheap checks here; compute happens in the workers.
@@ -295,23 +335,72 @@ void Server::Impl::answer_internal(Job& job, const std::string& why) noexcept {
   }
 }
 
+// A batch in rounds: a tracked robot's requests go one per round (each predicts from the track
+// the one before left); process_round() defers the others to the next round.
 void Server::Impl::process(std::vector<Job>& batch) {
   const auto start = Clock::now();
+  std::vector<Job*> round;
+  for (Job& job : batch) round.push_back(&job);
+  while (!round.empty()) round = process_round(round, start);
+}
+
+std::vector<Job*> Server::Impl::process_round(const std::vector<Job*>& round, Clock::time_point start) {
   std::vector<PointCloud> clouds;
-  clouds.reserve(batch.size());  // queries point into it
+  clouds.reserve(round.size());  // queries point into it
   std::vector<LocalizeQuery> queries;
   std::vector<Job*> jobs;
-  for (Job& job : batch) {
-    try {
-      clouds.push_back(dds::scan_request_to_cloud(job.request));
-    } catch (const std::exception& e) {
-      answer_internal(job, std::string("scan conversion failed: ") + e.what());
+  // Tracks are held in robot-id order (a round has one request per tracked robot), so workers
+  // that hold several never wait on each other in a cycle.
+  std::vector<Job*> ordered = round;
+  std::sort(ordered.begin(), ordered.end(),
+            [](const Job* a, const Job* b) { return a->request.robot_id() < b->request.robot_id(); });
+  std::map<const Job*, TrackTable::Step> steps;
+  std::map<const Job*, double> track_ms;
+  std::set<std::string> tracked_robots;  // a second request of one of them waits for the next round
+  std::vector<Job*> later;
+  for (Job* job : ordered) {
+    if (tracked_robots.count(job->request.robot_id())) {
+      later.push_back(job);
       continue;
     }
-    queries.push_back(LocalizeQuery{job.request.scene(), &clouds.back()});
-    jobs.push_back(&job);
+    const auto t0 = Clock::now();
+    TrackTable::Step step = tracks.begin(job->request.robot_id(), job->request.request_id(), job->request.scene(), t0);
+    if (!step.tracked) {
+      if (tracks.knows(job->request.robot_id()))
+        spdlog::debug("request {}/{}: no motion hint within {} s, served alone", job->request.robot_id(),
+                      job->request.request_id(), opt.tracks.hint_wait_s);
+      continue;
+    }
+    if (!step.error.empty()) {  // a hint the server cannot use: the request is refused, as a bad scan is
+      send_track_reply(*job, step, nullptr, 0, ms_since(t0));
+      reply_now(job->request, msg::STATUS_BAD_INPUT, step.error, job->received);
+      job->answered = true;
+      continue;
+    }
+    track_ms[job] = ms_since(t0);
+    tracked_robots.insert(job->request.robot_id());
+    steps.emplace(job, std::move(step));
   }
-  if (jobs.empty()) return;
+  // A track step that ends without a scan pose (the scan failed): the track coasts on the motion.
+  const auto coast = [&](const Job* job) {
+    if (auto it = steps.find(job); it != steps.end()) tracks.finish(it->second, std::nullopt, Clock::now());
+  };
+  const std::set<const Job*> deferred(later.begin(), later.end());
+  for (Job* job : round) {
+    if (job->answered || deferred.count(job)) continue;
+    try {
+      clouds.push_back(dds::scan_request_to_cloud(job->request));
+    } catch (const std::exception& e) {
+      coast(job);
+      answer_internal(*job, std::string("scan conversion failed: ") + e.what());
+      continue;
+    }
+    LocalizeQuery q{job->request.scene(), &clouds.back()};
+    if (auto it = steps.find(job); it != steps.end() && it->second.prior) q.prior = &*it->second.prior;
+    queries.push_back(q);
+    jobs.push_back(job);
+  }
+  if (jobs.empty()) return later;
   std::vector<LocalizeResult> results;
   std::string failure;
   try {
@@ -325,11 +414,24 @@ void Server::Impl::process(std::vector<Job>& batch) {
     failure = "unknown exception";
   }
   if (!failure.empty()) {
-    for (Job* job : jobs) answer_internal(*job, "localization failed: " + failure);
-    return;
+    for (Job* job : jobs) {
+      coast(job);
+      answer_internal(*job, "localization failed: " + failure);
+    }
+    return later;
   }
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     try {
+      if (auto it = steps.find(jobs[i]); it != steps.end()) {
+        const LocalizeResult& r = results[i];
+        std::optional<ScanPose> scan;
+        if (r.ok && r.solve.valid) scan = ScanPose{r.solve.T_world_lidar, r.solve.covariance};
+        const auto t0 = Clock::now();
+        const TrackUpdate u = tracks.finish(it->second, scan, t0);
+        // Written before the PoseReply, so a client has the track when its reply resolves.
+        send_track_reply(*jobs[i], it->second, &u, static_cast<uint32_t>(std::max(0, r.num_prior_kept)),
+                         track_ms[jobs[i]] + ms_since(t0));
+      }
       msg::PoseReply rep = reply_for(*jobs[i], results[i], start);
       send_reply(rep, jobs[i]->received);
       jobs[i]->answered = true;
@@ -337,6 +439,28 @@ void Server::Impl::process(std::vector<Job>& batch) {
       answer_internal(*jobs[i], std::string("reply failed: ") + e.what());
     }
   }
+  return later;
+}
+
+void Server::Impl::send_track_reply(const Job& job, const TrackTable::Step& step, const TrackUpdate* update,
+                                    uint32_t prior_kept, double ms) {
+  msg::TrackReply rep;
+  rep.robot_id(job.request.robot_id());
+  rep.request_id(job.request.request_id());
+  rep.server_id(opt.server_id);
+  rep.stamp(job.request.stamp());
+  if (update) {
+    dds::fill_track_reply(*update, rep);
+  } else {
+    rep.state(msg::TRACK_BAD_HINT);
+    rep.message(step.error);
+    rep.orientation({0, 0, 0, 1});
+  }
+  rep.motion_used(step.motion_used);
+  rep.num_prior_kept(prior_kept);
+  rep.track_ms(static_cast<float>(ms));
+  if (!track_writer->write(&rep))
+    spdlog::warn("track reply {}/{} could not be written", rep.robot_id(), rep.request_id());
 }
 
 namespace {

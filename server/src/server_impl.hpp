@@ -54,10 +54,13 @@ struct Server::Impl : fdds::DataReaderListener {
   fdds::DataWriter* status_writer = nullptr;
   fdds::DataReader* request_reader = nullptr;
   fdds::DataReader* model_ready_reader = nullptr;
+  fdds::DataReader* hint_reader = nullptr;  // MotionHints; null when tracking is unavailable
+  fdds::DataWriter* track_writer = nullptr;  // TrackReplies
   std::unique_ptr<Ros2Front> ros2;  // when ROS 2 robots are configured
 
   FairQueue<Job> queue;
   DuplicateFilter duplicates;
+  TrackTable tracks;
   ServerStats stats;
   std::vector<std::thread> workers;
   std::thread heartbeat, reloader;
@@ -98,6 +101,12 @@ struct Server::Impl : fdds::DataReaderListener {
   void enqueue(Job& job);  // fair share of the queue per robot
   void worker_loop();
   void process(std::vector<Job>& batch);
+  // One localize call over the round's jobs; returns those deferred to the next round (a second
+  // request of a robot whose track this round holds).
+  std::vector<Job*> process_round(const std::vector<Job*>& round, Clock::time_point start);
+  void on_motion_hint(const msg::MotionHint& hint);
+  void send_track_reply(const Job& job, const TrackTable::Step& step, const TrackUpdate* update, uint32_t prior_kept,
+                        double track_ms);
   msg::PoseReply reply_for(const Job& job, const LocalizeResult& result, Clock::time_point start) const;
   // A request whose processing threw: answered internal, counted even when that reply fails too.
   void answer_internal(Job& job, const std::string& why) noexcept;

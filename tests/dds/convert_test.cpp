@@ -146,7 +146,7 @@ TEST(DdsConvert, ResultReplyRoundTrip) {
   LocalizeResult r;
   r.ok = true;
   r.solve.valid = true;
-  r.solve.pose = Eigen::Translation3d(1, 2, 3) * Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ());
+  r.solve.T_world_lidar = Eigen::Translation3d(1, 2, 3) * Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ());
   r.solve.num_inliers = 40;
   r.solve.inlier_ratio = 0.5;
   r.solve.covariance(2, 3) = 0.125;
@@ -159,7 +159,7 @@ TEST(DdsConvert, ResultReplyRoundTrip) {
   rep.status(msg::STATUS_OK);
   LocalizeResult back = reloc::dds::reply_to_result(rep);
   EXPECT_TRUE(back.ok);
-  EXPECT_TRUE(back.solve.pose.isApprox(r.solve.pose, 1e-12));
+  EXPECT_TRUE(back.solve.T_world_lidar.isApprox(r.solve.T_world_lidar, 1e-12));
   EXPECT_EQ(back.solve.num_inliers, 40);
   EXPECT_DOUBLE_EQ(back.solve.covariance(2, 3), 0.125);
   EXPECT_EQ(back.num_correspondences, 80);

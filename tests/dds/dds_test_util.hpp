@@ -138,4 +138,34 @@ class Process {
   std::string log_;
 };
 
+// Velodyne data packets in the documented byte layout (tests of the decoder and of `live`).
+inline void put16(std::vector<uint8_t>& b, std::size_t off, uint16_t v) {
+  b[off] = static_cast<uint8_t>(v & 0xFF);
+  b[off + 1] = static_cast<uint8_t>(v >> 8);
+}
+
+// 12 blocks starting at azimuth az0 (centidegrees) stepping by step; distance(block, channel) in
+// 2 mm counts, intensity = channel.
+inline std::vector<uint8_t> make_velodyne_packet(uint8_t product, int az0, int step,
+                                                 const std::function<uint16_t(int, int)>& distance,
+                                                 uint32_t timestamp = 123456) {
+  std::vector<uint8_t> b(1206, 0);  // reloc::client::kVelodynePacketSize
+  for (int blk = 0; blk < 12; ++blk) {
+    const std::size_t o = static_cast<std::size_t>(blk) * 100;
+    put16(b, o, 0xEEFF);
+    put16(b, o + 2, static_cast<uint16_t>((az0 + blk * step) % 36000));
+    for (int c = 0; c < 32; ++c) {
+      put16(b, o + 4 + c * 3, distance(blk, c));
+      b[o + 4 + c * 3 + 2] = static_cast<uint8_t>(c);
+    }
+  }
+  b[1200] = static_cast<uint8_t>(timestamp & 0xFF);
+  b[1201] = static_cast<uint8_t>((timestamp >> 8) & 0xFF);
+  b[1202] = static_cast<uint8_t>((timestamp >> 16) & 0xFF);
+  b[1203] = static_cast<uint8_t>(timestamp >> 24);
+  b[1204] = 0x37;
+  b[1205] = product;
+  return b;
+}
+
 }  // namespace reloc::test

@@ -1,13 +1,21 @@
 // Multi-process tests of reloc_server + reloc_client on private DDS domains, with a tiny random
 // bundle (reloc_model init) and a tiny simulated sequence (reloc_sim generate).
 #include <LocalizationPubSubTypes.h>
+#include <Ros2PubSubTypes.h>
 #include <TrainingPubSubTypes.h>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
+#include <atomic>
 #include <fstream>
 #include <limits>
+#include <sstream>
+#include <thread>
 #include <map>
 #include <set>
 
@@ -19,6 +27,7 @@
 #include "reloc/models/bundle.hpp"
 #include "reloc/models/localizer.hpp"
 #include "reloc/dds/convert.hpp"
+#include "reloc/dds/motion.hpp"
 
 namespace fs = std::filesystem;
 namespace rdds = reloc::dds;
@@ -305,7 +314,7 @@ TEST(ServerProcess, TwoRobotsReplayExactlyOnceAndBadInputs) {
       const auto& row = (*rows)[i];
       ASSERT_EQ(row.has_pose(), res.ok && res.solve.valid) << row.status << " " << res.error;
       if (!row.has_pose()) continue;
-      EXPECT_LT((row.t - res.solve.pose.translation()).norm(), 1e-3) << "scan " << i;
+      EXPECT_LT((row.t - res.solve.T_world_lidar.translation()).norm(), 1e-3) << "scan " << i;
       EXPECT_EQ(row.inliers, res.solve.num_inliers) << "scan " << i;
       ++compared;
     }
@@ -682,4 +691,211 @@ TEST(ServerProcess, NoBackboneAnywhereExitsWithAClearMessage) {
   EXPECT_NE(server.log().find("no backbone: give --backbone FILE or put backbone.safetensors into --model-root"),
             std::string::npos)
       << server.log();
+}
+
+// Issue #16 over DDS: a robot that sends motion hints gets a TrackReply with each localized scan;
+// one that sends none is served exactly as before; a hint the server cannot use is refused.
+// The tiny random model gives no useful scan pose, so the track coasts on the odometry from the
+// initial pose: its fused pose must follow the ground truth as the odometry does.
+TEST(ServerProcess, TrackedRobotsGetTheirTrackAndOthersAreServedAsBefore) {
+  const World& w = world();
+  const reloc::Dataset ds = reloc::load_dataset(w.data.string());
+  const reloc::Sequence& seq = ds.sequences.at(0);
+  ASSERT_EQ(seq.odometry.size(), seq.size()) << "reloc_sim wrote no odometry.txt";
+  const int domain = reloc::test::test_domain();
+  const fs::path dir = reloc::test::make_temp_dir("tracked");
+  // Random-model scans that happened to agree with each other would re-localize the track (and
+  // ten rejected ones drop it): this test is about the coasting, so neither may happen here.
+  auto server = start_server(
+      domain, dir / "server.log",
+      {"--scene-bundle", w.scene.string(), "--track-relocalize-after", "1000", "--track-lost-after", "1000"});
+
+  reloc::client::Client tracked(client_options(domain, "robot_tracked"));
+  reloc::client::Client alone(client_options(domain, "robot_alone"));
+  ASSERT_TRUE(tracked.wait_for_scene("town", 30));
+  ASSERT_TRUE(alone.wait_for_scene("town", 30));
+  ASSERT_TRUE(tracked.wait_for_server(30));
+  ASSERT_TRUE(alone.wait_for_server(30));
+
+  const std::size_t n = std::min<std::size_t>(8, seq.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    const reloc::PointCloud cloud = seq.scan(i);
+    reloc::client::ScanOptions so;
+    so.track = true;
+    if (i == 0) {
+      reloc::ScanPose initial;
+      initial.T_world_lidar = seq.poses[0];
+      initial.covariance = reloc::Matrix6d::Identity() * 1e-4;
+      so.initial_pose = initial;
+    } else {
+      so.motion = seq.odometry[i];
+    }
+    const auto r = tracked.localize(cloud, "town", so).get();
+    ASSERT_TRUE(r.replied) << r.status << " " << r.message;
+    ASSERT_TRUE(r.track) << "scan " << i << ": no TrackReply (" << r.status << ")";
+    EXPECT_EQ(r.track->request_id(), r.request_id);
+    EXPECT_EQ(r.track->server_id(), "test_server");
+    EXPECT_EQ(r.track->state(), reloc::msg::TRACK_TRACKING) << "scan " << i;
+    EXPECT_EQ(r.track->motion_used(), i > 0) << "scan " << i;
+    const reloc::ScanPose fused = rdds::track_reply_pose(*r.track);
+    // 1 % odometry drift over a few metres, unless a (random-model) scan pose was fused.
+    if (!r.track->scan_used()) {
+      EXPECT_LT((fused.T_world_lidar.translation() - seq.poses[i].translation()).norm(), 1.0) << "scan " << i;
+    }
+    EXPECT_GT(fused.covariance(3, 3), 0.0);
+    EXPECT_GE(r.track->track_ms(), 0.0f);
+
+    const auto plain = alone.localize(cloud, "town").get();
+    ASSERT_TRUE(plain.replied);
+    EXPECT_FALSE(plain.track);
+  }
+
+  // A motion hint with a covariance that is not positive definite: refused, as a bad scan is.
+  reloc::client::ScanOptions bad;
+  bad.motion = reloc::OdometryStep{Eigen::Isometry3d::Identity(), -reloc::Matrix6d::Identity()};
+  const auto r = tracked.localize(seq.scan(0), "town", bad).get();
+  EXPECT_EQ(r.code, reloc::msg::STATUS_BAD_INPUT) << r.status;
+  EXPECT_NE(r.message.find("motion hint refused"), std::string::npos) << r.message;
+  ASSERT_TRUE(r.track);
+  EXPECT_EQ(r.track->state(), reloc::msg::TRACK_BAD_HINT);
+
+  // The replay client with the dataset's odometry: a track row per scan, --out holding them.
+  const fs::path out = dir / "replay.csv", track_csv = dir / "track.csv";
+  Process replay({bin("client/reloc_client"), "replay", w.data.string(), "--scene", "town", "--sequence", w.sequence,
+                  "--rate", "0", "--robot-id", "robot_replay", "--domain", std::to_string(domain), "--odometry",
+                  "--out", out.string(), "--track-out", track_csv.string(), "--no-progress"},
+                 (dir / "replay.log").string());
+  ASSERT_EQ(replay.wait(120), 0) << replay.log();
+  std::ifstream in(track_csv);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line.rfind("index,timestamp,status,state,", 0), 0u) << line;
+  std::size_t rows = 0;
+  const std::set<std::string> states = {"none", "global", "tracking", "lost"};
+  while (std::getline(in, line)) {
+    ++rows;
+    const auto a = line.find(',', line.find(',', line.find(',') + 1) + 1);
+    const std::string state = line.substr(a + 1, line.find(',', a + 1) - a - 1);
+    EXPECT_TRUE(states.count(state)) << line;
+  }
+  EXPECT_EQ(rows, w.scans);
+  EXPECT_EQ(reloc::read_results_csv(out.string()).size(), w.scans);
+}
+
+// reloc_client live --odometry-topic: a robot's ROS 2 odometry (nav_msgs/Odometry, published here
+// as a ROS 2 node would) goes with each revolution of its Velodyne stream (UDP packets sent here),
+// and the server tracks it from the operator's initial pose.
+TEST(ServerProcess, LiveRobotSendsItsOdometryTopicWithEachRevolution) {
+  const World& w = world();
+  const int domain = reloc::test::test_domain();
+  const fs::path dir = reloc::test::make_temp_dir("live_odometry");
+  auto server = start_server(
+      domain, dir / "server.log",
+      {"--scene-bundle", w.scene.string(), "--track-relocalize-after", "1000", "--track-lost-after", "1000"});
+  // A free UDP port for the sensor stream.
+  int port = 0;
+  {
+    const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
+    socklen_t len = sizeof(a);
+    ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+    port = ntohs(a.sin_port);
+    ::close(fd);
+  }
+  const fs::path track_csv = dir / "track.csv";
+  Process live({bin("client/reloc_client"),
+                "live",
+                "--velodyne-port",
+                std::to_string(port),
+                "--scene",
+                "town",
+                "--robot-id",
+                "robot_live",
+                "--domain",
+                std::to_string(domain),
+                "--odometry-topic",
+                "/robot_live/odom",
+                "--initial-pose",
+                "1,2,0,0,0,0",
+                "--track-out",
+                track_csv.string(),
+                "--out",
+                (dir / "live.csv").string(),
+                "--max-in-flight",
+                "1"},
+               (dir / "live.log").string());
+  ASSERT_TRUE(live.wait_for_log("listening for Velodyne packets", 60)) << live.log();
+
+  // The robot's odometry node: 50 Hz, 0.5 m forward per revolution.
+  rdds::DdsConfig cfg;
+  cfg.domain = domain;
+  rdds::Participant node(cfg, "test/odometry_node");
+  auto* topic = node.topic<nav_msgs::msg::dds_::Odometry_PubSubType>("rt/robot_live/odom");
+  auto* writer = node.writer(topic, "ros2_pose_writer");
+  std::atomic<int> revolution{0};
+  std::atomic<bool> stop{false};
+  std::thread odometry([&] {
+    nav_msgs::msg::dds_::Odometry_ m;
+    m.child_frame_id("base_link");
+    m.pose().pose().orientation().w(1.0);
+    while (!stop) {
+      m.pose().pose().position().x(0.5 * revolution.load());
+      writer->write(&m);
+      std::this_thread::sleep_for(20ms);
+    }
+  });
+  const int udp = ::socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(static_cast<uint16_t>(port));
+  to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  // A street-like ring: every channel returns at 8-20 m depending on the azimuth.
+  const auto distance = [](int blk, int c) -> uint16_t { return static_cast<uint16_t>(4000 + 200 * ((blk + c) % 31)); };
+  std::this_thread::sleep_for(1s);  // discovery of the odometry topic
+  const int revolutions = 6;
+  for (int r = 0; r <= revolutions; ++r) {
+    revolution = r;
+    std::this_thread::sleep_for(100ms);  // the odometry of this revolution arrives first
+    for (int az = 0; az < 36000; az += 12 * 100) {
+      const auto pkt = reloc::test::make_velodyne_packet(0x21, az, 100, distance);
+      ::sendto(udp, pkt.data(), pkt.size(), 0, reinterpret_cast<sockaddr*>(&to), sizeof(to));
+      std::this_thread::sleep_for(1ms);
+    }
+    std::this_thread::sleep_for(400ms);  // the client answers the revolution before the next
+  }
+  ::close(udp);
+  live.signal(SIGINT);
+  EXPECT_EQ(live.wait(60), 0) << live.log();
+  stop = true;
+  odometry.join();
+
+  std::ifstream in(track_csv);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
+    ASSERT_EQ(cells.size(), 17u) << line;
+    rows.push_back(cells);
+  }
+  ASSERT_GE(rows.size(), 4u) << live.log();
+  int with_motion = 0;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i][3], "tracking") << "revolution " << i << ": " << live.log();
+    with_motion += rows[i][13] == "1";
+  }
+  EXPECT_EQ(rows[0][13], "0");  // the initial pose, no motion yet
+  EXPECT_NEAR(std::stod(rows[0][4]), 1.0, 0.5);
+  // Coasting (no random-model scan fused): the track moves by the odometry, 0.5 m per revolution.
+  for (std::size_t i = 1; i < rows.size(); ++i)
+    if (rows[i][11] == "0" && rows[i - 1][11] == "0" && rows[i][13] == "1") {
+      EXPECT_NEAR(std::stod(rows[i][4]) - std::stod(rows[i - 1][4]), 0.5, 0.1) << "revolution " << i;
+    }
+  EXPECT_GE(with_motion, static_cast<int>(rows.size()) - 2) << live.log();
+  EXPECT_NE(live.log().find("odometry: "), std::string::npos);
 }

@@ -7,47 +7,19 @@
 #include <fstream>
 #include <random>
 
+#include "dds_test_util.hpp"  // make_velodyne_packet
 #include "reloc/client/velodyne.hpp"
 #include "reloc/io/io_error.hpp"
 
 using namespace reloc::client;
-
-namespace {
-
-void put16(std::vector<uint8_t>& b, std::size_t off, uint16_t v) {
-  b[off] = static_cast<uint8_t>(v & 0xFF);
-  b[off + 1] = static_cast<uint8_t>(v >> 8);
-}
-
-// 12 blocks starting at azimuth az0 (centidegrees) stepping by step; distance(block, channel) in
-// 2 mm counts, intensity = channel.
-std::vector<uint8_t> make_packet(uint8_t product, int az0, int step, const std::function<uint16_t(int, int)>& distance,
-                                 uint32_t timestamp = 123456) {
-  std::vector<uint8_t> b(kVelodynePacketSize, 0);
-  for (int blk = 0; blk < 12; ++blk) {
-    const std::size_t o = static_cast<std::size_t>(blk) * 100;
-    put16(b, o, 0xEEFF);
-    put16(b, o + 2, static_cast<uint16_t>((az0 + blk * step) % 36000));
-    for (int c = 0; c < 32; ++c) {
-      put16(b, o + 4 + c * 3, distance(blk, c));
-      b[o + 4 + c * 3 + 2] = static_cast<uint8_t>(c);
-    }
-  }
-  b[1200] = static_cast<uint8_t>(timestamp & 0xFF);
-  b[1201] = static_cast<uint8_t>((timestamp >> 8) & 0xFF);
-  b[1202] = static_cast<uint8_t>((timestamp >> 16) & 0xFF);
-  b[1203] = static_cast<uint8_t>(timestamp >> 24);
-  b[1204] = 0x37;
-  b[1205] = product;
-  return b;
-}
-
-}  // namespace
+using reloc::test::make_velodyne_packet;
+using reloc::test::put16;
 
 TEST(Velodyne, Hdl32eGeometry) {
   // Only block 0, channel 15 (elevation 0) and channel 0 (-30.67) return, at 10 m.
-  auto pkt = make_packet(kProductHdl32e, 9000, 20,
-                         [](int blk, int c) -> uint16_t { return (blk == 0 && (c == 15 || c == 0)) ? 5000 : 0; });
+  auto pkt = make_velodyne_packet(kProductHdl32e, 9000, 20, [](int blk, int c) -> uint16_t {
+    return (blk == 0 && (c == 15 || c == 0)) ? 5000 : 0;
+  });
   VelodynePacket p = decode_velodyne_packet(pkt.data(), pkt.size(), VelodyneModel::kHdl32e);
   ASSERT_TRUE(p.ok) << p.error;
   EXPECT_EQ(p.timestamp_us, 123456u);
@@ -70,7 +42,7 @@ TEST(Velodyne, Hdl32eGeometry) {
 
 TEST(Velodyne, Vlp16SecondFiringIsInterpolated) {
   // Block 3, channel 1 (laser 1, +1 deg) and channel 17 (laser 1 again, second firing).
-  auto pkt = make_packet(kProductVlp16, 0, 40, [](int blk, int c) -> uint16_t {
+  auto pkt = make_velodyne_packet(kProductVlp16, 0, 40, [](int blk, int c) -> uint16_t {
     return (blk == 3 && (c == 1 || c == 17)) ? 2500 : 0;  // 5 m
   });
   VelodynePacket p = decode_velodyne_packet(pkt.data(), pkt.size(), VelodyneModel::kVlp16);
@@ -89,7 +61,7 @@ TEST(Velodyne, Vlp16SecondFiringIsInterpolated) {
 }
 
 TEST(Velodyne, RejectsWrongSizeAndBadBlocks) {
-  auto pkt = make_packet(kProductHdl32e, 0, 20, [](int, int) -> uint16_t { return 1000; });
+  auto pkt = make_velodyne_packet(kProductHdl32e, 0, 20, [](int, int) -> uint16_t { return 1000; });
   EXPECT_FALSE(decode_velodyne_packet(pkt.data(), 1205, VelodyneModel::kHdl32e).ok);
   EXPECT_FALSE(decode_velodyne_packet(nullptr, 1206, VelodyneModel::kHdl32e).ok);
   EXPECT_FALSE(decode_velodyne_packet(pkt.data(), 512, VelodyneModel::kHdl32e).ok);
@@ -125,7 +97,8 @@ TEST(Velodyne, RevolutionsSplitAtAzimuthWrap) {
   std::size_t first_size = 0;
   // 2.5 turns of packets, 12 blocks x 0.2 deg each = 2.4 deg per packet.
   for (int az = 0; az < 36000 * 5 / 2; az += 240) {
-    auto pkt = make_packet(kProductHdl32e, az % 36000, 20, [](int, int c) -> uint16_t { return c == 15 ? 5000 : 0; });
+    auto pkt =
+        make_velodyne_packet(kProductHdl32e, az % 36000, 20, [](int, int c) -> uint16_t { return c == 15 ? 5000 : 0; });
     auto out = rev.add(decode_velodyne_packet(pkt.data(), pkt.size(), VelodyneModel::kHdl32e));
     if (out) {
       if (completed == 0) first_size = out->size();
@@ -143,7 +116,7 @@ TEST(Velodyne, RevolutionsSplitAtAzimuthWrap) {
 TEST(Velodyne, PcapReaderFindsUdpPayloads) {
   const std::string path =
       (std::filesystem::temp_directory_path() / ("reloc_velodyne_" + std::to_string(::getpid()) + ".pcap")).string();
-  auto pkt = make_packet(kProductVlp16, 100, 40, [](int, int) -> uint16_t { return 3000; });
+  auto pkt = make_velodyne_packet(kProductVlp16, 100, 40, [](int, int) -> uint16_t { return 3000; });
   {
     std::ofstream f(path, std::ios::binary);
     auto w32 = [&](uint32_t v) { f.write(reinterpret_cast<const char*>(&v), 4); };

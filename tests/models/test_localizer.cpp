@@ -234,7 +234,7 @@ TEST_F(Fixture, EachSceneUsesItsOwnVoxelSizeAndThresholds) {
   const LocalizeResult ref = loose->localize({{"town", &scan}})[0];
   EXPECT_EQ(wide_r.solve.valid, ref.solve.valid);
   EXPECT_EQ(wide_r.solve.num_inliers, ref.solve.num_inliers);
-  EXPECT_LT((wide_r.solve.pose.matrix() - ref.solve.pose.matrix()).norm(), 1e-4);
+  EXPECT_LT((wide_r.solve.T_world_lidar.matrix() - ref.solve.T_world_lidar.matrix()).norm(), 1e-4);
 
   // override_scene_geometry: the options' thresholds for every scene; the voxel size stays the scene's.
   o = LocalizerOptions();
@@ -249,7 +249,7 @@ TEST_F(Fixture, EachSceneUsesItsOwnVoxelSizeAndThresholds) {
   overridden->load_scene(paths.scene);
   const LocalizeResult wr = overridden->localize({{"wide", &scan}})[0];
   EXPECT_EQ(wr.solve.num_inliers, town_r.solve.num_inliers);  // = "town" with the defaults
-  EXPECT_LT((wr.solve.pose.matrix() - town_r.solve.pose.matrix()).norm(), 1e-4);
+  EXPECT_LT((wr.solve.T_world_lidar.matrix() - town_r.solve.T_world_lidar.matrix()).norm(), 1e-4);
   std::printf("inliers: 2 m thresholds %d, 50 m thresholds %d of %d\n", town_r.solve.num_inliers,
               wide_r.solve.num_inliers, wide_r.num_correspondences);
   EXPECT_GT(wide_r.solve.num_inliers, town_r.solve.num_inliers);  // untrained: far off at 2 m

@@ -130,7 +130,7 @@ std::string localize_with_marker(client::Client& c, const std::string& marker) {
     auto res = c.send(r).get();
     EXPECT_TRUE(res.replied) << res.status << " " << res.message;
     if (!res.replied) return {};
-    const Eigen::Vector3d t = res.result.solve.pose.translation();
+    const Eigen::Vector3d t = res.result.solve.T_world_lidar.translation();
     if (t.isZero(0)) continue;
     double pos[3] = {t.x(), t.y(), t.z()};
     return std::string(reinterpret_cast<const char*>(pos), sizeof(pos));

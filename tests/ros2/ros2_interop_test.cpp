@@ -172,10 +172,10 @@ void expect_poses_like_in_process(const InteropRun& run) {
     EXPECT_EQ(r.sec, 1700000000 + static_cast<long>(i));
     EXPECT_EQ(r.nsec, 123456789u);
     EXPECT_TRUE(std::isfinite(r.cov_xx) && r.cov_xx >= 0) << r.cov_xx;
-    EXPECT_LT((r.t - res.solve.pose.translation()).norm(), 1e-3) << "scan " << i;
+    EXPECT_LT((r.t - res.solve.T_world_lidar.translation()).norm(), 1e-3) << "scan " << i;
     const double deg =
-        Eigen::AngleAxisd(Eigen::Quaterniond(res.solve.pose.rotation()).inverse() * r.q.normalized()).angle() * 180.0 /
-        M_PI;
+        Eigen::AngleAxisd(Eigen::Quaterniond(res.solve.T_world_lidar.rotation()).inverse() * r.q.normalized()).angle() *
+        180.0 / M_PI;
     EXPECT_LT(deg, 0.01) << "scan " << i;
     ++compared;
   }

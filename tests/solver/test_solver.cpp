@@ -21,8 +21,8 @@ TEST(Sc2Pcr, ExactRecoveryWithoutNoise) {
   p.inlier_threshold = 0.01;
   const SolverResult r = solve_sc2pcr(s.src, s.dst, p);
   ASSERT_TRUE(r.valid) << r.reason;
-  EXPECT_LT(t_error(s.gt, r.pose), 1e-6);
-  EXPECT_LT((s.gt.linear() - r.pose.linear()).norm(), 1e-8);
+  EXPECT_LT(t_error(s.gt, r.T_world_lidar), 1e-6);
+  EXPECT_LT((s.gt.linear() - r.T_world_lidar.linear()).norm(), 1e-8);
   EXPECT_LT(r.mean_residual, 1e-6);
   EXPECT_EQ(r.num_used, 1000);
   EXPECT_GT(r.iterations, 0);
@@ -31,7 +31,7 @@ TEST(Sc2Pcr, ExactRecoveryWithoutNoise) {
   const auto clean = make_synthetic(300, 0.0, 0.0, 4);
   const SolverResult c = solve_sc2pcr(clean.src, clean.dst);
   ASSERT_TRUE(c.valid) << c.reason;
-  EXPECT_LT(t_error(clean.gt, c.pose), 1e-6);
+  EXPECT_LT(t_error(clean.gt, c.T_world_lidar), 1e-6);
   EXPECT_EQ(c.num_inliers, 300);
 }
 
@@ -42,8 +42,8 @@ TEST(Ransac, ExactRecoveryWithoutNoise) {
   p.inlier_threshold = 0.01;
   const SolverResult r = solve_ransac(s.src, s.dst, p);
   ASSERT_TRUE(r.valid) << r.reason;
-  EXPECT_LT(t_error(s.gt, r.pose), 1e-6);
-  EXPECT_LT((s.gt.linear() - r.pose.linear()).norm(), 1e-8);
+  EXPECT_LT(t_error(s.gt, r.T_world_lidar), 1e-6);
+  EXPECT_LT((s.gt.linear() - r.T_world_lidar.linear()).norm(), 1e-8);
   EXPECT_GT(r.iterations, 0);
   EXPECT_EQ(r.num_inliers, 500);
 }
@@ -53,14 +53,14 @@ TEST(Solvers, ErrorWithinNoiseLevel) {
     const auto s = make_synthetic(2000, 0.5, 0.05, seed);
     const SolverResult a = solve_sc2pcr(s.src, s.dst);
     ASSERT_TRUE(a.valid) << a.reason;
-    EXPECT_LT(t_error(s.gt, a.pose), 0.1);
-    EXPECT_LT(r_error_deg(s.gt, a.pose), 0.5);
+    EXPECT_LT(t_error(s.gt, a.T_world_lidar), 0.1);
+    EXPECT_LT(r_error_deg(s.gt, a.T_world_lidar), 0.5);
     RansacParams rp;
     rp.seed = seed;
     const SolverResult b = solve_ransac(s.src, s.dst, rp);
     ASSERT_TRUE(b.valid) << b.reason;
-    EXPECT_LT(t_error(s.gt, b.pose), 0.1);
-    EXPECT_LT(r_error_deg(s.gt, b.pose), 0.5);
+    EXPECT_LT(t_error(s.gt, b.T_world_lidar), 0.1);
+    EXPECT_LT(r_error_deg(s.gt, b.T_world_lidar), 0.5);
   }
 }
 
@@ -72,8 +72,8 @@ TEST_P(Sc2PcrOutliers, CorrectPose) {
     const auto s = make_synthetic(2000, ratio, 0.05, seed);
     const SolverResult r = solve_sc2pcr(s.src, s.dst);
     ASSERT_TRUE(r.valid) << "outliers " << ratio << " seed " << seed << ": " << r.reason;
-    EXPECT_LT(t_error(s.gt, r.pose), 0.1) << "outliers " << ratio << " seed " << seed;
-    EXPECT_LT(r_error_deg(s.gt, r.pose), 0.5) << "outliers " << ratio << " seed " << seed;
+    EXPECT_LT(t_error(s.gt, r.T_world_lidar), 0.1) << "outliers " << ratio << " seed " << seed;
+    EXPECT_LT(r_error_deg(s.gt, r.T_world_lidar), 0.5) << "outliers " << ratio << " seed " << seed;
     const int true_inliers = static_cast<int>(std::count(s.is_inlier.begin(), s.is_inlier.end(), 1));
     EXPECT_GE(r.num_inliers, true_inliers);
   }
@@ -161,11 +161,11 @@ TEST(Sc2Pcr, SubsamplesLargeInputsDeterministically) {
   ASSERT_TRUE(r1.valid) << r1.reason;
   EXPECT_EQ(r1.num_used, 2000);
   EXPECT_EQ(r1.num_correspondences, 6000);
-  EXPECT_LT(t_error(s.gt, r1.pose), 0.1);
-  EXPECT_LT(r_error_deg(s.gt, r1.pose), 0.5);
+  EXPECT_LT(t_error(s.gt, r1.T_world_lidar), 0.1);
+  EXPECT_LT(r_error_deg(s.gt, r1.T_world_lidar), 0.5);
   EXPECT_GE(r1.num_inliers, 3000);  // evaluated on all inputs, not only the used 2000
   EXPECT_EQ(r1.inliers, r2.inliers);
-  EXPECT_TRUE(r1.pose.isApprox(r2.pose, 0));
+  EXPECT_TRUE(r1.T_world_lidar.isApprox(r2.T_world_lidar, 0));
 }
 
 TEST(Solvers, ResultDoesNotDependOnThreadCount) {
@@ -175,7 +175,7 @@ TEST(Solvers, ResultDoesNotDependOnThreadCount) {
   b.num_threads = 2;
   const SolverResult ra = solve_sc2pcr(s.src, s.dst, a), rb = solve_sc2pcr(s.src, s.dst, b);
   ASSERT_TRUE(ra.valid) << ra.reason;
-  EXPECT_TRUE(ra.pose.isApprox(rb.pose, 0));
+  EXPECT_TRUE(ra.T_world_lidar.isApprox(rb.T_world_lidar, 0));
   EXPECT_EQ(ra.inliers, rb.inliers);
   RansacParams c, d;
   c.num_threads = 1;
@@ -183,7 +183,7 @@ TEST(Solvers, ResultDoesNotDependOnThreadCount) {
   c.seed = d.seed = 4;
   const SolverResult rc = solve_ransac(s.src, s.dst, c), rd = solve_ransac(s.src, s.dst, d);
   ASSERT_TRUE(rc.valid) << rc.reason;
-  EXPECT_TRUE(rc.pose.isApprox(rd.pose, 0));
+  EXPECT_TRUE(rc.T_world_lidar.isApprox(rd.T_world_lidar, 0));
   EXPECT_EQ(rc.iterations, rd.iterations);
 }
 
@@ -193,11 +193,11 @@ TEST(Sc2Pcr, SmallAndWordBoundarySizes) {
     const auto s = make_synthetic(n, 0.0, 0.0, 70 + n);
     const SolverResult r = solve_sc2pcr(s.src, s.dst);
     ASSERT_TRUE(r.valid) << "n = " << n << ": " << r.reason;
-    EXPECT_LT(t_error(s.gt, r.pose), 1e-6) << n;
+    EXPECT_LT(t_error(s.gt, r.T_world_lidar), 1e-6) << n;
     EXPECT_EQ(r.num_inliers, n);
     const SolverResult q = solve_ransac(s.src, s.dst);
     ASSERT_TRUE(q.valid) << "n = " << n << ": " << q.reason;
-    EXPECT_LT(t_error(s.gt, q.pose), 1e-6) << n;
+    EXPECT_LT(t_error(s.gt, q.T_world_lidar), 1e-6) << n;
   }
 }
 

@@ -87,7 +87,7 @@ TEST(SolverDegenerate, NonFiniteValues) {
   EXPECT_EQ(r.num_used, 298);
   EXPECT_FALSE(std::binary_search(r.inliers.begin(), r.inliers.end(), 3));
   EXPECT_FALSE(std::binary_search(r.inliers.begin(), r.inliers.end(), 10));
-  EXPECT_TRUE(r.pose.matrix().allFinite());
+  EXPECT_TRUE(r.T_world_lidar.matrix().allFinite());
 }
 
 TEST(SolverDegenerate, ZeroInliers) {

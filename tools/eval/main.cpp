@@ -3,11 +3,13 @@
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <fstream>
 #include <iostream>
 
 #include "reloc/io/log.hpp"
 #include "reloc/eval/gate.hpp"
+#include "reloc/eval/column_stats.hpp"
 #include "reloc/eval/run.hpp"
 
 namespace {
@@ -69,6 +71,16 @@ int calibrate_gate_command(const GateArgs& a) {
   return 0;
 }
 
+// `reloc_eval stats`: reloc::eval::column_stats as one JSON line, for the bench drivers.
+int stats_command(const std::vector<std::string>& paths, const std::string& column) {
+  const reloc::eval::ColumnStats st = reloc::eval::column_stats(paths, column);
+  const auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  const nlohmann::json j = {{"column", column},   {"rows", st.rows},    {"n", st.n},         {"mean", num(st.mean)},
+                            {"p50", num(st.p50)}, {"p90", num(st.p90)}, {"p99", num(st.p99)}};
+  std::cout << j.dump() << "\n";
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -110,8 +122,21 @@ int main(int argc, char** argv) {
   cal->add_option("--markdown", gate.markdown, "also a markdown section (bench results) into this file");
   cal->add_option("--title", gate.title, "heading of the markdown section")->capture_default_str();
   cal->add_option("--log-level", log_level, "trace|debug|info|warn|error");
+  std::vector<std::string> stats_files;
+  std::string stats_column;
+  auto* stats = app.add_subcommand("stats", "mean and percentiles of one CSV column, as one JSON line");
+  stats->add_option("csv", stats_files, "CSV file(s) with a header line")->required()->check(CLI::ExistingFile);
+  stats->add_option("--column", stats_column, "column name, e.g. latency_ms or total_ms")->required();
   CLI11_PARSE(app, argc, argv);
   reloc::setup_logging(log_level, "reloc_eval");
+  if (stats->parsed()) {
+    try {
+      return stats_command(stats_files, stats_column);
+    } catch (const std::exception& e) {
+      spdlog::error("{}", e.what());
+      return 1;
+    }
+  }
   if (cal->parsed()) {
     try {
       return calibrate_gate_command(gate);

@@ -12,6 +12,7 @@
 #include "reloc/io/log.hpp"
 #include "reloc/io/progress.hpp"
 #include "reloc/io/results_csv.hpp"
+#include "reloc/io/tracker_options.hpp"
 #include "reloc/eval/correspondences.hpp"
 #include "reloc/models/localizer.hpp"
 #include "tracked.hpp"
@@ -51,22 +52,7 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--kidnap-jump", tr.kidnap_jump, "--track: scans skipped by a kidnap (0 = a third of the drive)")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--track-scale", tr.tracker.measurement_scale, "--track: solver covariance multiplier")
-      ->capture_default_str();
-  app.add_option("--track-min-sigma-t", tr.tracker.min_sigma_t, "--track: floor of a scan pose's sigma (m)")
-      ->capture_default_str();
-  app.add_option("--track-min-sigma-r", tr.tracker.min_sigma_r, "--track: floor of a scan pose's sigma (rad)")
-      ->capture_default_str();
-  app.add_option("--track-gate", tr.tracker.gate_chi2, "--track: chi-square gate on the innovation (6 DOF)")
-      ->capture_default_str();
-  app.add_option("--track-relocalize-after", tr.tracker.relocalize_after,
-                 "--track: rejected scans in a row agreeing with each other that replace the track")
-      ->capture_default_str();
-  app.add_option("--track-prior-radius", tr.tracker.prior_radius,
-                 "--track: a correspondence the prediction misses by more than this (+3 sigma) is dropped (m)")
-      ->capture_default_str();
-  app.add_option("--track-lost-after", tr.tracker.lost_after, "--track: rejected scans in a row before lost")
-      ->capture_default_str();
+  add_tracker_options(app, tr.tracker, "--track: ");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error");
   CLI11_PARSE(app, argc, argv);
   if (out.empty() && !(track && !tr.track_csv.empty())) {
@@ -136,8 +122,8 @@ int main(int argc, char** argv) {
           row.timestamp = s->times[i];
           row.status = r.ok && r.solve.valid ? "ok" : "failed";
           if (r.ok && r.solve.valid) {
-            row.t = r.solve.pose.translation();
-            row.q = Eigen::Quaterniond(r.solve.pose.linear());
+            row.t = r.solve.T_world_lidar.translation();
+            row.q = Eigen::Quaterniond(r.solve.T_world_lidar.linear());
           }
           row.inliers = r.solve.num_inliers;
           row.correspondences = r.num_correspondences;

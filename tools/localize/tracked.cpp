@@ -104,7 +104,7 @@ void run_tracked(const Localizer& localizer, const SceneInfo& scene, const std::
       q.prior = prior ? &*prior : nullptr;
       const LocalizeResult r = localizer.localize({q}).at(0);
       std::optional<ScanPose> scan;
-      if (r.ok && r.solve.valid) scan = ScanPose{r.solve.pose, r.solve.covariance};
+      if (r.ok && r.solve.valid) scan = ScanPose{r.solve.T_world_lidar, r.solve.covariance};
       const auto t1 = std::chrono::steady_clock::now();
       const TrackUpdate u = tracker.correct(scan);
       track_us += us_since(t1);

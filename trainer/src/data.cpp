@@ -39,7 +39,7 @@ TrainSet load_train_set(const std::string& root, int scan_step, int max_scans) {
   } else {
     t.scans = std::move(all);
   }
-  for (const auto& s : t.scans) t.coord_mean += s.pose.translation();
+  for (const auto& s : t.scans) t.coord_mean += s.T_world_lidar.translation();
   t.coord_mean /= static_cast<double>(t.scans.size());
   return t;
 }
@@ -107,12 +107,12 @@ std::vector<std::vector<int>> positive_groups(const TrainSet& set, int positives
   const int nseq = static_cast<int>(set.sequences.size());
   std::vector<std::vector<int>> groups(n);
   for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d p = set.scans[i].pose.translation();
+    const Eigen::Vector3d p = set.scans[i].T_world_lidar.translation();
     std::vector<std::pair<double, int>> best(nseq, {std::numeric_limits<double>::infinity(), -1});
     for (int j = 0; j < n; ++j) {
       const int s = set.scans[j].seq;
       if (s == set.scans[i].seq) continue;
-      const double d = (set.scans[j].pose.translation() - p).squaredNorm();
+      const double d = (set.scans[j].T_world_lidar.translation() - p).squaredNorm();
       if (d < best[s].first) best[s] = {d, j};
     }
     std::sort(best.begin(), best.end());
@@ -186,9 +186,9 @@ Segments segment_scans(const TrainSet& set, double segment_m, uint64_t seed) {
     double path = 0;
     for (std::size_t i = 0; i < set.scans.size(); ++i) {
       if (set.scans[i].seq != static_cast<int>(q)) continue;
-      if (!pos.empty()) path += (set.scans[i].pose.translation() - pos.back()).norm();
+      if (!pos.empty()) path += (set.scans[i].T_world_lidar.translation() - pos.back()).norm();
       idx.push_back(i);
-      pos.push_back(set.scans[i].pose.translation());
+      pos.push_back(set.scans[i].T_world_lidar.translation());
     }
     if (pos.empty()) continue;
     int k = segment_m > 0 ? static_cast<int>(std::lround(path / segment_m)) : 1;

@@ -17,7 +17,7 @@ namespace reloc::trainer {
 struct ScanRef {
   int seq = 0;  // index into TrainSet::sequences
   std::size_t index = 0;  // scan index within its sequence
-  Pose pose = Pose::Identity();
+  Pose T_world_lidar = Pose::Identity();
 };
 
 struct TrainSet {

@@ -45,7 +45,7 @@ FeatureProbe::FeatureProbe(const std::string& root, float voxel_size, int per_sp
     const std::size_t n = std::min<std::size_t>(idx.size(), static_cast<std::size_t>(per_split));
     for (std::size_t k = 0; k < n; ++k) {
       const std::size_t i = idx[k * idx.size() / n];
-      out.push_back(prepare_scan(set.cloud(i), set.scans[i].pose, set.coord_mean, voxel_size, Augmentation{}));
+      out.push_back(prepare_scan(set.cloud(i), set.scans[i].T_world_lidar, set.coord_mean, voxel_size, Augmentation{}));
     }
   };
   take(a, fit_);

@@ -119,7 +119,7 @@ SceneGeometry scene_geometry_for(const JobConfig& c, const TrainSet& set, const 
   std::vector<std::vector<Eigen::Vector3f>> scans;
   for (std::size_t i = 0; i < k; ++i) scans.push_back(set.cloud(i * n / k).xyz);
   std::vector<Eigen::Vector3d> positions;
-  for (const ScanRef& s : set.scans) positions.push_back(s.pose.translation());
+  for (const ScanRef& s : set.scans) positions.push_back(s.T_world_lidar.translation());
   return choose_scene_geometry(scans, positions, rule);
 }
 

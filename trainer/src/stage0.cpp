@@ -90,9 +90,9 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
         const auto h = static_cast<std::size_t>(head_of(int(s), int(i)));
         if (seen[h]++ >= 2) continue;
         const Eigen::Vector3f ctr = centre_of(int(s), int(i));
-        for (const auto& l :
-             prepare_scan(sets[s].cloud(i), sets[s].scans[i].pose, sets[s].coord_mean, c.voxel_size, Augmentation{})
-                 .labels)
+        for (const auto& l : prepare_scan(sets[s].cloud(i), sets[s].scans[i].T_world_lidar, sets[s].coord_mean,
+                                          c.voxel_size, Augmentation{})
+                                 .labels)
           sq[h] += (l - ctr).cast<double>().squaredNorm(), rows[h] += 3;
       }
     for (int h = 0; h < heads; ++h)
@@ -157,7 +157,7 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
         const auto [si, i] = order[static_cast<std::size_t>(s * sc.batch + k)];
         const TrainSet& set = sets[si];
         // Stage 0 trains the backbone, so augmentation is sampled fresh for every scan.
-        batch.scans.push_back(prepare_scan(set.cloud(i), set.scans[i].pose, set.coord_mean, c.voxel_size,
+        batch.scans.push_back(prepare_scan(set.cloud(i), set.scans[i].T_world_lidar, set.coord_mean, c.voxel_size,
                                            sample_augmentation(c.augment, rng)));
         head_idx.push_back(head_of(si, i));
         centre.push_back(centre_of(si, i));

@@ -71,7 +71,7 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
   auto ta = t_all.accessor<float, 2>(), qa = q_all.accessor<float, 2>();
   std::vector<Eigen::Vector3d> positions;
   for (int i = 0; i < n; ++i) {
-    const Pose& pose = set.scans[i].pose;
+    const Pose& pose = set.scans[i].T_world_lidar;
     const Eigen::Vector3d t = pose.translation() - set.coord_mean;
     const Eigen::Vector3d q = quat_to_log(Eigen::Quaterniond(pose.rotation()));
     for (int k = 0; k < 3; ++k) ta[i][k] = static_cast<float>(t[k]), qa[i][k] = static_cast<float>(q[k]);

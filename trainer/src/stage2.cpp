@@ -225,7 +225,7 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
         InputBatch in;
         for (int k = 0; k < per_step; ++k) {
           const std::size_t i = order[static_cast<std::size_t>(s * per_step + k)];
-          in.scans.push_back(prepare_scan(set.cloud(i), set.scans[i].pose, set.coord_mean, voxel,
+          in.scans.push_back(prepare_scan(set.cloud(i), set.scans[i].T_world_lidar, set.coord_mean, voxel,
                                           sample_augmentation(c.augment, rng)));
         }
         e = backbone_features(*bb.net, in, dev);

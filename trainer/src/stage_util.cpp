@@ -323,7 +323,8 @@ std::vector<std::vector<std::size_t>> cache_features(models::BackboneImpl& bb, c
         auto rng = make_rng(c.seed, stream, scan * 64 + static_cast<std::size_t>(v));
         aug = sample_augmentation(c.augment, rng);
       }
-      batch.scans.push_back(prepare_scan(set.cloud(scan), set.scans[scan].pose, set.coord_mean, voxel_size, aug));
+      batch.scans.push_back(
+          prepare_scan(set.cloud(scan), set.scans[scan].T_world_lidar, set.coord_mean, voxel_size, aug));
     }
     auto feats = backbone_features(bb, batch, dev);
     for (std::size_t w = w0; w < w1; ++w)

@@ -17,6 +17,7 @@
 #include "reloc/core/point_cloud.hpp"
 #include "reloc/dds/participant.hpp"
 #include "reloc/core/localize_result.hpp"
+#include "reloc/core/pose_tracker.hpp"
 
 namespace reloc::client {
 
@@ -27,6 +28,8 @@ struct ClientOptions {
   double retry_interval_s = 2.0;  // re-send a still unanswered request this often
   int max_retries = 3;  // timed re-sends per request (a newly matched server always gets the pending ones)
   double server_timeout_s = 3.0;  // no heartbeat for this long: server gone, requests fail over
+  // A tracked request's PoseReply waits this long for its TrackReply (written just before it).
+  double track_grace_s = 0.5;
 };
 
 struct ScanOptions {
@@ -35,6 +38,13 @@ struct ScanOptions {
   bool with_intensity = false;  // raw layout only
   double stamp = 0;  // sensor time (s)
   std::string frame_id = "lidar";
+  // Continuous localization (issue #16). With `track` set (or either field below given) a
+  // MotionHint goes with the request and the result carries the server's TrackReply.
+  bool track = false;
+  // T_prev_curr since this client's previous tracked request, with its covariance. None on a
+  // tracked request: the track starts again from this scan.
+  std::optional<OdometryStep> motion;
+  std::optional<ScanPose> initial_pose;  // the robot's own T_world_lidar now (e.g. an operator's)
 };
 
 struct ClientResult {
@@ -48,6 +58,9 @@ struct ClientResult {
   std::string robot_id;  // as received in the reply (must be ours)
   double latency_ms = 0;  // send -> reply, client clock
   int attempts = 0;  // sends of this request (1 + retries)
+  // A tracked request's TrackReply (state, fused pose); none when untracked, refused before it was
+  // localized (overloaded, duplicate), or when the server runs without tracking.
+  std::optional<msg::TrackReply> track;
   bool ok() const { return replied && code == msg::STATUS_OK; }
 };
 

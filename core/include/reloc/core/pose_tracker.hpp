@@ -97,6 +97,10 @@ class PoseTracker {
   // The predicted pose and its spread for the solver (none without a track).
   std::optional<PosePrior> prior() const;
 
+  // Replaces the track (and any second hypothesis) with `pose` as given, no scale or floor: the
+  // robot's own estimate (an operator's initial pose). The next correct() checks the scan against it.
+  void set_pose(const ScanPose& pose);
+
   bool tracking() const { return has_track_; }
   const Eigen::Isometry3d& T_world_lidar() const { return T_world_lidar_; }
   const Matrix6d& covariance() const { return covariance_; }

@@ -22,7 +22,7 @@ namespace reloc {
 struct SolverResult {
   bool valid = false;
   std::string reason;  // why not valid (empty when valid)
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // world <- lidar
+  Eigen::Isometry3d T_world_lidar = Eigen::Isometry3d::Identity();
   std::vector<int> inliers;  // indices into the input correspondences
   int num_correspondences = 0;  // input size
   int num_used = 0;  // after subsampling to max_correspondences

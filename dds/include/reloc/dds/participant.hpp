@@ -30,6 +30,8 @@ namespace fdds = eprosima::fastdds::dds;
 // Topic names (type names are the IDL's reloc::msg::*).
 inline constexpr const char* kScanRequestTopic = "reloc/scan_request";
 inline constexpr const char* kPoseReplyTopic = "reloc/pose_reply";
+inline constexpr const char* kMotionHintTopic = "reloc/motion_hint";  // issue #16: tracking
+inline constexpr const char* kTrackReplyTopic = "reloc/track_reply";
 inline constexpr const char* kServerStatusTopic = "reloc/server_status";
 inline constexpr const char* kTrainJobRequestTopic = "reloc/train_job_request";
 inline constexpr const char* kTrainJobStatusTopic = "reloc/train_job_status";

@@ -11,6 +11,7 @@
 #include "reloc/dds/convert.hpp"
 #include "reloc/dds/participant.hpp"
 #include "reloc/models/localizer.hpp"
+#include "reloc/server/track_table.hpp"
 
 namespace reloc::server {
 
@@ -50,6 +51,8 @@ struct ServerOptions {
   double heartbeat_s = 1.0;
   std::size_t duplicate_window = 1024;  // request ids remembered per robot (for duplicates)
   std::size_t max_robots = 1024;  // robots remembered; the least recently seen is forgotten
+  // Continuous localization (issue #16): per-robot tracks for robots that send MotionHints.
+  TrackTableParams tracks;
   // ROS 2 front: PointCloud2 in, PoseWithCovarianceStamped + DiagnosticArray out.
   std::vector<Ros2Robot> ros2_robots;
   std::vector<Ros2Discovery> ros2_discover;
