@@ -42,6 +42,13 @@ dds::MotionCheck hint(uint64_t id, uint64_t since, std::optional<Eigen::Isometry
 
 ScanPose scan_at(const Eigen::Isometry3d& T) { return ScanPose{T, cov(0.0005, 0.002)}; }
 
+// The robot's first request: its hint, then a scan pose at x (the track's first fix).
+void first_fix(TrackTable& table, uint64_t id, double x, Clock::time_point now) {
+  table.add_hint("r1", id, hint(id, 0, std::nullopt), now);
+  TrackTable::Step s = table.begin("r1", id, "town", now);
+  table.finish(s, scan_at(forward(x)), now);
+}
+
 TrackTableParams fast_params() {
   TrackTableParams p;
   p.hint_wait_s = 0.0;
@@ -109,9 +116,7 @@ TEST(TrackTable, FirstFixThenTrackingWithThePredictionAsPrior) {
 TEST(TrackTable, MotionChainsOverRequestsThatWereNeverLocalized) {
   TrackTable table(fast_params());
   const auto now = Clock::now();
-  table.add_hint("r1", 10, hint(10, 0, std::nullopt), now);
-  TrackTable::Step s = table.begin("r1", 10, "town", now);
-  table.finish(s, scan_at(forward(0)), now);
+  first_fix(table, 10, 0, now);
   // Requests 11 and 12 were refused (overloaded): their hints are all the server saw of them.
   table.add_hint("r1", 11, hint(11, 10, forward(1.0)), now);
   table.add_hint("r1", 12, hint(12, 11, forward(1.0)), now);
@@ -133,9 +138,7 @@ TEST(TrackTable, MotionChainsOverRequestsThatWereNeverLocalized) {
 TEST(TrackTable, NoScanPoseCoastsOnTheOdometry) {
   TrackTable table(fast_params());
   const auto now = Clock::now();
-  table.add_hint("r1", 1, hint(1, 0, std::nullopt), now);
-  TrackTable::Step s = table.begin("r1", 1, "town", now);
-  table.finish(s, scan_at(forward(0)), now);
+  first_fix(table, 1, 0, now);
   for (uint64_t id = 2; id <= 5; ++id) {
     table.add_hint("r1", id, hint(id, id - 1, forward(2.0, 0.01)), now);
     TrackTable::Step step = table.begin("r1", id, "town", now);
@@ -167,9 +170,7 @@ TEST(TrackTable, AnInitialPoseReplacesThePredictionAndChecksTheScan) {
 TEST(TrackTable, ARefusedHintRefusesItsRequestAndLeavesTheTrack) {
   TrackTable table(fast_params());
   const auto now = Clock::now();
-  table.add_hint("r1", 1, hint(1, 0, std::nullopt), now);
-  TrackTable::Step s = table.begin("r1", 1, "town", now);
-  table.finish(s, scan_at(forward(0)), now);
+  first_fix(table, 1, 0, now);
   msg::MotionHint bad;
   bad.request_id(2);
   dds::fill_motion_hint(1, OdometryStep{forward(1.0), cov(0.001, 0.01)}, std::nullopt, bad);
@@ -184,9 +185,7 @@ TEST(TrackTable, ARefusedHintRefusesItsRequestAndLeavesTheTrack) {
 TEST(TrackTable, AnotherSceneStartsAFreshTrack) {
   TrackTable table(fast_params());
   const auto now = Clock::now();
-  table.add_hint("r1", 1, hint(1, 0, std::nullopt), now);
-  TrackTable::Step s = table.begin("r1", 1, "town", now);
-  table.finish(s, scan_at(forward(0)), now);
+  first_fix(table, 1, 0, now);
   table.add_hint("r1", 2, hint(2, 1, forward(1.0)), now);
   TrackTable::Step s2 = table.begin("r1", 2, "harbour", now);
   EXPECT_FALSE(s2.prior);
@@ -218,9 +217,7 @@ TEST(TrackTable, AScanWaitsForAHintThatIsOnItsWay) {
   p.hint_wait_s = 2.0;
   TrackTable table(p);
   const auto now = Clock::now();
-  table.add_hint("r1", 1, hint(1, 0, std::nullopt), now);
-  TrackTable::Step s = table.begin("r1", 1, "town", now);
-  table.finish(s, scan_at(forward(0)), now);
+  first_fix(table, 1, 0, now);
   std::thread late([&] {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     table.add_hint("r1", 2, hint(2, 1, forward(1.0)), Clock::now());
