@@ -2,6 +2,7 @@
 
 #include <LocalizationPubSubTypes.h>
 #include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
+#include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <spdlog/spdlog.h>
 
@@ -66,6 +67,9 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
   fdds::DataWriter* hint_writer = nullptr;
   fdds::DataReader* track_reader = nullptr;
   uint64_t last_tracked = 0;  // the previous tracked request's id (its motion's start)
+  // Servers' TrackReply writers matched: with none (servers built before tracking), a tracked
+  // request's PoseReply does not wait for a TrackReply that will not come.
+  std::atomic<int> track_writers{0};
   bool filtered = false;
 
   mutable std::mutex mutex;
@@ -114,6 +118,10 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
     ClientResult r;
     r.status = "cancelled";
     for (auto& [id, p] : pending) {
+      if (p.replied) {  // answered, its TrackReply still awaited: the answer stands
+        p.promise.set_value(std::move(*p.replied));
+        continue;
+      }
       r.request_id = id;
       p.promise.set_value(r);
     }
@@ -284,6 +292,12 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
     cv.notify_all();
   }
 
+  void on_subscription_matched(fdds::DataReader* reader, const fdds::SubscriptionMatchedStatus& s) override {
+    // By topic name: this may run inside reader() before track_reader is assigned.
+    const std::string name = reader->get_topicdescription()->get_name();
+    if (name.rfind(dds::kTrackReplyTopic, 0) == 0) track_writers = s.current_count;
+  }
+
   void on_data_available(fdds::DataReader* reader) override {
     fdds::SampleInfo info;
     if (reader == status_reader) {
@@ -355,7 +369,7 @@ struct Client::Impl : fdds::DataReaderListener, fdds::DataWriterListener {
       r.track = std::move(it->second.track);
       // A localized tracked request also gets a TrackReply; give it the grace period to arrive.
       const bool localized = rep.status() == msg::STATUS_OK || rep.status() == msg::STATUS_LOW_CONFIDENCE;
-      if (it->second.hint && !r.track && localized && opt.track_grace_s > 0) {
+      if (it->second.hint && !r.track && localized && opt.track_grace_s > 0 && track_writers > 0) {
         it->second.replied = std::move(r);
         it->second.replied_at = Clock::now();
         continue;

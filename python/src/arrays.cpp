@@ -4,6 +4,9 @@
 
 #include <pybind11/stl.h>
 
+#include <algorithm>
+#include <string>
+
 namespace reloc::python {
 
 namespace {
@@ -102,21 +105,37 @@ Array pose_array(const Pose& T) {
   return Array::of(M.data(), {4, 4});
 }
 
-Pose pose_from_python(const py::handle& obj, const char* what) {
-  // Through tolist(): buffers (numpy, reloc.Array, any dtype) and nested lists alike.
+namespace {
+// An n x n matrix through tolist(): buffers (numpy, reloc.Array, any dtype) and nested lists alike.
+template <int N>
+Eigen::Matrix<double, N, N> square_from_python(const py::handle& obj, const char* what) {
   const auto o = py::reinterpret_borrow<py::object>(obj);
   const py::object rows = PyObject_CheckBuffer(obj.ptr()) ? py::memoryview(o).attr("tolist")() : o;
-  Eigen::Matrix4d M;
+  Eigen::Matrix<double, N, N> M;
   try {
     const auto r = rows.cast<std::vector<std::vector<double>>>();
-    if (r.size() != 4) throw py::cast_error();
-    for (int i = 0; i < 4; ++i) {
-      if (r[i].size() != 4) throw py::cast_error();
-      for (int j = 0; j < 4; ++j) M(i, j) = r[i][j];
+    if (r.size() != N) throw py::cast_error();
+    for (int i = 0; i < N; ++i) {
+      if (r[i].size() != N) throw py::cast_error();
+      for (int j = 0; j < N; ++j) M(i, j) = r[i][j];
     }
   } catch (const py::cast_error&) {
-    throw py::value_error(std::string(what) + ": expected a 4x4 matrix of numbers");
+    throw py::value_error(std::string(what) + ": expected a " + std::to_string(N) + "x" + std::to_string(N) +
+                          " matrix of numbers");
   }
+  return M;
+}
+}  // namespace
+
+Eigen::Matrix<double, 6, 6> covariance_from_python(const py::handle& obj, const char* what) {
+  const Eigen::Matrix<double, 6, 6> S = square_from_python<6>(obj, what);
+  if (!S.allFinite() || !(S - S.transpose()).isZero(1e-12 * std::max(1.0, S.cwiseAbs().maxCoeff())))
+    throw py::value_error(std::string(what) + ": expected a finite symmetric matrix");
+  return S;
+}
+
+Pose pose_from_python(const py::handle& obj, const char* what) {
+  const Eigen::Matrix4d M = square_from_python<4>(obj, what);
   if (!M.allFinite() || (M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9)
     throw py::value_error(std::string(what) + ": expected finite values and a last row of 0 0 0 1");
   Pose T = Pose::Identity();

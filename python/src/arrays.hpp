@@ -59,5 +59,7 @@ PointCloud points_from_python(const py::handle& obj, const char* what = "points"
 // (the last row must be 0 0 0 1; the rotation is used as given).
 Array pose_array(const Pose& T);
 Pose pose_from_python(const py::handle& obj, const char* what = "pose");
+// A (6, 6) covariance from any float buffer or nested list: finite and symmetric.
+Eigen::Matrix<double, 6, 6> covariance_from_python(const py::handle& obj, const char* what = "covariance");
 
 }  // namespace reloc::python

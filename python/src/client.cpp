@@ -4,6 +4,7 @@
 
 #include "arrays.hpp"
 #include "reloc/client/client.hpp"
+#include "reloc/dds/motion.hpp"
 #include "results.hpp"
 
 namespace reloc::python {
@@ -38,6 +39,36 @@ void bind_client(py::module_& m) {
                "', inliers=" + std::to_string(x.result.solve.num_inliers) + ")";
       });
   def_pose_fields(r, [](const ClientResult& x) -> const LocalizeResult& { return x.result; });
+  // The server's track of a tracked request (issue #16); None when the request was not tracked.
+  r.def_property_readonly(
+       "track_state",
+       [](const ClientResult& x) -> py::object {
+         if (!x.track) return py::none();
+         return py::str(dds::track_status_name(x.track->state()));
+       },
+       "'global', 'tracking', 'lost', 'none' or 'bad_hint'; None for an untracked request.")
+      .def_property_readonly(
+          "track_T_world_lidar",
+          [](const ClientResult& x) -> py::object {
+            if (!x.track) return py::none();
+            return py::cast(pose_array(dds::track_reply_pose(*x.track).T_world_lidar));
+          },
+          "(4, 4) float64 fused pose world <- lidar; None for an untracked request.")
+      .def_property_readonly(
+          "track_covariance",
+          [](const ClientResult& x) -> py::object {
+            if (!x.track) return py::none();
+            const Eigen::Matrix<double, 6, 6, Eigen::RowMajor> S = dds::track_reply_pose(*x.track).covariance;
+            return py::cast(Array::of(S.data(), {6, 6}));
+          },
+          "(6, 6) float64 covariance of the fused pose; None for an untracked request.")
+      .def_property_readonly(
+          "track_scan_used",
+          [](const ClientResult& x) -> py::object {
+            if (!x.track) return py::none();
+            return py::bool_(x.track->scan_used());
+          },
+          "Whether the scan's pose was fused into the track; None for an untracked request.");
 
   py::class_<Client>(m, "Client", "Localizes scans through reloc_server over DDS.")
       .def(py::init([](int domain, const std::string& robot_id, double timeout_s, double retry_interval_s,
@@ -65,9 +96,22 @@ void bind_client(py::module_& m) {
       .def(
           "localize",
           [](Client& c, const py::object& points, const std::string& scene, bool raw, float voxel_size,
-             bool with_intensity, double stamp, const std::string& frame_id) {
+             bool with_intensity, double stamp, const std::string& frame_id, bool track, const py::object& motion,
+             const py::object& motion_covariance, const py::object& initial_pose,
+             const py::object& initial_covariance) {
             const PointCloud cloud = points_from_python(points);
             client::ScanOptions o;
+            o.track = track;
+            if (!motion.is_none()) {
+              if (motion_covariance.is_none()) throw py::value_error("motion: needs motion_covariance");
+              o.motion = OdometryStep{pose_from_python(motion, "motion"),
+                                      covariance_from_python(motion_covariance, "motion_covariance")};
+            }
+            if (!initial_pose.is_none()) {
+              if (initial_covariance.is_none()) throw py::value_error("initial_pose: needs initial_covariance");
+              o.initial_pose = ScanPose{pose_from_python(initial_pose, "initial_pose"),
+                                        covariance_from_python(initial_covariance, "initial_covariance")};
+            }
             o.raw = raw;
             o.voxel_size = voxel_size;
             o.with_intensity = with_intensity;
@@ -78,7 +122,12 @@ void bind_client(py::module_& m) {
           },
           py::arg("points"), py::kw_only(), py::arg("scene"), py::arg("raw") = false, py::arg("voxel_size") = 0.f,
           py::arg("with_intensity") = false, py::arg("stamp") = 0.0, py::arg("frame_id") = "lidar",
-          "Sends one scan (voxelized at the scene's declared voxel size unless raw) and waits for the reply.");
+          py::arg("track") = false, py::arg("motion") = py::none(), py::arg("motion_covariance") = py::none(),
+          py::arg("initial_pose") = py::none(), py::arg("initial_covariance") = py::none(),
+          "Sends one scan (voxelized at the scene's declared voxel size unless raw) and waits for the reply. "
+          "Tracked (track=True, or a motion or initial pose given): a (4, 4) motion T_prev_curr since this "
+          "client's previous tracked request with its (6, 6) covariance [rot; trans], and/or the robot's own "
+          "(4, 4) T_world_lidar estimate; the result then carries the server's track (track_state, ...).");
 }
 
 }  // namespace reloc::python

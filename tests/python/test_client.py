@@ -56,3 +56,31 @@ def test_voxelized_scan_and_errors(town, served):
         reloc.Client(dds_domain(), robot_id="not a valid id!")
     with pytest.raises(reloc.DdsError, match="domain"):
         reloc.Client(500)
+
+
+def test_tracked_requests_carry_the_servers_track(town, served):
+    """A stationary robot (identity motion) tracked from its operator's initial pose: every reply
+    carries the server's track; an untracked request carries none; a bad covariance is refused."""
+    assert served.wait_for_scene("town", 30) is not None
+    seq = reloc.load_dataset(str(town["data"])).with_role("test")[0]
+    cloud = seq.scan(0)
+    eye = [[1.0 if i == j else 0.0 for j in range(4)] for i in range(4)]
+    small = [[1e-4 if i == j else 0.0 for j in range(6)] for i in range(6)]
+    first = served.localize(cloud, scene="town", initial_pose=seq.pose(0), initial_covariance=small)
+    assert first.track_state == "tracking", (first.status, first.message, first.track_state)
+    for _ in range(2):
+        r = served.localize(cloud, scene="town", motion=eye, motion_covariance=small)
+        assert r.track_state in ("tracking", "global"), (r.status, r.message, r.track_state)
+        assert r.track_covariance.shape == (6, 6)
+        fused = memoryview(r.track_T_world_lidar).tolist()
+        # Coasting from the initial pose (a re-localization, 'global', moves it to the scans' pose).
+        if r.track_state == "tracking" and not r.track_scan_used:
+            truth = memoryview(seq.pose(0)).tolist()
+            assert [fused[i][3] for i in range(3)] == pytest.approx([truth[i][3] for i in range(3)], abs=1e-6)
+    assert served.localize(cloud, scene="town").track_state is None
+    with pytest.raises(ValueError, match="motion_covariance"):
+        served.localize(cloud, scene="town", motion=eye)
+    bad = served.localize(cloud, scene="town", motion=eye, motion_covariance=[[-1.0 if i == j else 0.0 for j in range(6)]
+                                                                            for i in range(6)])
+    assert bad.status == "bad_input" and "motion hint refused" in bad.message
+    assert bad.track_state == "bad_hint"
