@@ -104,12 +104,14 @@ Plan make_plan(const GenConfig& cfg) {
   const auto build = [&](const TraversalSpec& s) {
     return make_drive(plan.world, plan.loop, s, cfg.seed, cfg.sensor.rate_hz, cfg.sensor.mount_height, cfg.traffic);
   };
-  // Test drives first: with train_cover the training drives are stretched over them. Drives that
-  // go all the way round the loop cover it already.
+  // Test drives first: with train_cover the training drives are stretched over them. Also when the
+  // nominal drive is nearly a loop long: drives at a drawn speed fall short of it (the bench
+  // preset's 300 scans drove 204-247 m of a 302 m loop, and 18 % of its test scans had no training
+  // scan of their heading within 3 m).
   std::vector<Drive> tests;
   for (const TraversalSpec& s : specs)
     if (s.role == "test") tests.push_back(build(s));
-  if (cfg.train_cover && drive < 0.9 * plan.loop.length) cover_tests(tests, cfg.seed, cfg.sensor.rate_hz, &specs);
+  if (cfg.train_cover) cover_tests(tests, cfg.seed, cfg.sensor.rate_hz, plan.loop.length, &specs);
   std::size_t next_test = 0;
   for (const TraversalSpec& s : specs)
     plan.drives.push_back(s.role == "test" ? std::move(tests[next_test++]) : build(s));

@@ -203,15 +203,45 @@ void build_path(const Loop& loop, const TraversalSpec& spec, double drive_len, R
 // Loop arclength stretch [lo, hi] a drive sees in one heading; empty while lo > hi.
 struct Stretch {
   double lo = 1e300, hi = -1e300;
+  std::vector<std::pair<double, double>> arcs;  // as added
   void add(double a, double b) {
     lo = std::min({lo, a, b});
     hi = std::max({hi, a, b});
+    arcs.emplace_back(std::min(a, b), std::max(a, b));
+  }
+  // When the unwrapped span [lo, hi] reaches round the loop, the shortest arc of the loop that
+  // holds every added stretch: the loop minus its largest gap (the whole loop when none is left).
+  void wrap(double loop_length) {
+    const double P = loop_length;
+    if (!(P > 0) || hi - lo < P) return;  // fits in one pass: kept as it is
+    std::vector<std::pair<double, double>> on_loop;  // starts in [0, P)
+    for (const auto& [a, b] : arcs) {
+      if (b - a >= P) return;  // one stretch is a whole loop: [lo, hi] already is too
+      const double a0 = a - P * std::floor(a / P);
+      on_loop.emplace_back(a0, a0 + (b - a));
+    }
+    std::sort(on_loop.begin(), on_loop.end());
+    double best_gap = 0, gap_end = on_loop.front().first, reach = on_loop.front().second;
+    for (std::size_t i = 1; i < on_loop.size(); ++i) {
+      if (on_loop[i].first - reach > best_gap) {
+        best_gap = on_loop[i].first - reach;
+        gap_end = on_loop[i].first;
+      }
+      reach = std::max(reach, on_loop[i].second);
+    }
+    if (on_loop.front().first + P - reach > best_gap) {  // the gap across the loop's seam
+      best_gap = on_loop.front().first + P - reach;
+      gap_end = on_loop.front().first;
+    }
+    lo = gap_end;
+    hi = gap_end + P - std::max(0.0, best_gap);
   }
 };
 
 }  // namespace
 
-void cover_tests(const std::vector<Drive>& tests, uint64_t seed, double rate_hz, std::vector<TraversalSpec>* specs) {
+void cover_tests(const std::vector<Drive>& tests, uint64_t seed, double rate_hz, double loop_length,
+                 std::vector<TraversalSpec>* specs) {
   constexpr double kMargin = 4.0;  // metres beyond the tests' stretch at each end (up to twice)
   Stretch fwd, rev;
   for (const Drive& d : tests) {
@@ -229,6 +259,8 @@ void cover_tests(const std::vector<Drive>& tests, uint64_t seed, double rate_hz,
       }
     }
   }
+  fwd.wrap(loop_length);
+  rev.wrap(loop_length);
   if (fwd.lo > fwd.hi) fwd = rev;  // tests of one heading only: training of both covers it
   if (rev.lo > rev.hi) rev = fwd;
   if (fwd.lo > fwd.hi) return;  // no tests

@@ -199,10 +199,10 @@ TEST(SimTraversal, StaticStructureReobservedWithinNoise) {
 namespace {
 // Test scans with no training scan within 3 m (xy) and 30 deg of heading: queries outside the
 // mapped area for their heading.
-int uncovered_test_scans(const Plan& plan) {
+int uncovered_test_scans(const Plan& plan, bool with_uturns = true) {
   int uncovered = 0;
   for (const Drive& t : plan.drives) {
-    if (t.spec.role != "test") continue;
+    if (t.spec.role != "test" || (!with_uturns && t.spec.kind == RouteKind::kUTurn)) continue;
     for (const Pose& q : t.poses) {
       bool covered = false;
       for (const Drive& r : plan.drives) {
@@ -240,4 +240,21 @@ TEST(SimTraversal, TrainCoverStretchesTrainingOverEveryTestScanAndLeavesTestsAlo
       EXPECT_DOUBLE_EQ(a.spec.speed, b.spec.speed);
     }
   }
+}
+
+// The bench preset: nominal drives nearly a loop long, that fall short of it at their drawn speeds.
+// Its tests start anywhere round the loop, so their unwrapped span exceeds a loop: the cover is the
+// shortest arc holding them (before, these presets got no cover, and 18 % of the test scans were
+// outside every training view of their heading). The U-turns' half circles stay uncovered: headings
+// no drive along the loop has.
+TEST(SimTraversal, TrainCoverAlsoWhenTheTestsGoRoundTheLoop) {
+  GenConfig cfg = reloc::sim::preset_config("bench");
+  cfg.train_cover = false;
+  const Plan plain = make_plan(cfg);
+  cfg.train_cover = true;
+  const Plan covered = make_plan(cfg);
+  EXPECT_GT(uncovered_test_scans(plain, /*with_uturns=*/false), 100);
+  EXPECT_EQ(uncovered_test_scans(covered, /*with_uturns=*/false), 0);
+  for (const Drive& d : covered.drives)  // at most a loop and its margins, not two loops
+    if (d.spec.role == "train") EXPECT_LT(d.spec.cover_m, covered.loop.length + 20.0) << d.spec.name;
 }

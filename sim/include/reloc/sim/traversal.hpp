@@ -87,8 +87,11 @@ Drive make_drive(const World& world, const Loop& loop, const TraversalSpec& spec
 // Stretches the training specs (start and cover_m) so that the training drives of each heading see
 // every stretch of the loop the built test drives see in that heading, a few metres beyond both
 // ends: a test scan outside every training view is a query outside the mapped area. The scan
-// spacing stays the same, so a stretched drive has more scans; the tests do not change.
-void cover_tests(const std::vector<Drive>& tests, uint64_t seed, double rate_hz, std::vector<TraversalSpec>* specs);
+// spacing stays the same, so a stretched drive has more scans; the tests do not change. When the
+// tests of a heading spread around the loop (`loop_length`), the cover is the shortest arc holding
+// them all, not their unwrapped span (which can exceed a whole loop).
+void cover_tests(const std::vector<Drive>& tests, uint64_t seed, double rate_hz, double loop_length,
+                 std::vector<TraversalSpec>* specs);
 
 // World-frame primitives of every dynamic agent at scan k of the drive.
 std::vector<Primitive> dynamic_prims(const World& world, const Drive& drive, std::size_t k);
