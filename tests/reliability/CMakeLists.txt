@@ -17,6 +17,9 @@ if(TARGET reloc_server AND TARGET reloc_client_lib)
   # The wire capture needs root (AF_PACKET): its own entry, reported skipped (exit 77) without it.
   reloc_add_gtest_run(reliability_security_capture_test EXECUTABLE reliability_security_test
     ARGS --gtest_filter=Security.LoopbackCapture* LABELS slow TIMEOUT 600 SKIP_RETURN_CODE 77)
+  # It captures everything on loopback: another test's plaintext DDS discovery (the unsecured
+  # participants of reliability_security_test, run beside it under ctest -j) would read as a leak.
+  set_tests_properties(reliability_security_capture_test PROPERTIES RUN_SERIAL TRUE)
   # In-process server: a throwing localization is answered internal, a flooding robot overloaded.
   reloc_add_gtest(reliability_worker_test SOURCES worker_test.cpp
     LIBS reloc_server_lib reloc_client_lib LABELS slow TIMEOUT 300)
