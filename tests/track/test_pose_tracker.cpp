@@ -89,7 +89,7 @@ TEST(PoseTracker, PredictedCovarianceMatchesMonteCarloThroughTheOdometry) {
           << "entry " << r << "," << c;
 }
 
-TEST(PoseTracker, WithoutOdometryEveryScanIsAnsweredAloneAsBefore) {
+TEST(PoseTracker, NoOdometryMeansEveryScanIsAnsweredAloneAsBefore) {
   PoseTracker tracker;
   for (int i = 0; i < 3; ++i) {
     const ScanPose s{pose_xyyaw(i * 5.0, 0, 0), diag_cov(0.01, 0.1)};
