@@ -56,7 +56,7 @@ TEST(JobConfig, NewFieldsRoundTripAndAreChecked) {
 
 TEST(JobConfig, Stage1BundleRoundTripsAndIsForStage2Only) {
   JobConfig c = JobConfig::defaults("tiny");
-  c.stage = "2";
+  c.stage = Stage::k2;
   c.stage1_bundle = "models/town/s1/town.stage1.safetensors";
   EXPECT_EQ(JobConfig::from_json(c.to_json()).stage1_bundle, c.stage1_bundle);
   EXPECT_EQ(JobConfig::defaults("tiny").stage1_bundle, "");  // default: OUT/<scene>.stage1.safetensors
@@ -87,6 +87,52 @@ TEST(JobConfig, RejectsUnknownKeysAndBadValues) {
   }
 }
 
+TEST(JobConfig, TheFieldTableIsTheOneDefinition) {
+  // Every key to_json writes is one the parser knows, and every profile's config reads back whole.
+  for (const char* profile : {"tiny", "cpu", "paper"}) {
+    JobConfig c = JobConfig::defaults(profile);
+    c.stage = Stage::k1;
+    c.global_head = GlobalHead::kLightloc;
+    c.device = Device::kCuda;
+    c.scene_geometry = SceneGeometryMode::kAuto;
+    c.seed = 12345678901ull;
+    c.stage2.batch = 3;
+    c.augment.shift_m = 0.25;
+    const json j = c.to_json();
+    EXPECT_EQ(j.at("stage"), "1");
+    EXPECT_EQ(j.at("global_head"), "lightloc");
+    EXPECT_EQ(j.at("device"), "cuda");
+    EXPECT_EQ(j.at("scene_geometry"), "auto");
+    const JobConfig back = JobConfig::from_json(j);
+    EXPECT_EQ(back.to_json(), j) << profile;
+    EXPECT_EQ(back.seed, 12345678901ull);
+    EXPECT_EQ(back.stage2.batch, 3);
+  }
+}
+
+TEST(JobConfig, RangesAndChoicesNameTheFieldAndWhatIsAllowed) {
+  const auto problem = [](const json& j) {
+    try {
+      JobConfig::from_json(j, "job.json");
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(problem(json{{"threads", 2000}}), "job.json: threads must be in [0, 1024]");
+  EXPECT_EQ(problem(json{{"stage2", {{"warmup", 1.0}}}}), "job.json: stage2.warmup must be in [0, 1)");
+  EXPECT_EQ(problem(json{{"stage1", {{"lr_min", 0.0}}}}), "job.json: stage1.lr_min must be in (0, 10]");
+  EXPECT_EQ(problem(json{{"augment", {{"shift_m", -1.0}}}}), "job.json: augment.shift_m must be >= 0");
+  EXPECT_EQ(problem(json{{"voxel_size", 0.0}}), "job.json: voxel_size must be in (0, 10]");
+  EXPECT_EQ(problem(json{{"device", "gpu"}}), "job.json: device must be cpu or cuda (got 'gpu')");
+  EXPECT_EQ(problem(json{{"stage", 2}}), "job.json: stage must be 0, 1, 2 or all (got '2')");
+  EXPECT_EQ(problem(json{{"stage1", {{"lr_min", 1e-2}, {"lr_max", 1e-3}}}}),
+            "job.json: stage1: need 0 < lr_min <= lr_max");
+  EXPECT_NE(problem(json{{"augment", {{"p_roll", 0.5}}}}).find("unknown key 'p_roll' (known: p_yaw, yaw_deg"),
+            std::string::npos);
+  EXPECT_EQ(problem(json{{"stage", "2"}, {"device", "cpu"}}), "accepted");
+}
+
 TEST(JobConfig, OverridesMergeOverProfileDefaults) {
   json ov = json::object();
   apply_override(ov, "stage2.epochs=3");
@@ -97,7 +143,7 @@ TEST(JobConfig, OverridesMergeOverProfileDefaults) {
   EXPECT_EQ(c.profile, "tiny");
   EXPECT_EQ(c.stage2.epochs, 3);
   EXPECT_EQ(c.stage2.batch, JobConfig::defaults("tiny").stage2.batch);  // the rest kept
-  EXPECT_EQ(c.global_head, "lightloc");
+  EXPECT_EQ(c.global_head, GlobalHead::kLightloc);
   EXPECT_DOUBLE_EQ(c.augment.shift_m, 0.5);
   EXPECT_THROW(apply_override(ov, "novalue"), std::invalid_argument);
   EXPECT_THROW(apply_override(ov, "=3"), std::invalid_argument);

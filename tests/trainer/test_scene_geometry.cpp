@@ -147,11 +147,11 @@ TEST(SceneGeometry, RealStreetScansStayNearTheFixedSize) {
 TEST(SceneGeometry, ConfigFieldIsStrictAndFixedByDefault) {
   for (const char* p : {"cpu", "tiny", "paper"}) {
     const JobConfig c = JobConfig::defaults(p);
-    EXPECT_EQ(c.scene_geometry, "fixed") << p;
+    EXPECT_EQ(c.scene_geometry, SceneGeometryMode::kFixed) << p;
     EXPECT_FLOAT_EQ(c.voxel_size, 0.25f) << p;
   }
   const JobConfig a = JobConfig::from_json(json{{"scene_geometry", "auto"}});
-  EXPECT_EQ(a.scene_geometry, "auto");
+  EXPECT_EQ(a.scene_geometry, SceneGeometryMode::kAuto);
   EXPECT_EQ(a.to_json().at("scene_geometry"), "auto");
   EXPECT_EQ(JobConfig::from_json(a.to_json()).to_json(), a.to_json());
   try {

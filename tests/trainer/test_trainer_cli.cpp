@@ -155,5 +155,36 @@ TEST_F(TrainerCli, PrintConfigShowsOverrides) {
   EXPECT_FALSE(j["lfe"].get<bool>());
 }
 
+TEST_F(TrainerCli, EveryFlagComesFromTheFieldTableAndIsCheckedLikeAConfigFile) {
+  CmdResult r =
+      run("run --stage 1 --profile tiny --global lightloc --device cuda --threads 3 --seed 9 --clusters 5 "
+          "--aug-variants 0 --scan-step 2 --max-scans 7 --resume --no-progress --scene s --backbone b "
+          "--dataset x --dataset z --backbone-dataset w --print-config --out y");
+  ASSERT_EQ(r.rc, 0) << r.output;
+  const auto j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["stage"], "1");
+  EXPECT_EQ(j["global_head"], "lightloc");
+  EXPECT_EQ(j["device"], "cuda");
+  EXPECT_EQ(j["threads"], 3);
+  EXPECT_EQ(j["seed"], 9);
+  EXPECT_EQ(j["clusters"], 5);
+  EXPECT_EQ(j["aug_variants"], 0);
+  EXPECT_EQ(j["scan_step"], 2);
+  EXPECT_EQ(j["max_scans"], 7);
+  EXPECT_TRUE(j["resume"].get<bool>());
+  EXPECT_FALSE(j["progress"].get<bool>());
+  EXPECT_EQ(j["datasets"], nlohmann::json::array({"x", "z"}));
+  EXPECT_EQ(j["backbone_datasets"], nlohmann::json::array({"w"}));
+  EXPECT_EQ(j["out"], "y");
+  // A flag's value is range-checked by the same table as a config file's.
+  r = run("run --stage 1 --threads 5000 --dataset x --out y --print-config");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.output.find("threads must be in [0, 1024]"), std::string::npos) << r.output;
+  // A closed choice is refused by the parser, before any config is read.
+  r = run("run --stage 1 --device tpu --dataset x --out y --print-config");
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.output.find("tpu"), std::string::npos) << r.output;
+}
+
 }  // namespace
 }  // namespace reloc

@@ -44,7 +44,7 @@ TEST(TrainerTiny, StagesLearnAndBundleLocalizes) {
   std::cout << "data: " << used << std::endl;
 
   trainer::JobConfig c = trainer::JobConfig::defaults("tiny");
-  c.stage = "all";
+  c.stage = trainer::Stage::kAll;
   c.datasets = {scene_dir};
   c.backbone_datasets = {pre_dir};
   c.out = out;
@@ -104,7 +104,7 @@ TEST(TrainerTiny, StagesLearnAndBundleLocalizes) {
   // the loss shows at the cpu profile's scale: bench/results/pretrain.md; the tiny one learns too
   // little in 2 epochs for a loss test.)
   trainer::JobConfig warm = c;
-  warm.stage = "0";
+  warm.stage = trainer::Stage::k0;
   warm.out = tmp.str("warm");
   warm.stage0.epochs = 1;
   warm.stage0_init = out + "/checkpoints/stage0.pt";

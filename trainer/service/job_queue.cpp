@@ -132,7 +132,7 @@ void JobQueue::publish_positions() {
   for (const auto& q : queue_) {
     JobStatusData st;
     st.job_id = q.req.job_id;
-    st.stage = q.cfg.stage;
+    st.stage = enum_name(q.cfg.stage);
     st.state = JobStateKind::kQueued;
     st.queue_position = ++pos;
     st.message = "queued at position " + std::to_string(pos);
@@ -150,7 +150,7 @@ bool JobQueue::cancel(const std::string& id) {
     if (it->req.job_id == id) {
       JobStatusData st;
       st.job_id = id;
-      st.stage = it->cfg.stage;
+      st.stage = enum_name(it->cfg.stage);
       st.state = JobStateKind::kCancelled;
       st.message = "cancelled while queued";
       finished_[id] = {JobStateKind::kCancelled, {}};
@@ -198,7 +198,7 @@ void JobQueue::worker() {
     }
     JobStatusData st;
     st.job_id = it.req.job_id;
-    st.stage = it.cfg.stage;
+    st.stage = enum_name(it.cfg.stage);
     Finished fin{JobStateKind::kFailed, {}};
     st.state = JobStateKind::kRunning;
     st.message = "started";

@@ -57,7 +57,7 @@ int serve(const ServeArgs& a) {
   for (const auto& [root, what] :
        std::initializer_list<RootName>{{a.data_root, "--data-root"}, {a.model_root, "--model-root"}})
     if (!fs::is_directory(root)) {
-      std::cerr << "reloc_trainer serve: " << what << " '" << root << "' is not a directory\n";
+      spdlog::error("{} '{}' is not a directory", what, root);
       return 2;
     }
   try {
@@ -137,7 +137,7 @@ int serve(const ServeArgs& a) {
     part.shutdown();
     return 0;
   } catch (const std::exception& e) {
-    std::cerr << "reloc_trainer serve: " << e.what() << "\n";
+    spdlog::error("{}", e.what());
     return 1;
   }
 }

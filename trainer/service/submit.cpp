@@ -16,6 +16,8 @@
 
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
+#include <spdlog/spdlog.h>
+
 #include "commands.hpp"
 #include "reloc/io/config.hpp"
 #include "reloc/io/progress.hpp"
@@ -50,20 +52,20 @@ const char* state_name(msg::JobState s) {
 
 int submit(SubmitArgs a) {
   if (a.dataset.empty()) {
-    std::cerr << "reloc_trainer submit: --dataset is required\n";
+    spdlog::error("--dataset is required");
     return 2;
   }
   if (!a.config_file.empty()) {
     try {
       a.config_json = load_json_file(a.config_file).dump();
     } catch (const std::exception& e) {
-      std::cerr << "reloc_trainer submit: " << e.what() << "\n";
+      spdlog::error("{}", e.what());
       return 2;
     }
   }
   if (!a.from_job.empty() || !a.stage1_bundle.empty()) {
     if (a.stage != "2") {
-      std::cerr << "reloc_trainer submit: --from-job and --stage1-bundle are for --stage 2 jobs\n";
+      spdlog::error("--from-job and --stage1-bundle are for --stage 2 jobs");
       return 2;
     }
     try {
@@ -74,7 +76,7 @@ int submit(SubmitArgs a) {
       if (!a.stage1_bundle.empty()) ov["stage1_bundle"] = a.stage1_bundle;
       a.config_json = ov.dump();
     } catch (const std::exception& e) {
-      std::cerr << "reloc_trainer submit: " << e.what() << "\n";
+      spdlog::error("{}", e.what());
       return 2;
     }
   }
@@ -99,8 +101,7 @@ int submit(SubmitArgs a) {
       req_w->get_publication_matched_status(pm);
       if (pm.current_count > 0) break;
       if (std::chrono::steady_clock::now() - t0 > std::chrono::duration<double>(a.wait_s)) {
-        std::cerr << "reloc_trainer submit: no trainer service on domain " << part.config().domain << " after "
-                  << a.wait_s << " s\n";
+        spdlog::error("no trainer service on domain {} after {} s", part.config().domain, a.wait_s);
         return 4;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
@@ -114,7 +115,7 @@ int submit(SubmitArgs a) {
     req.output_dir(a.output_dir);
     req.config_json(a.config_json);
     req_w->write(&req);
-    std::cerr << "submitted job " << a.job_id << "\n";
+    spdlog::info("submitted job {}", a.job_id);
     std::signal(SIGINT, [](int) { g_interrupt = 1; });
 
     std::unique_ptr<ProgressBar> bar;
@@ -126,10 +127,10 @@ int submit(SubmitArgs a) {
         c.job_id(a.job_id);
         cancel_w->write(&c);
         cancel_sent = true;
-        std::cerr << "\ncancel sent for job " << a.job_id << "\n";
+        spdlog::warn("cancel sent for job {}", a.job_id);
       }
       if (a.timeout_s > 0 && std::chrono::steady_clock::now() - t0 > std::chrono::duration<double>(a.timeout_s)) {
-        std::cerr << "reloc_trainer submit: no end of job " << a.job_id << " after " << a.timeout_s << " s\n";
+        spdlog::error("no end of job {} after {} s", a.job_id, a.timeout_s);
         return 5;
       }
       msg::TrainJobStatus st;
@@ -150,18 +151,19 @@ int submit(SubmitArgs a) {
                     : "stage " + st.stage() + " " + st.message();
             bar = std::make_unique<ProgressBar>(label, static_cast<long>(st.steps()), !a.no_progress);
             // Without a bar (logs, CI) a line per stage/epoch still shows the job is running.
-            if (a.no_progress) std::cerr << "job " << a.job_id << ": running " << label << "\n";
+            if (a.no_progress) spdlog::info("job {}: running {}", a.job_id, label);
           }
           std::ostringstream sfx;
           sfx.precision(4);
           sfx << "loss " << st.loss() << " eta " << static_cast<long>(st.eta_s()) << "s";
           bar->update(static_cast<long>(st.step()), sfx.str());
         } else if (s == msg::JOB_QUEUED || s == msg::JOB_RUNNING) {
-          std::cerr << "job " << a.job_id << ": " << state_name(s) << " " << st.message() << "\n";
+          spdlog::info("job {}: {} {}", a.job_id, state_name(s), st.message());
         }
         if (s == msg::JOB_DONE || s == msg::JOB_FAILED || s == msg::JOB_CANCELLED) {
           if (bar) bar->finish();
-          std::cerr << "job " << a.job_id << ": " << state_name(s) << ": " << st.message() << "\n";
+          spdlog::log(s == msg::JOB_DONE ? spdlog::level::info : spdlog::level::err, "job {}: {}: {}", a.job_id,
+                      state_name(s), st.message());
           if (s == msg::JOB_DONE) std::cout << st.output() << "\n";
           return s == msg::JOB_DONE ? 0 : s == msg::JOB_FAILED ? 1 : 130;
         }
@@ -169,7 +171,7 @@ int submit(SubmitArgs a) {
       if (!got) status_r->wait_for_unread_message(eprosima::fastrtps::Duration_t(0, 100000000));
     }
   } catch (const std::exception& e) {
-    std::cerr << "reloc_trainer submit: " << e.what() << "\n";
+    spdlog::error("{}", e.what());
     return 1;
   }
 }

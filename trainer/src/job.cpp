@@ -28,7 +28,8 @@ JobResult run_job(const JobConfig& c, const JobHooks& hooks) {
   JobResult r;
   nlohmann::json stages = nlohmann::json::object();
   // Stage "all" with an explicit --backbone and no pre-training sets reuses that backbone.
-  const bool do0 = c.stage == "0" || (c.stage == "all" && !(c.backbone_datasets.empty() && !c.backbone.empty()));
+  const bool do0 =
+      c.stage == Stage::k0 || (c.stage == Stage::kAll && !(c.backbone_datasets.empty() && !c.backbone.empty()));
   JobConfig cc = c;
   if (do0) {
     StageOutput o = run_stage0(c, hooks);

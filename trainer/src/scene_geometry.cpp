@@ -109,7 +109,7 @@ SceneGeometry choose_scene_geometry(const std::vector<std::vector<Eigen::Vector3
 }
 
 SceneGeometry scene_geometry_for(const JobConfig& c, const TrainSet& set, const SceneGeometryRule& rule) {
-  if (c.scene_geometry != "auto") {
+  if (c.scene_geometry != SceneGeometryMode::kAuto) {
     SceneGeometry g;
     g.voxel_size = c.voxel_size;
     g.cell_size = kStride * static_cast<double>(c.voxel_size);

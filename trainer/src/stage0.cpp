@@ -40,14 +40,14 @@ TORCH_MODULE(Stage0Net);
 StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
   const auto t0 = std::chrono::steady_clock::now();
   const auto& sc = c.stage0;
-  const std::vector<std::string>& roots = c.stage == "all" ? c.backbone_datasets : c.datasets;
+  const std::vector<std::string>& roots = c.stage == Stage::kAll ? c.backbone_datasets : c.datasets;
   if (roots.empty())
-    throw JobError(c.stage == "all" ? "stage all: stage 0 needs --backbone-dataset DIR (scenes other than "
-                                      "the one being trained)"
-                                    : "stage 0: no --dataset given");
+    throw JobError(c.stage == Stage::kAll ? "stage all: stage 0 needs --backbone-dataset DIR (scenes other than "
+                                            "the one being trained)"
+                                          : "stage 0: no --dataset given");
   std::vector<TrainSet> sets;
   for (const auto& r : roots) sets.push_back(load_train_set(r, c.scan_step, c.max_scans));
-  if (c.stage == "all") {
+  if (c.stage == Stage::kAll) {
     // Never pre-train on the scene the model is evaluated on.
     for (const auto& r : roots)
       for (const auto& d : c.datasets)

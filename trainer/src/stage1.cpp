@@ -64,7 +64,7 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
   else
     spdlog::info("stage 1: scene geometry fixed: voxel {:.3f} m, the Localizer's solver thresholds", geo.voxel_size);
   const models::Profile& p = bb.manifest.profile;
-  const bool lightloc = c.global_head == "lightloc";
+  const bool lightloc = c.global_head == GlobalHead::kLightloc;
 
   // Targets: mean-centred translation and log-quaternion per scan.
   torch::Tensor t_all = torch::empty({n, 3}), q_all = torch::empty({n, 3});
@@ -85,7 +85,7 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
   }
 
   torch::manual_seed(c.seed + 1);
-  models::SceneModel scene(p, c.global_head, c.lfe, lightloc ? static_cast<int>(km.centres.size()) : 0);
+  models::SceneModel scene(p, enum_name(c.global_head), c.lfe, lightloc ? static_cast<int>(km.centres.size()) : 0);
   if (!lightloc) {
     torch::NoGradGuard ng;
     scene->pose->t_scale.fill_(std::max(1.0, t_all.pow(2).mean().sqrt().item<double>()));
@@ -229,7 +229,7 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
   m.kind = "scene";
   m.scene = scene_name;
   m.version = out.version;
-  m.global_head = c.global_head;
+  m.global_head = enum_name(c.global_head);
   m.lfe = c.lfe;
   m.num_clusters = scene->num_clusters;
   m.coord_mean = set.coord_mean;

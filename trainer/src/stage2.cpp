@@ -99,7 +99,7 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
   // Stage 1 chose the scene's voxel size (and thresholds, carried over in the manifest): train on
   // the same grid rather than choosing again.
   const float voxel = prev.manifest.voxel_size;
-  if (c.scene_geometry == "fixed" && voxel != c.voxel_size)
+  if (c.scene_geometry == SceneGeometryMode::kFixed && voxel != c.voxel_size)
     spdlog::warn(
         "stage 2: the stage-1 bundle uses voxel {} m, not the job's {} m (scene_geometry auto "
         "in stage 1?): keeping stage 1's",

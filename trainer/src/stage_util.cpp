@@ -43,7 +43,7 @@ void setup_runtime(const JobConfig& c) {
 }
 
 torch::Device job_device(const JobConfig& c) {
-  if (c.device == "cuda") {
+  if (c.device == Device::kCuda) {
     if (!torch::cuda::is_available())
       throw JobError("--device cuda: this libtorch build or machine has no CUDA device");
     return torch::Device(torch::kCUDA);
@@ -94,7 +94,7 @@ json fingerprint(const JobConfig& c, int stage) {
   json j = c.to_json();
   for (const char* k : {"resume", "progress", "threads", "stage", "device", "cache_mem_gb"}) j.erase(k);
   // "fixed" is what every job did before the field existed: their checkpoints stay resumable.
-  if (c.scene_geometry == "fixed") j.erase("scene_geometry");
+  if (c.scene_geometry == SceneGeometryMode::kFixed) j.erase("scene_geometry");
   if (c.stage0_init.empty()) j.erase("stage0_init");
   if (c.stage1_bundle.empty()) j.erase("stage1_bundle");
   if (c.global_noise < 0) j.erase("global_noise");  // the profile's value, as before the field
