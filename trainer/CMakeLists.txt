@@ -5,6 +5,7 @@ add_library(reloc_trainer_lib STATIC
   src/data.cpp
   src/train_log.cpp
   src/job.cpp
+  src/stage_runner.cpp
   src/stage_util.cpp
   src/scene_geometry.cpp
   src/stage0.cpp

@@ -88,48 +88,44 @@ std::vector<std::string> sequence_columns(const std::vector<MethodEval>& methods
   return cols;
 }
 
-std::string markdown_mean_table(const std::vector<MethodEval>& methods) {
+namespace {
+
+// A table with a row per method and a column per sequence plus the average; `text` writes one
+// cell that exists, a dash stands for one that does not.
+template <class CellText>
+std::string per_sequence_table(const std::vector<MethodEval>& methods, CellText text) {
   auto cols = sequence_columns(methods);
   cols.push_back("average");
   std::string out = header(cols, "Method");
-  const bool mark = methods.size() > 1;
   for (const auto& m : methods) {
     out += "| " + md_escape(m.method) + " |";
     for (const auto& col : cols) {
       const auto* c = cell(m, col);
-      if (!c) {
-        out += std::string(" ") + kDash + " |";
-        continue;
-      }
-      const double bt = column_best(methods, col, [](const SequenceMetrics& s) { return s.mean_t; });
-      const double br = column_best(methods, col, [](const SequenceMetrics& s) { return s.mean_r; });
-      const bool is_bt = mark && std::isfinite(c->mean_t) && std::round(c->mean_t * 100) / 100 == bt;
-      const bool is_br = mark && std::isfinite(c->mean_r) && std::round(c->mean_r * 100) / 100 == br;
-      out += " " + bold_if(fixed(c->mean_t, 2), is_bt) + " m / " + bold_if(fixed(c->mean_r, 2), is_br) + "° |";
+      out += c ? " " + text(*c, col) + " |" : std::string(" ") + kDash + " |";
     }
     out += "\n";
   }
   return out;
 }
 
+}  // namespace
+
+std::string markdown_mean_table(const std::vector<MethodEval>& methods) {
+  const bool mark = methods.size() > 1;
+  return per_sequence_table(methods, [&](const SequenceMetrics& c, const std::string& col) {
+    const double bt = column_best(methods, col, [](const SequenceMetrics& s) { return s.mean_t; });
+    const double br = column_best(methods, col, [](const SequenceMetrics& s) { return s.mean_r; });
+    const bool is_bt = mark && std::isfinite(c.mean_t) && std::round(c.mean_t * 100) / 100 == bt;
+    const bool is_br = mark && std::isfinite(c.mean_r) && std::round(c.mean_r * 100) / 100 == br;
+    return bold_if(fixed(c.mean_t, 2), is_bt) + " m / " + bold_if(fixed(c.mean_r, 2), is_br) + "°";
+  });
+}
+
 std::string markdown_median_recall_table(const std::vector<MethodEval>& methods) {
-  auto cols = sequence_columns(methods);
-  cols.push_back("average");
-  std::string out = header(cols, "Method");
-  for (const auto& m : methods) {
-    out += "| " + md_escape(m.method) + " |";
-    for (const auto& col : cols) {
-      const auto* c = cell(m, col);
-      if (!c) {
-        out += std::string(" ") + kDash + " |";
-        continue;
-      }
-      out += " " + fixed(c->median_t, 2) + " m / " + fixed(c->median_r, 2) + "° · " + pct(c->recall[0]) + "/" +
-             pct(c->recall[1]) + "/" + pct(c->recall[2]) + " % |";
-    }
-    out += "\n";
-  }
-  return out;
+  return per_sequence_table(methods, [](const SequenceMetrics& c, const std::string&) {
+    return fixed(c.median_t, 2) + " m / " + fixed(c.median_r, 2) + "° · " + pct(c.recall[0]) + "/" + pct(c.recall[1]) +
+           "/" + pct(c.recall[2]) + " %";
+  });
 }
 
 std::string markdown_failure_latency_table(const std::vector<MethodEval>& methods) {

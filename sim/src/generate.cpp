@@ -136,37 +136,28 @@ std::string scan_name(int k) {
 }
 
 nlohmann::json sensor_json(const SensorModel& s, const std::string& name) {
-  if (s.pattern == ScanPattern::kRosette)
-    return {{"model", s.model},
-            {"preset", name},
-            {"pattern", "rosette"},
-            {"fov_deg", s.fov_deg},
-            {"points_per_scan", s.points_per_scan},
-            {"prism_hz", s.prism_hz},
-            {"prism_share", s.prism_share},
-            {"rate_hz", s.rate_hz},
-            {"max_range_m", s.max_range},
-            {"min_range_m", s.min_range},
-            {"range_noise_m", s.range_noise},
-            {"dropout", s.dropout},
-            {"mount_height_m", s.mount_height},
-            {"frame", "x forward (the cone's axis), y left, z up"},
-            {"point_format", "float32 x y z intensity (intensity in [0, 1]), in firing order"}};
-  return {{"pattern", "spinning"},
-          {"model", s.model},
-          {"preset", name},
-          {"beams", s.beams()},
-          {"elevations_deg", s.elevations_deg},
-          {"azimuth_resolution_deg", s.az_res_deg},
-          {"azimuth_steps", s.az_steps()},
-          {"rate_hz", s.rate_hz},
-          {"max_range_m", s.max_range},
-          {"min_range_m", s.min_range},
-          {"range_noise_m", s.range_noise},
-          {"dropout", s.dropout},
-          {"mount_height_m", s.mount_height},
-          {"frame", "x forward, y left, z up"},
-          {"point_format", "float32 x y z intensity (intensity in [0, 1])"}};
+  nlohmann::json j = {{"model", s.model},           {"preset", name},
+                      {"rate_hz", s.rate_hz},       {"max_range_m", s.max_range},
+                      {"min_range_m", s.min_range}, {"range_noise_m", s.range_noise},
+                      {"dropout", s.dropout},       {"mount_height_m", s.mount_height}};
+  if (s.pattern == ScanPattern::kRosette) {
+    j.update({{"pattern", "rosette"},
+              {"fov_deg", s.fov_deg},
+              {"points_per_scan", s.points_per_scan},
+              {"prism_hz", s.prism_hz},
+              {"prism_share", s.prism_share},
+              {"frame", "x forward (the cone's axis), y left, z up"},
+              {"point_format", "float32 x y z intensity (intensity in [0, 1]), in firing order"}});
+  } else {
+    j.update({{"pattern", "spinning"},
+              {"beams", s.beams()},
+              {"elevations_deg", s.elevations_deg},
+              {"azimuth_resolution_deg", s.az_res_deg},
+              {"azimuth_steps", s.az_steps()},
+              {"frame", "x forward, y left, z up"},
+              {"point_format", "float32 x y z intensity (intensity in [0, 1])"}});
+  }
+  return j;
 }
 
 // Fails early, with the path in the message, if the output directory cannot be written.

@@ -11,9 +11,9 @@
 
 #include "probe.hpp"
 #include "reloc/models/model_io.hpp"
+#include "stage_runner.hpp"
 #include "stage_util.hpp"
 #include "stages.hpp"
-#include "train_log.hpp"
 
 namespace reloc::trainer {
 
@@ -110,14 +110,8 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
   for (std::size_t s = 0; s < sets.size(); ++s)
     for (std::size_t i = 0; i < sets[s].scans.size(); ++i) items.emplace_back(int(s), int(i));
   const long steps = std::max<long>(1, static_cast<long>(items.size()) / sc.batch);
-  torch::optim::AdamW opt(net->parameters(), torch::optim::AdamWOptions(sc.lr_max).weight_decay(sc.weight_decay));
-  OneCycleLR sched(opt, steps * sc.epochs, sc);
-  const std::string ckpt = checkpoint_path(c, 0);
-  const json fp = fingerprint(c, 0);
-  int done = c.resume ? load_checkpoint(ckpt, *net, opt, sched, fp) : 0;
-  if (done) spdlog::info("stage 0: resuming after epoch {} from {}", done, ckpt);
-  fs::create_directories(c.out);
-  TrainLog log((fs::path(c.out) / "stage0_log.csv").string(), {"loss"}, done);
+  StageRunner runner(0, c, hooks, *net, net->parameters(), steps, {"loss"}, t0);
+  const int done = runner.resume();
   // Per-epoch probe on a held-out scene (never one the heads train on).
   std::unique_ptr<FeatureProbe> probe;
   json probes = json::array();
@@ -140,59 +134,45 @@ StageOutput run_stage0(const JobConfig& c, const JobHooks& hooks) {
     probes.push_back(r);
   };
   if (done == 0) run_probe(0);
-  StepReporter rep(hooks, c, "0", sc.epochs, steps, done + 1);
-
-  for (int epoch = done + 1; epoch <= sc.epochs; ++epoch) {
-    seed_epoch(c, 0, epoch);
+  std::vector<std::pair<int, int>> order;
+  EpochHooks epoch;
+  epoch.begin = [&](int, std::mt19937_64& rng) {
     net->train();
-    auto rng = make_rng(c.seed, 0, static_cast<uint64_t>(epoch));
-    std::vector<std::pair<int, int>> order = items;
+    order = items;
     std::shuffle(order.begin(), order.end(), rng);
-    rep.begin_epoch(epoch);
-    for (long s = 0; s < steps; ++s) {
-      InputBatch batch;
-      std::vector<int> head_idx;
-      std::vector<Eigen::Vector3f> centre;
-      for (int k = 0; k < sc.batch; ++k) {
-        const auto [si, i] = order[static_cast<std::size_t>(s * sc.batch + k)];
-        const TrainSet& set = sets[si];
-        // Stage 0 trains the backbone, so augmentation is sampled fresh for every scan.
-        batch.scans.push_back(prepare_scan(set.cloud(i), set.scans[i].T_world_lidar, set.coord_mean, c.voxel_size,
-                                           sample_augmentation(c.augment, rng)));
-        head_idx.push_back(head_of(si, i));
-        centre.push_back(centre_of(si, i));
-      }
-      const models::SparseTensor f = net->backbone->forward(batch.input(dev));
-      const auto off = f.offsets();
-      std::vector<torch::Tensor> preds, targets;
-      const torch::Tensor labels = batch.labels().narrow(1, 0, 3);
-      for (std::size_t b = 0; b < batch.scans.size(); ++b) {
-        const auto head = net->heads[head_idx[b]]->as<models::RegressorImpl>();
-        preds.push_back(head->forward(f.feats.narrow(0, off[b], off[b + 1] - off[b])));
-        const torch::Tensor ctr = torch::tensor({centre[b].x(), centre[b].y(), centre[b].z()});
-        targets.push_back(labels.narrow(0, off[b], off[b + 1] - off[b]) - ctr);
-      }
-      const torch::Tensor loss = torch::nn::functional::l1_loss(torch::cat(preds, 0), torch::cat(targets, 0).to(dev));
-      opt.zero_grad();
-      loss.backward();
-      if (sc.grad_clip > 0) torch::nn::utils::clip_grad_norm_(net->parameters(), sc.grad_clip);
-      const double lr = sched.lr_at(sched.steps_done());
-      opt.step();
-      sched.step();
-      const double l = loss.item<double>();
-      rep.step(s, l);
-      log.add(epoch, s, {l}, lr, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  };
+  epoch.step = [&](long s, std::mt19937_64& rng) {
+    InputBatch batch;
+    std::vector<int> head_idx;
+    std::vector<Eigen::Vector3f> centre;
+    for (int k = 0; k < sc.batch; ++k) {
+      const auto [si, i] = order[static_cast<std::size_t>(s * sc.batch + k)];
+      const TrainSet& set = sets[si];
+      // Stage 0 trains the backbone, so augmentation is sampled fresh for every scan.
+      batch.scans.push_back(prepare_scan(set.cloud(i), set.scans[i].T_world_lidar, set.coord_mean, c.voxel_size,
+                                         sample_augmentation(c.augment, rng)));
+      head_idx.push_back(head_of(si, i));
+      centre.push_back(centre_of(si, i));
     }
-    rep.end_epoch();
-    log.flush();
-    save_checkpoint(ckpt, *net, opt, sched, epoch, fp);
-    run_probe(epoch);
-  }
+    const models::SparseTensor f = net->backbone->forward(batch.input(dev));
+    const auto off = f.offsets();
+    std::vector<torch::Tensor> preds, targets;
+    const torch::Tensor labels = batch.labels().narrow(1, 0, 3);
+    for (std::size_t b = 0; b < batch.scans.size(); ++b) {
+      const auto head = net->heads[head_idx[b]]->as<models::RegressorImpl>();
+      preds.push_back(head->forward(f.feats.narrow(0, off[b], off[b + 1] - off[b])));
+      const torch::Tensor ctr = torch::tensor({centre[b].x(), centre[b].y(), centre[b].z()});
+      targets.push_back(labels.narrow(0, off[b], off[b + 1] - off[b]) - ctr);
+    }
+    return StepLoss{torch::nn::functional::l1_loss(torch::cat(preds, 0), torch::cat(targets, 0).to(dev)), {}};
+  };
+  epoch.end = run_probe;
+  runner.train(epoch);
 
   StageOutput out;
   out.path = backbone_path(c);
   out.version = make_version();
-  out.losses = {{"l1", log.last_epoch_means().at(0)}};
+  out.losses = {{"l1", runner.last_epoch_means().at(0)}};
   models::BundleManifest m;
   m.kind = "backbone";
   m.version = out.version;

@@ -10,9 +10,9 @@
 #include "reloc/core/geometry.hpp"
 #include "reloc/io/sha256.hpp"
 #include "scene_geometry.hpp"
+#include "stage_runner.hpp"
 #include "stage_util.hpp"
 #include "stages.hpp"
-#include "train_log.hpp"
 
 namespace reloc::trainer {
 
@@ -109,9 +109,9 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
   const int anchors = std::min(n, per_step);
   const long steps = std::max(1, n / anchors);
 
-  torch::optim::AdamW opt(params, torch::optim::AdamWOptions(sc.lr_max).weight_decay(sc.weight_decay));
-  OneCycleLR sched(opt, steps * sc.epochs, sc);
-  StepReporter rep(hooks, c, "1", sc.epochs, steps, 1);
+  StageRunner runner(1, c, hooks, *scene, params, steps,
+                     lightloc ? std::vector<std::string>{"loss"} : std::vector<std::string>{"loss", "pose", "barlow"},
+                     t0);
   FeatureStore store((fs::path(c.out) / "cache" / "stage1_features.bin").string(),
                      static_cast<std::size_t>(c.cache_mem_gb * (1ull << 30)));
   std::vector<std::size_t> all(static_cast<std::size_t>(n));
@@ -119,7 +119,7 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
   // View 0 un-augmented, then stage1_aug_variants augmented views (yaw/shift of the input only: the
   // pose target stays), one drawn per scan and step, as the reference draws fresh ones per epoch.
   const int views = 1 + c.stage1_aug_variants;
-  const auto ids = cache_features(*bb.net, set, all, c, geo.voxel_size, views, true, 1, store, rep, dev);
+  const auto ids = cache_features(*bb.net, set, all, c, geo.voxel_size, views, true, 1, store, runner.reporter(), dev);
   spdlog::info("stage 1: features of {} scans x {} views cached ({} MiB in memory, {} MiB on disk)", n, views,
                store.bytes_in_memory() >> 20, store.bytes_on_disk() >> 20);
 
@@ -153,72 +153,52 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
   StageOutput out;
   out.metrics["init"] = evaluate();
 
-  const std::string ckpt = checkpoint_path(c, 1);
-  const json fp = fingerprint(c, 1);
-  const int done = c.resume ? load_checkpoint(ckpt, *scene, opt, sched, fp) : 0;
-  if (done) spdlog::info("stage 1: resuming after epoch {} from {}", done, ckpt);
-  TrainLog log((fs::path(c.out) / "stage1_log.csv").string(),
-               lightloc ? std::vector<std::string>{"loss"} : std::vector<std::string>{"loss", "pose", "barlow"}, done);
+  runner.resume();
   const auto dev_t = t_all.to(dev), dev_q = q_all.to(dev);
   const auto dev_lbl = lightloc ? cluster_labels.to(dev) : torch::Tensor();
-
-  for (int epoch = done + 1; epoch <= sc.epochs; ++epoch) {
-    seed_epoch(c, 1, epoch);
+  std::vector<int> order;
+  EpochHooks epoch;
+  epoch.begin = [&](int, std::mt19937_64& rng) {
     scene->train();
-    auto rng = make_rng(c.seed, 10, static_cast<uint64_t>(epoch));
-    std::vector<int> order(all.begin(), all.end());
+    order.assign(all.begin(), all.end());
     std::shuffle(order.begin(), order.end(), rng);
-    rep.begin_epoch(epoch);
-    for (long s = 0; s < steps; ++s) {
-      // Row layout: group-major (anchor, positives...) so z.view(G, gs, D) separates the views.
-      std::vector<int> idx, view;
-      for (int a = 0; a < anchors; ++a) {
-        const int anchor = order[static_cast<std::size_t>(s * anchors + a)];
-        if (lightloc)
-          idx.push_back(anchor);
-        else
-          idx.insert(idx.end(), groups[anchor].begin(), groups[anchor].end());
-      }
-      for (std::size_t k = 0; k < idx.size(); ++k) view.push_back(static_cast<int>(rng() % views));
-      const Batch b = gather(store, ids, idx, view, dev);
-      const auto sel = torch::tensor(std::vector<int64_t>(idx.begin(), idx.end()), torch::kInt64).to(dev);
-      std::vector<double> parts;
-      torch::Tensor loss;
-      if (lightloc) {
-        loss = models::lightloc_loss(scene->lightloc->forward(b.feats, b.off), dev_lbl.index_select(0, sel),
-                                     c.label_smoothing);
-        parts = {loss.item<double>()};
-      } else {
-        const torch::Tensor g = scene->global->forward(b.feats, b.off);
-        const torch::Tensor pl = models::pose_loss(scene->pose->forward(g), dev_t.index_select(0, sel),
-                                                   dev_q.index_select(0, sel), c.pose_beta);
-        torch::Tensor bl = torch::zeros({}, pl.options());
-        if (gs > 1 && c.barlow_weight > 0) {
-          const torch::Tensor z = scene->proj->forward(g).view({anchors, static_cast<int64_t>(gs), -1});
-          int pairs = 0;
-          for (int64_t u = 0; u < static_cast<int64_t>(gs); ++u)
-            for (int64_t v = u + 1; v < static_cast<int64_t>(gs); ++v, ++pairs)
-              bl = bl + models::barlow_twins_loss(z.select(1, u), z.select(1, v), c.barlow_lambda);
-          bl = bl / pairs;
-        }
-        loss = pl + c.barlow_weight * bl;
-        parts = {loss.item<double>(), pl.item<double>(), bl.item<double>()};
-      }
-      opt.zero_grad();
-      loss.backward();
-      if (sc.grad_clip > 0) torch::nn::utils::clip_grad_norm_(params, sc.grad_clip);
-      const double lr = sched.lr_at(sched.steps_done());
-      opt.step();
-      sched.step();
-      rep.step(s, parts[0]);
-      log.add(epoch, s, parts, lr, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  };
+  epoch.step = [&](long s, std::mt19937_64& rng) {
+    // Row layout: group-major (anchor, positives...) so z.view(G, gs, D) separates the views.
+    std::vector<int> idx, view;
+    for (int a = 0; a < anchors; ++a) {
+      const int anchor = order[static_cast<std::size_t>(s * anchors + a)];
+      if (lightloc)
+        idx.push_back(anchor);
+      else
+        idx.insert(idx.end(), groups[anchor].begin(), groups[anchor].end());
     }
-    rep.end_epoch();
-    log.flush();
-    save_checkpoint(ckpt, *scene, opt, sched, epoch, fp);
-  }
+    for (std::size_t k = 0; k < idx.size(); ++k) view.push_back(static_cast<int>(rng() % views));
+    const Batch b = gather(store, ids, idx, view, dev);
+    const auto sel = torch::tensor(std::vector<int64_t>(idx.begin(), idx.end()), torch::kInt64).to(dev);
+    if (lightloc) {
+      const torch::Tensor loss = models::lightloc_loss(scene->lightloc->forward(b.feats, b.off),
+                                                       dev_lbl.index_select(0, sel), c.label_smoothing);
+      return StepLoss{loss, {loss.item<double>()}};
+    }
+    const torch::Tensor g = scene->global->forward(b.feats, b.off);
+    const torch::Tensor pl =
+        models::pose_loss(scene->pose->forward(g), dev_t.index_select(0, sel), dev_q.index_select(0, sel), c.pose_beta);
+    torch::Tensor bl = torch::zeros({}, pl.options());
+    if (gs > 1 && c.barlow_weight > 0) {
+      const torch::Tensor z = scene->proj->forward(g).view({anchors, static_cast<int64_t>(gs), -1});
+      int pairs = 0;
+      for (int64_t u = 0; u < static_cast<int64_t>(gs); ++u)
+        for (int64_t v = u + 1; v < static_cast<int64_t>(gs); ++v, ++pairs)
+          bl = bl + models::barlow_twins_loss(z.select(1, u), z.select(1, v), c.barlow_lambda);
+      bl = bl / pairs;
+    }
+    const torch::Tensor loss = pl + c.barlow_weight * bl;
+    return StepLoss{loss, {loss.item<double>(), pl.item<double>(), bl.item<double>()}};
+  };
+  runner.train(epoch);
   out.metrics["final"] = evaluate();
-  const auto means = log.last_epoch_means();
+  const auto means = runner.last_epoch_means();
   out.losses = lightloc ? json{{"ce", means[0]}} : json{{"loss", means[0]}, {"pose", means[1]}, {"barlow", means[2]}};
   spdlog::info("stage 1: training-data {} -> {}", out.metrics["init"].dump(), out.metrics["final"].dump());
 

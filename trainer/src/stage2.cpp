@@ -9,9 +9,9 @@
 #include <spdlog/spdlog.h>
 
 #include "reloc/io/sha256.hpp"
+#include "stage_runner.hpp"
 #include "stage_util.hpp"
 #include "stages.hpp"
-#include "train_log.hpp"
 
 namespace reloc::trainer {
 
@@ -135,9 +135,8 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
 
   const int per_step = std::min(n, sc.batch);
   const long steps = std::max(1, n / per_step);
-  torch::optim::AdamW opt(params, torch::optim::AdamWOptions(sc.lr_max).weight_decay(sc.weight_decay));
-  OneCycleLR sched(opt, steps * sc.epochs, sc);
-  StepReporter rep(hooks, c, "2", sc.epochs, steps, 1);
+  StageRunner runner(2, c, hooks, *scene, params, steps, {"loss"}, t0);
+  StepReporter& rep = runner.reporter();
 
   // Cache: K augmented variants per scan (each epoch draws one), plus un-augmented features of up
   // to 64 evenly spread scans for the training-data error. K = 0: recompute every batch.
@@ -201,72 +200,55 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
   StageOutput out;
   out.metrics["init"] = evaluate();
 
-  const std::string ckpt = checkpoint_path(c, 2);
   // The reference's N(0, 0.1) on the unit descriptor; the cpu profile's 0.02 unless the job says.
   const double global_noise = c.global_noise >= 0 ? c.global_noise : static_cast<double>(p.global_noise);
-  const json fp = fingerprint(c, 2);
-  const int done = c.resume ? load_checkpoint(ckpt, *scene, opt, sched, fp) : 0;
-  if (done) spdlog::info("stage 2: resuming after epoch {} from {}", done, ckpt);
-  TrainLog log((fs::path(c.out) / "stage2_log.csv").string(), {"loss"}, done);
-
-  for (int epoch = done + 1; epoch <= sc.epochs; ++epoch) {
-    seed_epoch(c, 2, epoch);
+  runner.resume();
+  std::vector<std::size_t> order;
+  EpochHooks epoch;
+  epoch.begin = [&](int, std::mt19937_64& rng) {
     set_train(true);
-    auto rng = make_rng(c.seed, 20, static_cast<uint64_t>(epoch));
-    std::vector<std::size_t> order = all;
+    order = all;
     std::shuffle(order.begin(), order.end(), rng);
-    rep.begin_epoch(epoch);
-    for (long s = 0; s < steps; ++s) {
-      std::vector<std::pair<torch::Tensor, torch::Tensor>> e;
-      if (variants > 0) {
-        for (int k = 0; k < per_step; ++k)
-          e.push_back(store.get(ids[order[static_cast<std::size_t>(s * per_step + k)]][rng() % variants]));
-      } else {
-        InputBatch in;
-        for (int k = 0; k < per_step; ++k) {
-          const std::size_t i = order[static_cast<std::size_t>(s * per_step + k)];
-          in.scans.push_back(prepare_scan(set.cloud(i), set.scans[i].T_world_lidar, set.coord_mean, voxel,
-                                          sample_augmentation(c.augment, rng)));
-        }
-        e = backbone_features(*bb.net, in, dev);
+  };
+  epoch.step = [&](long s, std::mt19937_64& rng) {
+    std::vector<std::pair<torch::Tensor, torch::Tensor>> e;
+    if (variants > 0) {
+      for (int k = 0; k < per_step; ++k)
+        e.push_back(store.get(ids[order[static_cast<std::size_t>(s * per_step + k)]][rng() % variants]));
+    } else {
+      InputBatch in;
+      for (int k = 0; k < per_step; ++k) {
+        const std::size_t i = order[static_cast<std::size_t>(s * per_step + k)];
+        in.scans.push_back(prepare_scan(set.cloud(i), set.scans[i].T_world_lidar, set.coord_mean, voxel,
+                                        sample_augmentation(c.augment, rng)));
       }
-      const Batch b = cat_entries(e, dev);
-      torch::Tensor g;
-      {
-        torch::NoGradGuard ng;
-        g = scene->descriptor(b.feats, b.off);
-      }
-      // Sample voxels per scan; the LFE computes only those rows, with keys and values from the
-      // whole scan, so each sampled row is what the full pass would give it.
-      std::vector<torch::Tensor> pick, pick_global;
-      models::Offsets soff{0};
-      for (std::size_t k = 0; k + 1 < b.off.size(); ++k) {
-        const int64_t rows = b.off[k + 1] - b.off[k];
-        const int64_t take = std::min<int64_t>(rows, c.samples_per_scan);
-        pick.push_back(torch::randperm(rows, torch::kInt64).narrow(0, 0, take));
-        pick_global.push_back(pick.back() + b.off[k]);
-        soff.push_back(soff.back() + take);
-      }
-      const torch::Tensor sel = torch::cat(pick_global).to(dev);
-      const torch::Tensor local = scene->local(b.feats, b.off, pick);
-      const torch::Tensor pred = scene->regress(g, local, soff, b.cell_xyz.index_select(0, sel), global_noise);
-      const torch::Tensor loss = torch::nn::functional::l1_loss(pred, b.labels.index_select(0, sel));
-      opt.zero_grad();
-      loss.backward();
-      if (sc.grad_clip > 0) torch::nn::utils::clip_grad_norm_(params, sc.grad_clip);
-      const double lr = sched.lr_at(sched.steps_done());
-      opt.step();
-      sched.step();
-      const double l = loss.item<double>();
-      rep.step(s, l);
-      log.add(epoch, s, {l}, lr, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      e = backbone_features(*bb.net, in, dev);
     }
-    rep.end_epoch();
-    log.flush();
-    save_checkpoint(ckpt, *scene, opt, sched, epoch, fp);
-  }
+    const Batch b = cat_entries(e, dev);
+    torch::Tensor g;
+    {
+      torch::NoGradGuard ng;
+      g = scene->descriptor(b.feats, b.off);
+    }
+    // Sample voxels per scan; the LFE computes only those rows, with keys and values from the
+    // whole scan, so each sampled row is what the full pass would give it.
+    std::vector<torch::Tensor> pick, pick_global;
+    models::Offsets soff{0};
+    for (std::size_t k = 0; k + 1 < b.off.size(); ++k) {
+      const int64_t rows = b.off[k + 1] - b.off[k];
+      const int64_t take = std::min<int64_t>(rows, c.samples_per_scan);
+      pick.push_back(torch::randperm(rows, torch::kInt64).narrow(0, 0, take));
+      pick_global.push_back(pick.back() + b.off[k]);
+      soff.push_back(soff.back() + take);
+    }
+    const torch::Tensor sel = torch::cat(pick_global).to(dev);
+    const torch::Tensor local = scene->local(b.feats, b.off, pick);
+    const torch::Tensor pred = scene->regress(g, local, soff, b.cell_xyz.index_select(0, sel), global_noise);
+    return StepLoss{torch::nn::functional::l1_loss(pred, b.labels.index_select(0, sel)), {}};
+  };
+  runner.train(epoch);
   out.metrics["final"] = evaluate();
-  out.losses = {{"l1", log.last_epoch_means().at(0)}};
+  out.losses = {{"l1", runner.last_epoch_means().at(0)}};
   spdlog::info("stage 2: training-data {} -> {}", out.metrics["init"].dump(), out.metrics["final"].dump());
 
   out.scene = scene_name;

@@ -343,12 +343,10 @@ std::string checked_scene_name(const JobConfig& c, const TrainSet& set) {
 
 // ---- progress ----------------------------------------------------------------------------------
 
-StepReporter::StepReporter(const JobHooks& hooks, const JobConfig& c, std::string stage, int epochs, long steps,
-                           int first_epoch)
+StepReporter::StepReporter(const JobHooks& hooks, const JobConfig& c, std::string stage, int epochs, long steps)
     : hooks_(hooks),
       stage_(std::move(stage)),
       epochs_(epochs),
-      first_epoch_(first_epoch),
       steps_(std::max(1L, steps)),
       bar_enabled_(c.progress),
       start_(std::chrono::steady_clock::now()) {}

@@ -120,8 +120,7 @@ std::string checked_scene_name(const JobConfig& c, const TrainSet& set);
 // Progress bar + hook + cancel + NaN check + ETA for one stage's training loop.
 class StepReporter {
  public:
-  StepReporter(const JobHooks& hooks, const JobConfig& c, std::string stage, int epochs, long steps_per_epoch,
-               int first_epoch);
+  StepReporter(const JobHooks& hooks, const JobConfig& c, std::string stage, int epochs, long steps_per_epoch);
   void begin_epoch(int epoch);
   // Throws JobCancelled when cancel is set, std::runtime_error for a non-finite loss.
   void step(long step, double loss);
@@ -132,7 +131,7 @@ class StepReporter {
  private:
   const JobHooks& hooks_;
   std::string stage_;
-  int epochs_, epoch_ = 0, first_epoch_;
+  int epochs_, epoch_ = 0;
   long steps_;
   bool bar_enabled_;
   std::unique_ptr<ProgressBar> bar_;
