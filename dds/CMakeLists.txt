@@ -1,6 +1,6 @@
 # Thin DDS layer shared by server, client and trainer service: profiles, topics, conversions.
 # The conversions use the torch-free localization result of reloc_core; no models headers here.
-add_library(reloc_dds STATIC src/participant.cpp src/convert.cpp src/motion.cpp src/security.cpp)
+add_library(reloc_dds STATIC src/participant.cpp src/convert.cpp src/motion.cpp src/odometry.cpp src/security.cpp)
 target_include_directories(reloc_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # reloc_idl: convert.hpp takes the wire types; reloc_core: PointCloud and LocalizeResult. CLI11
 # and spdlog only in the sources (participant.hpp/security.hpp forward-declare CLI::App).

@@ -218,7 +218,7 @@ int main(int argc, char** argv) {
             "odometry to match)");
         return 2;
       }
-      if (!lidar_in_base.empty()) live_track.odometry.T_base_lidar = reloc::client::parse_extrinsic(lidar_in_base);
+      if (!lidar_in_base.empty()) live_track.odometry.T_base_lidar = reloc::dds::parse_extrinsic(lidar_in_base);
       if (!initial_pose.empty()) {
         if (live_track.odometry.topic.empty()) {
           spdlog::error("live: --initial-pose needs --odometry-topic (a pose to track from)");
@@ -229,7 +229,7 @@ int main(int argc, char** argv) {
           return 2;
         }
         reloc::ScanPose p;
-        p.T_world_lidar = reloc::client::parse_extrinsic(initial_pose);
+        p.T_world_lidar = reloc::dds::parse_extrinsic(initial_pose);
         reloc::Vector6d d;
         d << initial_sigma_r, initial_sigma_r, initial_sigma_r, initial_sigma_t, initial_sigma_t, initial_sigma_t;
         p.covariance = d.cwiseProduct(d).asDiagonal();

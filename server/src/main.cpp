@@ -86,6 +86,18 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--ros2-low-confidence-poses", opt.ros2_low_confidence_poses,
                "also publish low_confidence poses to ROS 2 robots (their diagnostic is WARN)");
+  app.add_option("--ros2-odometry", opt.ros2_odometry_topic,
+                 "track ROS 2 robots: their nav_msgs/Odometry on /NS/NAME (e.g. odom) goes with each cloud, the fused "
+                 "pose is published on /NS/reloc/tracked_pose (default: served scan by scan)");
+  std::string ros2_lidar_in_base;
+  app.add_option("--ros2-lidar-in-base", ros2_lidar_in_base,
+                 "--ros2-odometry: the LiDAR in the odometry's child frame, x,y,z,roll,pitch,yaw (m, rad)");
+  app.add_option("--ros2-odometry-sigma", opt.ros2_odometry.sigma_t_per_m,
+                 "--ros2-odometry: translation sigma per metre travelled")
+      ->capture_default_str();
+  app.add_option("--ros2-odometry-rot-sigma", opt.ros2_odometry.sigma_r_per_rad,
+                 "--ros2-odometry: rotation sigma per radian turned")
+      ->capture_default_str();
   app.add_option("--max-tracks", opt.tracks.max_robots, "robot tracks kept (robots that send motion hints)")
       ->capture_default_str();
   app.add_option("--track-idle", opt.tracks.max_idle_s, "a robot's track expires after this long without a scan (s)")
@@ -112,6 +124,18 @@ int main(int argc, char** argv) {
     opt.ros2_discover.push_back({pattern, scene});
   }
   reloc::setup_logging(log_level, "reloc_server");
+  if (!ros2_lidar_in_base.empty()) {
+    if (opt.ros2_odometry_topic.empty()) {
+      spdlog::error("--ros2-lidar-in-base is for --ros2-odometry");
+      return 2;
+    }
+    try {
+      opt.ros2_odometry.T_base_lidar = reloc::dds::parse_extrinsic(ros2_lidar_in_base);
+    } catch (const std::exception& e) {
+      spdlog::error("--ros2-lidar-in-base: {}", e.what());
+      return 2;
+    }
+  }
   // The backbone is the server's identity (every scene it serves was trained against it), so it is
   // fixed at start: a server never takes one from the network. Scenes may come later.
   if (opt.backbone_path.empty() && !opt.model_root.empty() &&

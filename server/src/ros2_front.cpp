@@ -18,6 +18,25 @@ namespace ros_diag = diagnostic_msgs::msg::dds_;
 namespace {
 constexpr uint8_t kDiagOk = 0, kDiagWarn = 1, kDiagError = 2;
 
+// A reply's pose (PoseReply or TrackReply: stamp, position, orientation, covariance) as ROS has it.
+template <class Reply>
+ros_geom::PoseWithCovarianceStamped_ ros2_pose(const Reply& rep, const std::string& frame) {
+  ros_geom::PoseWithCovarianceStamped_ out;
+  out.header().stamp().sec(rep.stamp().sec());
+  out.header().stamp().nanosec(rep.stamp().nanosec());
+  out.header().frame_id(frame);
+  auto& p = out.pose().pose();
+  p.position().x(rep.position()[0]);
+  p.position().y(rep.position()[1]);
+  p.position().z(rep.position()[2]);
+  p.orientation().x(rep.orientation()[0]);
+  p.orientation().y(rep.orientation()[1]);
+  p.orientation().z(rep.orientation()[2]);
+  p.orientation().w(rep.orientation()[3]);
+  ros2_covariance(rep.covariance().data(), rep.orientation().data(), out.pose().covariance().data());
+  return out;
+}
+
 std::string fmt_num(double v) {
   char b[64];
   std::snprintf(b, sizeof(b), "%.6g", v);
@@ -149,6 +168,16 @@ Ros2Front::Robot& Ros2Front::add_robot(const std::string& ns, const std::string&
   auto* pose_t = p.topic<ros_geom::PoseWithCovarianceStamped_PubSubType>("rt/" + ns + "/reloc/pose");
   robot->pose_writer = p.writer(pose_t, kRos2PoseWriterQos);
   auto* pts_t = p.topic<ros_sensor::PointCloud2_PubSubType>(points_topic);
+  if (!s_.opt.ros2_odometry_topic.empty()) {
+    auto* tracked_t = p.topic<ros_geom::PoseWithCovarianceStamped_PubSubType>("rt/" + ns + "/reloc/tracked_pose");
+    robot->tracked_pose_writer = p.writer(tracked_t, kRos2PoseWriterQos);
+    robot->odometry = std::make_unique<dds::OdometryFollower>(s_.opt.ros2_odometry);
+    auto* odom_t = p.topic<nav_msgs::msg::dds_::Odometry_PubSubType>("rt/" + ns + "/" + s_.opt.ros2_odometry_topic);
+    robot->odometry_reader = p.reader(odom_t, kRos2OdometryReaderQos, this, fdds::StatusMask::data_available());
+    by_odometry_reader_[robot->odometry_reader] = robot.get();
+    spdlog::info("ROS 2 robot '{}': tracked with its odometry on /{}/{} -> /{}/reloc/tracked_pose", ns, ns,
+                 s_.opt.ros2_odometry_topic, ns);
+  }
   robot->reader = p.reader(pts_t, kRos2PointsReaderQos, this, fdds::StatusMask::data_available());
   by_reader_[robot->reader] = robot.get();
   spdlog::info(
@@ -230,6 +259,7 @@ void Ros2Front::stop() {
   if (!participant) return;
   std::shared_lock lock(robots_mutex_);
   for (auto& [r, robot] : by_reader_) r->set_listener(nullptr);
+  for (auto& [r, robot] : by_odometry_reader_) r->set_listener(nullptr);
 }
 
 std::string Ros2Front::scene_for(const Robot& robot) const {
@@ -248,12 +278,22 @@ std::string Ros2Front::map_frame(const std::string& scene) const {
 
 void Ros2Front::on_data_available(fdds::DataReader* reader) {
   Robot* robot = nullptr;
+  Robot* odometry_of = nullptr;
   {
     std::shared_lock lock(robots_mutex_);
-    auto it = by_reader_.find(reader);
-    if (it == by_reader_.end()) return;
-    robot = it->second;  // robots are never removed while the front runs
+    if (auto it = by_reader_.find(reader); it != by_reader_.end()) robot = it->second;
+    if (auto it = by_odometry_reader_.find(reader); it != by_odometry_reader_.end()) odometry_of = it->second;
+  }  // robots are never removed while the front runs
+  if (odometry_of) {
+    nav_msgs::msg::dds_::Odometry_ m;
+    fdds::SampleInfo info;
+    while (reader->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK)
+      if (info.valid_data && !odometry_of->odometry->add(m, Clock::now()))
+        spdlog::debug("ROS 2 robot {}: odometry message refused (non-finite pose or non-unit quaternion)",
+                      odometry_of->ns);
+    return;
   }
+  if (!robot) return;
   ros_sensor::PointCloud2_ cloud;
   fdds::SampleInfo info;
   while (reader->take_next_sample(&cloud, &info) == ReturnCode_t::RETCODE_OK)
@@ -280,7 +320,7 @@ void Ros2Front::take_cloud(Robot& robot, ros_sensor::PointCloud2_& m) {
   const uint64_t id = next_id_++;
   if (!decoded) {
     spdlog::debug("ROS 2 robot {}: cloud refused: {}", robot.ns, error);
-    publish_diagnostic(robot, kDiagError, "bad_input: " + error, m.header().stamp(),
+    publish_diagnostic(robot, kDiagError, "bad_input: " + error, m.header().stamp(), {},
                        {{"status", "bad_input"}, {"request_id", std::to_string(id)}});
     s_.stats.record(msg::STATUS_BAD_INPUT, std::chrono::duration<double, std::milli>(Clock::now() - received).count());
     return;
@@ -293,20 +333,59 @@ void Ros2Front::take_cloud(Robot& robot, ros_sensor::PointCloud2_& m) {
   req.stamp().nanosec(m.header().stamp().nanosec());
   req.frame_id(m.header().frame_id());
   dds::fill_scan_points(decoded->cloud, 0.f, decoded->has_intensity, req);
+  if (robot.odometry) hint_track(robot, req.robot_id(), id, received);
   s_.intake(req, true);
 }
 
-bool Ros2Front::answer(const msg::PoseReply& rep) {
-  const std::string& id = rep.robot_id();
+// The DDS thread of the robot's clouds (one at a time per robot), before its intake: the hint is
+// in the table when the request's track step looks for it.
+void Ros2Front::hint_track(Robot& robot, const std::string& robot_id, uint64_t request_id, Clock::time_point received) {
+  msg::MotionHint hint;
+  hint.robot_id(robot_id);
+  hint.request_id(request_id);
+  // No motion on the first cloud or after stale odometry: the track takes the scan's pose as it is.
+  const auto motion = robot.odometry->motion_since_last_scan(received);
+  dds::fill_motion_hint(robot.last_tracked_id, robot.last_tracked_id != 0 ? motion : std::nullopt, std::nullopt, hint);
+  s_.tracks.add_hint(robot_id, request_id, dds::motion_from_hint(hint), received);
+  robot.last_tracked_id = request_id;
+}
+
+const Ros2Front::Robot* Ros2Front::robot_of(const std::string& id) const {
   const std::size_t plen = std::char_traits<char>::length(kRos2RobotPrefix);
-  if (id.compare(0, plen, kRos2RobotPrefix) != 0) return false;
-  const Robot* found = nullptr;
+  if (id.compare(0, plen, kRos2RobotPrefix) != 0) return nullptr;
+  std::shared_lock lock(robots_mutex_);
+  auto it = robots_.find(id.substr(plen));
+  return it == robots_.end() ? nullptr : it->second.get();
+}
+
+bool Ros2Front::answer_track(const msg::TrackReply& rep) {
+  const Robot* robot = robot_of(rep.robot_id());
+  if (!robot) return false;
+  if (!robot->tracked_pose_writer) return true;  // a ROS 2 robot, untracked: nothing to publish
+  const bool has_pose = rep.state() == msg::TRACK_GLOBAL || rep.state() == msg::TRACK_TRACKING;
   {
-    std::shared_lock lock(robots_mutex_);
-    auto it = robots_.find(id.substr(plen));
-    if (it == robots_.end()) return false;
-    found = it->second.get();
+    std::lock_guard lock(robot->track_mutex);
+    if (robot->track_values.size() >= 64) robot->track_values.erase(robot->track_values.begin());  // never answered
+    robot->track_values[rep.request_id()] = {{"track_state", dds::track_status_name(rep.state())},
+                                             {"track_scan_used", rep.scan_used() ? "true" : "false"},
+                                             {"track_motion_used", rep.motion_used() ? "true" : "false"},
+                                             {"track_relocalized", rep.relocalized() ? "true" : "false"},
+                                             {"tracked_pose_published", has_pose ? "true" : "false"}};
   }
+  if (!has_pose) {
+    spdlog::debug("ROS 2 robot {}: track {} at request {}, no tracked pose", robot->ns,
+                  dds::track_status_name(rep.state()), rep.request_id());
+    return true;
+  }
+  auto out = ros2_pose(rep, map_frame(scene_for(*robot)));
+  if (!robot->tracked_pose_writer->write(&out))
+    spdlog::warn("ROS 2 tracked pose for {} could not be written", robot->ns);
+  return true;
+}
+
+bool Ros2Front::answer(const msg::PoseReply& rep) {
+  const Robot* found = robot_of(rep.robot_id());
+  if (!found) return false;
   const Robot& robot = *found;
   builtin_interfaces::msg::dds_::Time_ stamp;
   stamp.sec(rep.stamp().sec());
@@ -316,18 +395,7 @@ bool Ros2Front::answer(const msg::PoseReply& rep) {
   const bool low = rep.status() == msg::STATUS_LOW_CONFIDENCE && rep.message().rfind(kNoPoseMessage, 0) != 0;
   const bool pose = ok || (low && s_.opt.ros2_low_confidence_poses);
   if (pose) {
-    ros_geom::PoseWithCovarianceStamped_ out;
-    out.header().stamp(stamp);
-    out.header().frame_id(map_frame(rep.scene()));
-    auto& p = out.pose().pose();
-    p.position().x(rep.position()[0]);
-    p.position().y(rep.position()[1]);
-    p.position().z(rep.position()[2]);
-    p.orientation().x(rep.orientation()[0]);
-    p.orientation().y(rep.orientation()[1]);
-    p.orientation().z(rep.orientation()[2]);
-    p.orientation().w(rep.orientation()[3]);
-    ros2_covariance(rep.covariance().data(), rep.orientation().data(), out.pose().covariance().data());
+    auto out = ros2_pose(rep, map_frame(rep.scene()));
     if (!robot.pose_writer->write(&out)) spdlog::warn("ROS 2 pose for {} could not be written", robot.ns);
   }
   const char* status = dds::status_name(rep.status());
@@ -335,7 +403,15 @@ bool Ros2Front::answer(const msg::PoseReply& rep) {
   if (!rep.message().empty()) message += ": " + rep.message();
   if (low) message += pose ? " (pose published)" : " (no pose published)";
   const uint8_t level = ok ? kDiagOk : rep.status() == msg::STATUS_LOW_CONFIDENCE ? kDiagWarn : kDiagError;
-  publish_diagnostic(robot, level, message, stamp,
+  std::vector<std::pair<std::string, std::string>> track;
+  {
+    std::lock_guard lock(robot.track_mutex);
+    if (auto it = robot.track_values.find(rep.request_id()); it != robot.track_values.end()) {
+      track = std::move(it->second);
+      robot.track_values.erase(it);
+    }
+  }
+  publish_diagnostic(robot, level, message, stamp, track,
                      {{"status", status},
                       {"request_id", std::to_string(rep.request_id())},
                       {"pose_published", pose ? "true" : "false"},
@@ -359,6 +435,7 @@ bool Ros2Front::answer(const msg::PoseReply& rep) {
 
 void Ros2Front::publish_diagnostic(const Robot& robot, uint8_t level, const std::string& message,
                                    const builtin_interfaces::msg::dds_::Time_& stamp,
+                                   const std::vector<std::pair<std::string, std::string>>& extra,
                                    const std::vector<std::pair<std::string, std::string>>& values) {
   ros_diag::DiagnosticArray_ arr;
   arr.header().stamp(stamp);  // the scan's: a robot pairs the diagnostic with its cloud
@@ -367,8 +444,14 @@ void Ros2Front::publish_diagnostic(const Robot& robot, uint8_t level, const std:
   st.name("reloc_server: /" + robot.ns);
   st.message(message);
   st.hardware_id(robot.ns);
-  st.values().reserve(values.size() + 2);
+  st.values().reserve(values.size() + extra.size() + 2);
   for (const auto& [k, v] : values) {
+    ros_diag::KeyValue_ kv;
+    kv.key(k);
+    kv.value(v);
+    st.values().push_back(std::move(kv));
+  }
+  for (const auto& [k, v] : extra) {
     ros_diag::KeyValue_ kv;
     kv.key(k);
     kv.value(v);

@@ -3,7 +3,10 @@
 // (or, found by discovery, on a topic matching a pattern) and get geometry_msgs/PoseWithCovarianceStamped on rt/NS/reloc/pose plus a
 // diagnostic_msgs/DiagnosticArray per scan on rt/diagnostics. A cloud becomes the same internal
 // ScanRequest the native topic carries (robot id "ros2:NS"), so validation, queue, batching and
-// back-pressure are the native path's; only decoding and the answer's shape differ.
+// back-pressure are the native path's; only decoding and the answer's shape differ. With
+// --ros2-odometry each robot's nav_msgs/Odometry on rt/NS/<topic> becomes the motion hint of its
+// next cloud, so it is tracked as a native robot that sends MotionHints (issue #16), and the fused
+// pose goes out on rt/NS/reloc/tracked_pose.
 #include <Ros2PubSubTypes.h>
 
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
@@ -18,6 +21,7 @@
 #include <string>
 #include <thread>
 
+#include "reloc/dds/odometry.hpp"
 #include "reloc/io/pointcloud2.hpp"
 #include "server_impl.hpp"
 
@@ -27,6 +31,7 @@ inline constexpr const char* kRos2RobotPrefix = "ros2:";
 inline constexpr const char* kRos2DiagnosticsTopic = "rt/diagnostics";
 inline constexpr const char* kRos2PointsReaderQos = "ros2_points_reader";
 inline constexpr const char* kRos2PoseWriterQos = "ros2_pose_writer";
+inline constexpr const char* kRos2OdometryReaderQos = "ros2_odometry_reader";
 inline constexpr const char* kRos2DiagnosticsWriterQos = "ros2_diagnostics_writer";
 inline constexpr const char* kRos2PointCloud2Type = "sensor_msgs::msg::dds_::PointCloud2_";
 
@@ -57,6 +62,9 @@ class Ros2Front : public fdds::DataReaderListener {
   void stop();
   // Publishes the answer when `rep` belongs to a ROS 2 robot; false for native robots.
   bool answer(const msg::PoseReply& rep);
+  // The same for a track step (--ros2-odometry): the fused pose on rt/NS/reloc/tracked_pose while
+  // the track has one (global or tracking); false for native robots.
+  bool answer_track(const msg::TrackReply& rep);
   void on_data_available(fdds::DataReader* reader) override;
 
  private:
@@ -64,6 +72,14 @@ class Ros2Front : public fdds::DataReaderListener {
     std::string ns, scene, points_topic;  // points_topic: the DDS name, "rt/NS/points"
     fdds::DataReader* reader = nullptr;
     fdds::DataWriter* pose_writer = nullptr;
+    // --ros2-odometry: its odometry, the motion since its previous cloud, the fused pose's writer.
+    fdds::DataReader* odometry_reader = nullptr;
+    fdds::DataWriter* tracked_pose_writer = nullptr;
+    std::unique_ptr<dds::OdometryFollower> odometry;
+    uint64_t last_tracked_id = 0;  // the previous cloud that went to the track (the DDS thread's)
+    // A track step's outcome, from its TrackReply (written first) to the cloud's diagnostic.
+    mutable std::mutex track_mutex;
+    mutable std::map<uint64_t, std::vector<std::pair<std::string, std::string>>> track_values;
   };
   // Discovery callbacks come on Fast DDS's discovery thread, where creating entities is not safe:
   // they only queue the topic for discovery_loop.
@@ -79,8 +95,13 @@ class Ros2Front : public fdds::DataReaderListener {
   void discovery_loop();
   void discovered(const std::string& dds_topic);
   void take_cloud(Robot& robot, sensor_msgs::msg::dds_::PointCloud2_& cloud);
+  // The cloud's motion since the robot's previous one, into the track table as its hint.
+  void hint_track(Robot& robot, const std::string& robot_id, uint64_t request_id, Clock::time_point received);
+  const Robot* robot_of(const std::string& robot_id) const;  // null: not a ROS 2 robot of ours
+  // `extra` (the track step's values) follows `values` in the status.
   void publish_diagnostic(const Robot& robot, uint8_t level, const std::string& message,
                           const builtin_interfaces::msg::dds_::Time_& stamp,
+                          const std::vector<std::pair<std::string, std::string>>& extra,
                           const std::vector<std::pair<std::string, std::string>>& values);
   std::string scene_for(const Robot& robot) const;
   std::string map_frame(const std::string& scene) const;
@@ -90,6 +111,7 @@ class Ros2Front : public fdds::DataReaderListener {
   mutable std::shared_mutex robots_mutex_;
   std::map<std::string, std::unique_ptr<Robot>> robots_;  // by ns
   std::map<fdds::DataReader*, Robot*> by_reader_;
+  std::map<fdds::DataReader*, Robot*> by_odometry_reader_;
   DiscoveryListener discovery_;
   std::mutex discovery_mutex_;
   std::condition_variable discovery_cv_;

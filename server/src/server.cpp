@@ -48,6 +48,14 @@ Server::Server(ServerOptions options, std::shared_ptr<Localizer> localizer) {
   if (options.queue_capacity == 0) throw std::invalid_argument("queue capacity must be > 0");
   if (options.max_batch == 0) throw std::invalid_argument("max batch must be > 0");
   if (!(options.heartbeat_s > 0)) throw std::invalid_argument("heartbeat period must be > 0");
+  if (!options.ros2_odometry_topic.empty()) {
+    const std::string name = normalize_ros2_namespace(options.ros2_odometry_topic);
+    if (name.empty() || name != options.ros2_odometry_topic)
+      throw std::invalid_argument("--ros2-odometry '" + options.ros2_odometry_topic +
+                                  "': a topic name relative to the robot's namespace, e.g. odom");
+    if (const std::string bad = options.ros2_odometry.validate(); !bad.empty())
+      throw std::invalid_argument("--ros2-odometry: " + bad);
+  }
   if (options.model_root.empty())
     options.model_root = !options.scenes_dir.empty()
                              ? options.scenes_dir
@@ -444,6 +452,7 @@ std::vector<Job*> Server::Impl::process_round(const std::vector<Job*>& round, Cl
 
 void Server::Impl::send_track_reply(const Job& job, const TrackTable::Step& step, const TrackUpdate* update,
                                     uint32_t prior_kept, double ms) {
+  if (!track_writer && !ros2) return;
   msg::TrackReply rep;
   rep.robot_id(job.request.robot_id());
   rep.request_id(job.request.request_id());
@@ -459,6 +468,8 @@ void Server::Impl::send_track_reply(const Job& job, const TrackTable::Step& step
   rep.motion_used(step.motion_used);
   rep.num_prior_kept(prior_kept);
   rep.track_ms(static_cast<float>(ms));
+  if (ros2 && ros2->answer_track(rep)) return;  // a ROS 2 robot's: its tracked pose topic
+  if (!track_writer) return;
   if (!track_writer->write(&rep))
     spdlog::warn("track reply {}/{} could not be written", rep.robot_id(), rep.request_id());
 }

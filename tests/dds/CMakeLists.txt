@@ -2,7 +2,7 @@
 if(NOT TARGET reloc_client_lib)  # RELOC_WITH_DDS=OFF
   return()
 endif()
-reloc_add_gtest(dds_unit_test SOURCES velodyne_test.cpp convert_test.cpp options_test.cpp
+reloc_add_gtest(dds_unit_test SOURCES velodyne_test.cpp convert_test.cpp options_test.cpp odometry_test.cpp
   LIBS reloc_client_lib reloc_io CLI11::CLI11 LABELS fast TIMEOUT 60)
 reloc_add_gtest(dds_client_test SOURCES client_loopback_test.cpp
   LIBS reloc_client_lib reloc_io LABELS fast TIMEOUT 120)

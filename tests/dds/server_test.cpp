@@ -12,6 +12,7 @@
 #include <sys/socket.h>
 
 #include <atomic>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -780,6 +781,134 @@ TEST(ServerProcess, TrackedRobotsGetTheirTrackAndOthersAreServedAsBefore) {
   }
   EXPECT_EQ(rows, w.scans);
   EXPECT_EQ(reloc::read_results_csv(out.string()).size(), w.scans);
+}
+
+// A ROS 2 robot on the PointCloud2 front with --ros2-odometry: its nav_msgs/Odometry goes with
+// each cloud as the motion since the one before, the server tracks it, and the fused pose comes
+// back on /NS/reloc/tracked_pose with the cloud's stamp; the cloud's diagnostic says what the track
+// did with it.
+sensor_msgs::msg::dds_::PointCloud2_ to_pointcloud2(const reloc::PointCloud& cloud, int32_t sec) {
+  sensor_msgs::msg::dds_::PointCloud2_ m;
+  m.header().stamp().sec(sec);
+  m.header().frame_id("lidar");
+  m.height(1);
+  m.width(static_cast<uint32_t>(cloud.size()));
+  const char* names[] = {"x", "y", "z", "intensity"};
+  for (uint32_t k = 0; k < 4; ++k) {
+    sensor_msgs::msg::dds_::PointField_ f;
+    f.name(names[k]);
+    f.offset(4 * k);
+    f.datatype(7);  // FLOAT32
+    f.count(1);
+    m.fields().push_back(f);
+  }
+  m.point_step(16);
+  m.row_step(16 * m.width());
+  m.is_dense(true);
+  m.data().resize(m.row_step());
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const float v[4] = {cloud.xyz[i].x(), cloud.xyz[i].y(), cloud.xyz[i].z(),
+                        cloud.intensity.empty() ? 0.f : cloud.intensity[i]};
+    std::memcpy(m.data().data() + 16 * i, v, sizeof v);
+  }
+  return m;
+}
+
+TEST(ServerProcess, Ros2RobotWithOdometryGetsItsTrackedPose) {
+  const World& w = world();
+  const int domain = reloc::test::test_domain();
+  const fs::path dir = reloc::test::make_temp_dir("ros2_odometry");
+  auto server = start_server(domain, dir / "server.log",
+                             {"--scene-bundle", w.scene.string(), "--ros2-robot", "rover=town", "--ros2-odometry",
+                              "odom", "--track-relocalize-after", "1000", "--track-lost-after", "1000"});
+  EXPECT_NE(server->log().find("tracked with its odometry on /rover/odom"), std::string::npos) << server->log();
+  namespace geom = geometry_msgs::msg::dds_;
+  namespace diag = diagnostic_msgs::msg::dds_;
+  rdds::DdsConfig cfg;
+  cfg.domain = domain;
+  rdds::Participant node(cfg, "test/rover");
+  auto* points =
+      node.writer(node.topic<sensor_msgs::msg::dds_::PointCloud2_PubSubType>("rt/rover/points"), "ros2_pose_writer");
+  auto* odom = node.writer(node.topic<nav_msgs::msg::dds_::Odometry_PubSubType>("rt/rover/odom"), "ros2_pose_writer");
+  auto* tracked = node.reader(node.topic<geom::PoseWithCovarianceStamped_PubSubType>("rt/rover/reloc/tracked_pose"),
+                              "ros2_points_reader");
+  auto* diagnostics = node.reader(node.topic<diag::DiagnosticArray_PubSubType>("rt/diagnostics"), "ros2_points_reader");
+  for (int i = 0; i < 200; ++i) {  // both of the server's readers matched
+    eprosima::fastdds::dds::PublicationMatchedStatus a, b;
+    points->get_publication_matched_status(a);
+    odom->get_publication_matched_status(b);
+    if (a.current_count > 0 && b.current_count > 0) break;
+    std::this_thread::sleep_for(50ms);
+  }
+  const reloc::Sequence seq = reloc::load_dataset(w.data.string()).sequences.at(0);
+  const int clouds = 6;
+  std::map<int32_t, Eigen::Vector3d> poses;  // by stamp
+  const auto take_tracked = [&] {
+    geom::PoseWithCovarianceStamped_ p;
+    eprosima::fastdds::dds::SampleInfo info;
+    while (tracked->take_next_sample(&p, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+      if (info.valid_data) {
+        const auto& t = p.pose().pose().position();
+        poses[p.header().stamp().sec()] = Eigen::Vector3d(t.x(), t.y(), t.z());
+        EXPECT_EQ(p.header().frame_id(), "map");
+        EXPECT_GE(p.pose().covariance()[0], 0.0);
+      }
+  };
+  std::map<int32_t, std::map<std::string, std::string>> diag_values;
+  for (int i = 0; i < clouds; ++i) {
+    // The odometry node: 0.5 m forward per cloud (the scans are the same cloud's; the track's
+    // motion is the odometry's, not the scans').
+    nav_msgs::msg::dds_::Odometry_ o;
+    o.pose().pose().orientation().w(1.0);
+    o.pose().pose().position().x(0.5 * i);
+    for (int k = 0; k < 3; ++k) {
+      odom->write(&o);
+      std::this_thread::sleep_for(20ms);
+    }
+    auto cloud = to_pointcloud2(seq.scan(static_cast<std::size_t>(i) % seq.size()), 1000 + i);
+    ASSERT_TRUE(points->write(&cloud));
+    // Its answer (the diagnostic comes after the tracked pose) before the next cloud.
+    const auto until = std::chrono::steady_clock::now() + 20s;
+    while (!diag_values.count(1000 + i) && std::chrono::steady_clock::now() < until) {
+      take_tracked();
+      diag::DiagnosticArray_ d;
+      eprosima::fastdds::dds::SampleInfo info;
+      while (diagnostics->take_next_sample(&d, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+        if (info.valid_data)
+          for (const auto& st : d.status()) {
+            std::map<std::string, std::string> kv;
+            for (const auto& v : st.values()) kv[v.key()] = v.value();
+            if (kv.count("stamp_sec")) diag_values[std::stoi(kv["stamp_sec"])] = kv;
+          }
+      std::this_thread::sleep_for(10ms);
+    }
+    ASSERT_TRUE(diag_values.count(1000 + i)) << "no answer to cloud " << i << "\n" << server->log();
+  }
+  // Tracked poses and diagnostics travel on separate topics: the last pose may come after its diagnostic.
+  std::this_thread::sleep_for(300ms);
+  take_tracked();
+  // The first fix starts the track (from the scan alone); every later cloud moves it by its motion.
+  int first_fix = -1, coasted = 0;
+  for (int i = 0; i < clouds; ++i) {
+    auto& kv = diag_values[1000 + i];
+    ASSERT_TRUE(kv.count("track_state")) << "cloud " << i << " was not tracked";
+    EXPECT_EQ(kv["tracked_pose_published"] == "true", poses.count(1000 + i) == 1) << "cloud " << i;
+    if (first_fix < 0) {
+      EXPECT_EQ(kv["track_motion_used"], "false") << "cloud " << i;
+      if (poses.count(1000 + i)) first_fix = i;
+      continue;
+    }
+    EXPECT_EQ(kv["track_motion_used"], "true") << "cloud " << i;
+    EXPECT_EQ(kv["track_state"], "tracking") << "cloud " << i;
+    // Coasting (the random model's scan not fused): the track moves by the odometry.
+    if (poses.count(1000 + i) && poses.count(999 + i) && kv["track_scan_used"] == "false") {
+      EXPECT_NEAR((poses[1000 + i] - poses[999 + i]).norm(), 0.5, 0.05) << "cloud " << i;
+      ++coasted;
+    }
+  }
+  ASSERT_GE(first_fix, 0) << "no cloud gave the track a pose\n" << server->log();
+  EXPECT_EQ(static_cast<int>(poses.size()), clouds - first_fix) << server->log();
+  std::cout << poses.size() << " tracked poses of " << clouds << " clouds, " << coasted << " steps on odometry alone\n";
 }
 
 // reloc_client live --odometry-topic: a robot's ROS 2 odometry (nav_msgs/Odometry, published here

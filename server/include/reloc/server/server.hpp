@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "reloc/dds/convert.hpp"
+#include "reloc/dds/odometry.hpp"
 #include "reloc/dds/participant.hpp"
 #include "reloc/models/localizer.hpp"
 #include "reloc/server/track_table.hpp"
@@ -60,6 +61,11 @@ struct ServerOptions {
   std::string ros2_default_scene;  // for robots without one; empty: the only loaded scene
   std::string ros2_map_frame = "map";  // header.frame_id of poses; "{scene}" becomes the scene
   bool ros2_low_confidence_poses = false;  // also publish low_confidence poses (diagnostic says so)
+  // Tracking of ROS 2 robots (issue #16): each robot's nav_msgs/Odometry on /NS/<this> (e.g.
+  // "odom") goes with its clouds as the motion between them, and the fused pose is published on
+  // /NS/reloc/tracked_pose. Empty: ROS 2 robots are served scan by scan.
+  std::string ros2_odometry_topic;
+  dds::OdometryModel ros2_odometry;  // the LiDAR in the odometry's child frame, the step sigmas
 };
 
 class Ros2Front;  // server/src/ros2_front.hpp
