@@ -24,6 +24,32 @@ TEST(Config, UnknownKeysAreRejectedByName) {
   EXPECT_THROW(get_if_present(j, "epochs", s, "cfg"), std::invalid_argument);
 }
 
+TEST(Config, NumbersAreReadStrictly) {
+  const auto j = nlohmann::json::parse(
+      R"({"half": 3.5, "neg": -1, "big": 1e300, "huge": 18446744073709551615, "i": 7, "f": 2})");
+  int i = 0;
+  get_if_present(j, "i", i, "cfg");
+  EXPECT_EQ(i, 7);
+  float f = 0;
+  get_if_present(j, "f", f, "cfg");  // an integer is a fine float
+  EXPECT_EQ(f, 2.0f);
+  const auto refused = [&](auto value, const char* key) {
+    try {
+      get_if_present(j, key, value, "cfg");
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(refused(int{0}, "half"), "cfg: key 'half': expected an integer (got 3.5)");
+  EXPECT_EQ(refused(uint64_t{0}, "neg"), "cfg: key 'neg': out of range (got -1)");
+  EXPECT_EQ(refused(int{0}, "huge"), "cfg: key 'huge': out of range (got 18446744073709551615)");
+  EXPECT_EQ(refused(uint64_t{0}, "huge"), "accepted");
+  EXPECT_EQ(refused(float{0}, "big"), "cfg: key 'big': out of range (got 1e+300)");
+  EXPECT_EQ(refused(double{0}, "big"), "accepted");
+  EXPECT_EQ(refused(int8_t{0}, "i"), "accepted");
+}
+
 TEST(Config, JsonSyntaxErrorsGiveALine) {
   try {
     parse_json_text("{\n\"a\": 1,\n\"b\": ]\n}", "cfg.json");

@@ -29,3 +29,7 @@ foreach(_n kitti_bin nclt_bin oxford_bin pcd ply poses config results_csv)
 endforeach()
 reloc_fuzz(safetensors SOURCES ${_models_src} INCLUDES ${CMAKE_SOURCE_DIR}/models/include)
 reloc_fuzz(velodyne SOURCES ${_velodyne_src} INCLUDES ${CMAKE_SOURCE_DIR}/client/include)
+reloc_fuzz(pcap SOURCES ${_velodyne_src} INCLUDES ${CMAKE_SOURCE_DIR}/client/include)
+# The trainer's job config (torch-free: job_config.cpp on nlohmann and reloc_io).
+reloc_fuzz(job_config SOURCES ${CMAKE_SOURCE_DIR}/trainer/src/job_config.cpp
+  INCLUDES ${CMAKE_SOURCE_DIR}/trainer/include)

@@ -128,6 +128,11 @@ nlohmann::json fields_to_json(const T& s) {
 template <class T>
 void fields_from_json(const nlohmann::json& j, T& s, const std::string& context) {
   if (!j.is_object()) throw std::invalid_argument(context + ": expected a JSON object");
+  try {
+    (void)j.dump();  // every string must be UTF-8: the config is written out again as JSON
+  } catch (const nlohmann::json::type_error& e) {
+    throw std::invalid_argument(context + ": " + e.what());
+  }
   std::string known;
   visit_fields(s, [&](const Field& f, auto& m, const Range& = {}) {
     using M = std::decay_t<decltype(m)>;
@@ -137,7 +142,7 @@ void fields_from_json(const nlohmann::json& j, T& s, const std::string& context)
     if constexpr (config_detail::has_fields<M>::value) {
       fields_from_json(*it, m, context + "." + f.key);
     } else if constexpr (config_detail::is_named_enum<M>::value) {
-      const std::string got = it->is_string() ? it->get<std::string>() : it->dump();
+      const std::string got = it->is_string() ? it->get<std::string>() : json_text(*it);
       for (const auto& [value, name] : EnumNames<M>::names)
         if (it->is_string() && got == name) {
           m = value;
