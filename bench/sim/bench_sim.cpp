@@ -33,12 +33,12 @@ void scan_bench(benchmark::State& state, int threads) {
   std::size_t k = 0;
   long points = 0;
   for (auto _ : state) {
-    const DynamicScene dyn(dynamic_prims(s.plan.world, d, k), d.poses[k].translation(), s.cfg.sensor.max_range);
-    const Scan scan = simulate_scan(s.caster, s.cfg.sensor, d.poses[k], d.group_on, &dyn,
+    const DynamicScene dyn(dynamic_prims(s.plan.world, d, k), d.T_world_lidar[k].translation(), s.cfg.sensor.max_range);
+    const Scan scan = simulate_scan(s.caster, s.cfg.sensor, d.T_world_lidar[k], d.group_on, &dyn,
                                     scan_key(s.cfg.seed, d.spec.index, static_cast<int>(k)));
     points += static_cast<long>(scan.cloud.size());
     benchmark::DoNotOptimize(scan.cloud.xyz.data());
-    k = (k + 7) % d.poses.size();
+    k = (k + 7) % d.T_world_lidar.size();
   }
   state.counters["points/scan"] = benchmark::Counter(static_cast<double>(points) / state.iterations());
   state.counters["rays/s"] = benchmark::Counter(static_cast<double>(s.cfg.sensor.beams()) * s.cfg.sensor.az_steps(),

@@ -46,9 +46,9 @@ std::vector<QueryEval> match_to_ground_truth(const std::vector<ResultRow>& rows,
   for (const auto& row : rows) {
     const Sequence* seq = find_sequence(dataset, row.sequence);
     if (!seq) throw std::runtime_error(source + ": sequence '" + row.sequence + "' is not in dataset " + dataset.root);
-    if (row.index < 0 || std::size_t(row.index) >= seq->poses.size())
+    if (row.index < 0 || std::size_t(row.index) >= seq->T_world_lidar.size())
       throw std::runtime_error(source + ": " + row.sequence + " index " + std::to_string(row.index) +
-                               " out of range (sequence has " + std::to_string(seq->poses.size()) + " poses)");
+                               " out of range (sequence has " + std::to_string(seq->T_world_lidar.size()) + " poses)");
     if (!seen.insert({row.sequence, row.index}).second)
       throw std::runtime_error(source + ": " + row.sequence + " index " + std::to_string(row.index) + " appears twice");
     QueryEval q;
@@ -56,7 +56,7 @@ std::vector<QueryEval> match_to_ground_truth(const std::vector<ResultRow>& rows,
     q.index = row.index;
     q.status = row.status;
     q.latency_ms = row.latency_ms;
-    const Pose& gt = seq->poses[std::size_t(row.index)];
+    const Pose& gt = seq->T_world_lidar[std::size_t(row.index)];
     q.gt_position = gt.translation();
     // A zero/degenerate quaternion is no pose either.
     const bool usable = row.has_pose() && row.q.norm() > 1e-6;

@@ -128,7 +128,7 @@ PerClassResult evaluate_per_class(const std::vector<CorrespondenceRecord>& recor
     if (it == dataset.sequences.end())
       throw std::runtime_error("correspondences: sequence '" + name + "' is not in the dataset");
     const Sequence& seq = *it;
-    if (index < 0 || std::size_t(index) >= seq.size() || std::size_t(index) >= seq.poses.size())
+    if (index < 0 || std::size_t(index) >= seq.size() || std::size_t(index) >= seq.T_world_lidar.size())
       throw std::runtime_error("correspondences: " + name + " index " + std::to_string(index) + " out of range");
     if (seq.label_paths.size() != seq.size())
       throw std::runtime_error("correspondences: sequence " + name + " has no per-point labels (labels/NNNNNN.label)");
@@ -139,7 +139,7 @@ PerClassResult evaluate_per_class(const std::vector<CorrespondenceRecord>& recor
                                " labels for " + std::to_string(cloud.size()) + " points in " +
                                seq.scan_paths[std::size_t(index)]);
     const CellClassifier cells(cloud, labels, voxel_size, stride);
-    auto cs = classify_records(recs, cells, seq.poses[std::size_t(index)]);
+    auto cs = classify_records(recs, cells, seq.T_world_lidar[std::size_t(index)]);
     for (const auto& c : cs) res.unmatched += c.matched ? 0 : 1;
     all.insert(all.end(), cs.begin(), cs.end());
     ++res.scans;

@@ -249,8 +249,8 @@ void write_ground_truth_csv(const std::string& path, const Dataset& dataset,
   f << "sequence,index,x_m,y_m,z_m\n";
   for (const auto& name : sequences) {
     const Sequence& s = dataset.sequence(name);
-    for (std::size_t i = 0; i < s.poses.size(); ++i) {
-      const Eigen::Vector3d t = s.poses[i].translation();
+    for (std::size_t i = 0; i < s.T_world_lidar.size(); ++i) {
+      const Eigen::Vector3d t = s.T_world_lidar[i].translation();
       f << csv_field(name) << ',' << i << ',' << csv_num(t.x()) << ',' << csv_num(t.y()) << ',' << csv_num(t.z())
         << '\n';
     }

@@ -130,11 +130,11 @@ Sequence load_native_sequence(const std::string& dir, const std::string& name, c
   s.role = role;
   s.format = CloudFormat::kKittiBin;
   s.scan_paths = sorted_files(d / "velodyne", ".bin");
-  s.poses = read_kitti_poses((d / "poses.txt").string());
-  if (s.poses.size() != s.scan_paths.size())
+  s.T_world_lidar = read_kitti_poses((d / "poses.txt").string());
+  if (s.T_world_lidar.size() != s.scan_paths.size())
     throw IoError((d / "poses.txt").string(), 0,
-                  std::to_string(s.poses.size()) + " poses for " + std::to_string(s.scan_paths.size()) + " scans in " +
-                      (d / "velodyne").string());
+                  std::to_string(s.T_world_lidar.size()) + " poses for " + std::to_string(s.scan_paths.size()) +
+                      " scans in " + (d / "velodyne").string());
   if (fs::exists(d / "times.txt")) {
     s.times = read_times((d / "times.txt").string());
     if (s.times.size() != s.scan_paths.size())

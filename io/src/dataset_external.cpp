@@ -73,7 +73,7 @@ Sequence match(const std::vector<std::pair<int64_t, std::string>>& scans, const 
     if (it != gt.begin() && (!best || t - std::prev(it)->t < best->t - t)) best = &*std::prev(it);
     if (!best || !best->valid || std::abs(best->t - t) > max_dt_s) continue;  // NaN row or gap
     s.scan_paths.push_back(path);
-    s.poses.push_back(best->pose);
+    s.T_world_lidar.push_back(best->pose);
     s.times.push_back(t);
   }
   return s;

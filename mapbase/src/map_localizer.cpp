@@ -72,7 +72,7 @@ std::unique_ptr<MapLocalizer> MapLocalizer::build(const Dataset& ds, const MapPa
   for (const Sequence* s : ds.with_role("train")) {
     for (std::size_t i = 0; i < s->size(); i += std::max(1, stride)) {
       const PointCloud scan = s->scan(i);
-      const Eigen::Isometry3f T = s->poses[i].cast<float>();
+      const Eigen::Isometry3f T = s->T_world_lidar[i].cast<float>();
       for (const auto& q : scan.xyz) {
         if (!q.allFinite()) continue;
         const Eigen::Vector3f w = T * q;

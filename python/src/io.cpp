@@ -84,10 +84,10 @@ void bind_io(py::module_& m) {
           "labels", [](const Sequence& s, std::size_t i) { return labels_array(read_labels(s.label_paths.at(i))); },
           py::arg("index"))
       .def_property_readonly(
-          "T_world_lidar", [](const Sequence& s) { return poses_array(s.poses); },
+          "T_world_lidar", [](const Sequence& s) { return poses_array(s.T_world_lidar); },
           "(M, 4, 4) float64: world <- lidar for every scan.")
       .def(
-          "pose", [](const Sequence& s, std::size_t i) { return pose_array(s.poses.at(i)); }, py::arg("index"),
+          "pose", [](const Sequence& s, std::size_t i) { return pose_array(s.T_world_lidar.at(i)); }, py::arg("index"),
           "(4, 4) float64 T_world_lidar of scan `index`.")
       .def("__repr__", [](const Sequence& s) {
         return "reloc.Sequence('" + s.name + "', role='" + s.role + "', " + std::to_string(s.size()) + " scans)";

@@ -188,7 +188,7 @@ nlohmann::json generate_dataset(const GenConfig& cfg, const ScanCallback& on_sca
   const Plan plan = make_plan(cfg);
   const Raycaster caster(plan.world);
   long total = 0, done = 0;
-  for (const Drive& d : plan.drives) total += static_cast<long>(d.poses.size());
+  for (const Drive& d : plan.drives) total += static_cast<long>(d.T_world_lidar.size());
   ProgressBar bar("reloc_sim " + cfg.preset, total, cfg.progress);
   nlohmann::json seqs = nlohmann::json::array();
   long points = 0;
@@ -202,10 +202,10 @@ nlohmann::json generate_dataset(const GenConfig& cfg, const ScanCallback& on_sca
     fs::remove(dir / "times.txt");
     fs::create_directories(dir / "velodyne");
     fs::create_directories(dir / "labels");
-    for (std::size_t k = 0; k < d.poses.size(); ++k) {
-      const DynamicScene dyn(dynamic_prims(plan.world, d, k), d.poses[k].translation(), cfg.sensor.max_range);
+    for (std::size_t k = 0; k < d.T_world_lidar.size(); ++k) {
+      const DynamicScene dyn(dynamic_prims(plan.world, d, k), d.T_world_lidar[k].translation(), cfg.sensor.max_range);
       const Scan scan =
-          simulate_scan(caster, cfg.sensor, d.poses[k], d.group_on, &dyn,
+          simulate_scan(caster, cfg.sensor, d.T_world_lidar[k], d.group_on, &dyn,
                         scan_key(cfg.seed, d.spec.index, static_cast<int>(k)), sensor_time(cfg.seed, d, k));
       write_kitti_bin((dir / "velodyne" / (scan_name(static_cast<int>(k)) + ".bin")).string(), scan.cloud);
       write_labels((dir / "labels" / (scan_name(static_cast<int>(k)) + ".label")).string(), scan.labels);
@@ -214,15 +214,15 @@ nlohmann::json generate_dataset(const GenConfig& cfg, const ScanCallback& on_sca
       bar.update(done, d.spec.name);
       if (on_scan && !on_scan(done, total)) throw std::runtime_error("generation aborted");
     }
-    write_kitti_poses((dir / "poses.txt").string(), d.poses);
+    write_kitti_poses((dir / "poses.txt").string(), d.T_world_lidar);
     write_times((dir / "times.txt").string(), d.times);
     // The stream write_dataset_odometry gives the k-th sequence: `reloc_sim odometry` redraws it.
     const uint64_t odo_seed = hash_keys(cfg.seed, static_cast<uint64_t>(k_drive));
-    write_odometry((dir / "odometry.txt").string(), simulate_odometry(d.poses, cfg.odometry, odo_seed),
+    write_odometry((dir / "odometry.txt").string(), simulate_odometry(d.T_world_lidar, cfg.odometry, odo_seed),
                    odometry_comment(cfg.odometry, odo_seed));
     seqs.push_back({{"name", d.spec.name},
                     {"role", d.spec.role},
-                    {"scans", d.poses.size()},
+                    {"scans", d.T_world_lidar.size()},
                     {"route", route_kind_name(d.spec.kind)},
                     {"season", d.spec.season},
                     {"lane_offset_m", d.spec.lane_offset},

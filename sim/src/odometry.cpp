@@ -58,7 +58,7 @@ int write_dataset_odometry(const std::string& root, const OdometryNoise& noise, 
     const Sequence& s = ds.sequences[k];
     const uint64_t stream = hash_keys(seed, static_cast<uint64_t>(k));
     const auto path = std::filesystem::path(root) / s.name / "odometry.txt";
-    write_odometry(path.string(), simulate_odometry(s.poses, noise, stream), odometry_comment(noise, stream));
+    write_odometry(path.string(), simulate_odometry(s.T_world_lidar, noise, stream), odometry_comment(noise, stream));
     ++written;
   }
   return written;

@@ -65,7 +65,7 @@ void write_preview(const Plan& plan, const std::string& path, const std::string&
   json drives = json::array();
   for (const Drive& d : plan.drives) {
     json pts = json::array();
-    for (const Pose& p : d.poses) pts.push_back(xy(p.translation().x(), p.translation().y()));
+    for (const Pose& p : d.T_world_lidar) pts.push_back(xy(p.translation().x(), p.translation().y()));
     drives.push_back({{"name", d.spec.name},
                       {"role", d.spec.role},
                       {"route", route_kind_name(d.spec.kind)},

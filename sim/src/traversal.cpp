@@ -341,14 +341,14 @@ Drive make_drive(const World& world, const Loop& loop, const TraversalSpec& spec
     Pose pose = Pose::Identity();
     pose.linear() = R;
     pose.translation() = g3(xy) + z * mount_height;
-    drive.poses.push_back(pose);
+    drive.T_world_lidar.push_back(pose);
     // Advance with the local speed.
     const auto it = std::upper_bound(S.begin(), S.end(), s);
     const std::size_t i = std::min<std::size_t>(static_cast<std::size_t>(it - S.begin()), n - 1);
     s += v[i] * dt;
   }
   drive.length = drive.scan_s.back();
-  drive.spec.scans = static_cast<int>(drive.poses.size());
+  drive.spec.scans = static_cast<int>(drive.T_world_lidar.size());
 
   // Which transient objects are there: the season's crowns, a subset of parked cars.
   drive.group_on.assign(static_cast<std::size_t>(world.num_groups), 0);
@@ -412,7 +412,7 @@ std::vector<Primitive> dynamic_prims(const World& world, const Drive& drive, std
   std::vector<Primitive> out;
   const double t = drive.times.at(k);
   const uint16_t dyn = kLabelDynamicFlag;
-  const Eigen::Vector2d sensor_xy = drive.poses.at(k).translation().head<2>();
+  const Eigen::Vector2d sensor_xy = drive.T_world_lidar.at(k).translation().head<2>();
   for (const Agent& a : drive.agents) {
     const double along = wrap(a.s0 + a.v * t, a.lo, a.hi);
     const Eigen::Vector2d xy = a.along_x ? Eigen::Vector2d(along, a.across) : Eigen::Vector2d(a.across, along);

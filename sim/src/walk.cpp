@@ -192,7 +192,7 @@ Drive make_walk(const World& world, const Loop& loop, const TraversalSpec& spec,
     T_world_lidar.linear() = rotation_from_rpy(roll, pitch_down, yaw);
     T_world_lidar.translation() =
         Eigen::Vector3d(xy.x(), xy.y(), world.ground.terrain(xy.x(), xy.y()) + height + bob * std::sin(step_phase));
-    drive.poses.push_back(T_world_lidar);
+    drive.T_world_lidar.push_back(T_world_lidar);
     const auto at = static_cast<std::size_t>(std::upper_bound(S.begin(), S.end(), s) - S.begin());
     const std::size_t i = std::min(at, n - 1);
     s += v[i] * dt;

@@ -63,7 +63,7 @@ TEST(Dataset, NativeRoundTrip) {
   EXPECT_EQ(ds.with_role("test").size(), 1u);
   const Sequence& a = ds.sequence("seq_a");
   ASSERT_EQ(a.size(), 4u);
-  EXPECT_TRUE(a.poses[3].isApprox(p[3], 1e-8));
+  EXPECT_TRUE(a.T_world_lidar[3].isApprox(p[3], 1e-8));
   EXPECT_NEAR(a.times[2], 0.2, 1e-12);
   EXPECT_TRUE(a.scan(3).xyz[0].isApprox(Eigen::Vector3f(3, 0, 0)));
   EXPECT_THROW(ds.sequence("nope"), std::out_of_range);
@@ -111,9 +111,9 @@ TEST(Dataset, NcltNearestTimestampDropsNanRows) {
              "2990000,5,6,7,0,0,1.5707963267948966\n");
   const Sequence s = load_nclt_sequence(d.str("2012-01-22"), d.str("gt.csv"), "test");
   ASSERT_EQ(s.size(), 2u);  // the scan at t=2 s matched the NaN row and was dropped
-  EXPECT_NEAR(s.poses[0].translation().x(), 1.0, 1e-12);
-  EXPECT_NEAR(s.poses[1].translation().z(), 7.0, 1e-12);
-  EXPECT_TRUE((s.poses[1].linear() * Eigen::Vector3d::UnitX()).isApprox(Eigen::Vector3d::UnitY(), 1e-9));
+  EXPECT_NEAR(s.T_world_lidar[0].translation().x(), 1.0, 1e-12);
+  EXPECT_NEAR(s.T_world_lidar[1].translation().z(), 7.0, 1e-12);
+  EXPECT_TRUE((s.T_world_lidar[1].linear() * Eigen::Vector3d::UnitX()).isApprox(Eigen::Vector3d::UnitY(), 1e-9));
   EXPECT_EQ(s.name, "2012-01-22");
   EXPECT_NEAR(s.scan(0).xyz[0].x(), 1.f, 0.003f);
   write_text(d.path() / "bad.csv", "1000010,1,2,3,0,0\n");
@@ -130,7 +130,7 @@ TEST(Dataset, OxfordPoseCsv) {
   write_text(d.path() / "poses.csv", "timestamp,x,y,z,qx,qy,qz,qw\n1547215000010000,10,20,30,0,0,0,1\n");
   const Sequence s = load_oxford_sequence(d.str("2019-01-11"), d.str("poses.csv"), "train");
   ASSERT_EQ(s.size(), 1u);
-  EXPECT_NEAR(s.poses[0].translation().y(), 20.0, 1e-12);
+  EXPECT_NEAR(s.T_world_lidar[0].translation().y(), 20.0, 1e-12);
   EXPECT_TRUE(s.scan(0).xyz[0].isApprox(Eigen::Vector3f(1, 2, 3)));
 }
 

@@ -725,7 +725,7 @@ TEST(ServerProcess, TrackedRobotsGetTheirTrackAndOthersAreServedAsBefore) {
     so.track = true;
     if (i == 0) {
       reloc::ScanPose initial;
-      initial.T_world_lidar = seq.poses[0];
+      initial.T_world_lidar = seq.T_world_lidar[0];
       initial.covariance = reloc::Matrix6d::Identity() * 1e-4;
       so.initial_pose = initial;
     } else {
@@ -741,7 +741,7 @@ TEST(ServerProcess, TrackedRobotsGetTheirTrackAndOthersAreServedAsBefore) {
     const reloc::ScanPose fused = rdds::track_reply_pose(*r.track);
     // 1 % odometry drift over a few metres, unless a (random-model) scan pose was fused.
     if (!r.track->scan_used()) {
-      EXPECT_LT((fused.T_world_lidar.translation() - seq.poses[i].translation()).norm(), 1.0) << "scan " << i;
+      EXPECT_LT((fused.T_world_lidar.translation() - seq.T_world_lidar[i].translation()).norm(), 1.0) << "scan " << i;
     }
     EXPECT_GT(fused.covariance(3, 3), 0.0);
     EXPECT_GE(r.track->track_ms(), 0.0f);

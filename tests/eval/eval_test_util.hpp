@@ -16,7 +16,7 @@ inline Sequence straight_sequence(const std::string& name, int n) {
   s.role = "test";
   for (int i = 0; i < n; ++i) {
     s.scan_paths.push_back(name + "/velodyne/" + std::to_string(i) + ".bin");
-    s.poses.push_back(make_pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(i, 0, 0)));
+    s.T_world_lidar.push_back(make_pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(i, 0, 0)));
     s.times.push_back(0.1 * i);
   }
   return s;

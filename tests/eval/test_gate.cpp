@@ -221,7 +221,7 @@ TEST(GateCommand, WritesTheGateJsonAndFailsCleanly) {
     const Sequence q = reloc::eval::testing::straight_sequence(name, 20);
     fs::create_directories(root + "/data/" + name + "/velodyne");
     for (const auto& p : q.scan_paths) std::ofstream(root + "/data/" + p, std::ios::binary);
-    write_kitti_poses(root + "/data/" + name + "/poses.txt", q.poses);
+    write_kitti_poses(root + "/data/" + name + "/poses.txt", q.T_world_lidar);
     write_times(root + "/data/" + name + "/times.txt", q.times);
     seqs.push_back({{"name", name}, {"role", "test"}});
     for (int i = 0; i < 20; ++i) {  // right at >= 30 inliers, wrong (5 m) below

@@ -30,8 +30,8 @@ inline GenConfig tiny_hdl32(int scans = 30) {
 
 inline Scan scan_of(const Plan& plan, const Raycaster& caster, const GenConfig& cfg, std::size_t drive, std::size_t k) {
   const Drive& d = plan.drives.at(drive);
-  const DynamicScene dyn(dynamic_prims(plan.world, d, k), d.poses.at(k).translation(), cfg.sensor.max_range);
-  return simulate_scan(caster, cfg.sensor, d.poses[k], d.group_on, &dyn,
+  const DynamicScene dyn(dynamic_prims(plan.world, d, k), d.T_world_lidar.at(k).translation(), cfg.sensor.max_range);
+  return simulate_scan(caster, cfg.sensor, d.T_world_lidar[k], d.group_on, &dyn,
                        scan_key(cfg.seed, d.spec.index, static_cast<int>(k)), sensor_time(cfg.seed, d, k));
 }
 

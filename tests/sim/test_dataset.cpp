@@ -44,7 +44,7 @@ TEST(SimDataset, NativeLayoutReadableByCommon) {
   EXPECT_TRUE(ds.manifest.at("world").contains("bounds"));
   for (const Sequence& s : ds.sequences) {
     ASSERT_EQ(s.size(), 4u) << s.name;
-    ASSERT_EQ(s.poses.size(), 4u);
+    ASSERT_EQ(s.T_world_lidar.size(), 4u);
     ASSERT_EQ(s.times.size(), 4u);
     for (std::size_t k = 0; k < s.size(); ++k) {
       const PointCloud c = s.scan(k);
@@ -58,7 +58,7 @@ TEST(SimDataset, NativeLayoutReadableByCommon) {
   const Plan plan = make_plan(cfg);
   const Sequence& s0 = ds.sequence("train_00");
   for (std::size_t k = 0; k < 4; ++k)
-    EXPECT_LT((s0.poses[k].translation() - plan.drives[0].poses[k].translation()).norm(), 1e-4);
+    EXPECT_LT((s0.T_world_lidar[k].translation() - plan.drives[0].T_world_lidar[k].translation()).norm(), 1e-4);
   fs::remove_all(out);
 }
 

@@ -170,10 +170,10 @@ TEST(SimSite, WalksLikeAPersonWithTheSensorInHand) {
   const auto& f = fx();
   const World& w = f.plan.world;
   for (const Drive& d : f.plan.drives) {
-    ASSERT_EQ(d.poses.size(), 250u);
+    ASSERT_EQ(d.T_world_lidar.size(), 250u);
     double roll_max = 0, roll_sq = 0, pitch_lo = 1, pitch_hi = -1, pitch_sum = 0, pitch_sq = 0;
-    for (std::size_t k = 0; k < d.poses.size(); ++k) {
-      const Pose& p = d.poses[k];
+    for (std::size_t k = 0; k < d.T_world_lidar.size(); ++k) {
+      const Pose& p = d.T_world_lidar[k];
       ASSERT_TRUE((p.linear().transpose() * p.linear()).isIdentity(1e-9));
       const Eigen::Vector3d t = p.translation();
       // Inside the courtyard, away from the facades.
@@ -189,12 +189,12 @@ TEST(SimSite, WalksLikeAPersonWithTheSensorInHand) {
       pitch_lo = std::min(pitch_lo, pd), pitch_hi = std::max(pitch_hi, pd);
       pitch_sum += pd, pitch_sq += pd * pd;
       if (k > 0) {
-        const double step = (t - d.poses[k - 1].translation()).head<2>().norm();
+        const double step = (t - d.T_world_lidar[k - 1].translation()).head<2>().norm();
         EXPECT_GT(step, 0.03) << d.spec.name << " " << k;  // slowest in a U-turn
         EXPECT_LT(step, 0.18) << d.spec.name << " " << k;
       }
     }
-    const double n = static_cast<double>(d.poses.size());
+    const double n = static_cast<double>(d.T_world_lidar.size());
     const double speed = d.length / d.times.back();
     const double pitch_sd = std::sqrt(std::max(0.0, pitch_sq / n - (pitch_sum / n) * (pitch_sum / n)));
     std::printf("%s (%s): %.2f m/s, roll rms %.2f max %.2f deg, looks down %.1f..%.1f deg (sd %.2f)\n",
@@ -213,8 +213,8 @@ TEST(SimSite, WalksLikeAPersonWithTheSensorInHand) {
 TEST(SimSite, WalkwayIsClearOfObstacles) {
   const auto& f = fx();
   for (const Drive& d : f.plan.drives)
-    for (std::size_t k = 0; k < d.poses.size(); ++k) {
-      const Eigen::Vector3d o = d.poses[k].translation();
+    for (std::size_t k = 0; k < d.T_world_lidar.size(); ++k) {
+      const Eigen::Vector3d o = d.T_world_lidar[k].translation();
       for (const Primitive& p : f.plan.world.prims) {
         const Eigen::Vector3d lo = p.lo(), hi = p.hi();
         if (lo.z() > o.z() + 0.6) continue;  // overhead (crowns, arcade roof, balconies)
@@ -232,7 +232,7 @@ TEST(SimSite, TrainAndTestWalksDifferAndGoBothWays) {
   const auto direction = [&](const Drive& d, std::size_t k0, std::size_t k1) {
     double sum = 0;
     for (std::size_t k = k0; k < k1; ++k) {
-      const Eigen::Vector3d t = d.poses[k].translation();
+      const Eigen::Vector3d t = d.T_world_lidar[k].translation();
       double best = 1e9, best_s = 0;
       for (std::size_t i = 0; i < loop.pts.size(); ++i) {
         const double dd = (loop.pts[i] - t.head<2>()).norm();
@@ -240,13 +240,13 @@ TEST(SimSite, TrainAndTestWalksDifferAndGoBothWays) {
       }
       Eigen::Vector2d tan;
       loop.at(best_s, &tan);
-      sum += tan.dot(d.poses[k].linear().col(0).head<2>().normalized());
+      sum += tan.dot(d.T_world_lidar[k].linear().col(0).head<2>().normalized());
     }
     return sum / static_cast<double>(k1 - k0);
   };
   int train_fwd = 0, train_rev = 0, test_rev = 0;
   for (const Drive& d : f.plan.drives) {
-    const double dir = direction(d, 0, d.poses.size() / 3);
+    const double dir = direction(d, 0, d.T_world_lidar.size() / 3);
     EXPECT_GT(std::abs(dir), 0.8) << d.spec.name;
     if (d.spec.role == "train")
       (dir > 0 ? train_fwd : train_rev) += 1;
@@ -259,7 +259,8 @@ TEST(SimSite, TrainAndTestWalksDifferAndGoBothWays) {
   for (const Drive& a : f.plan.drives)
     for (const Drive& b : f.plan.drives) {
       if (a.spec.role != "train" || b.spec.role != "test") continue;
-      EXPECT_GT((a.poses[0].translation() - b.poses[0].translation()).norm(), 0.3) << a.spec.name << " " << b.spec.name;
+      EXPECT_GT((a.T_world_lidar[0].translation() - b.T_world_lidar[0].translation()).norm(), 0.3)
+          << a.spec.name << " " << b.spec.name;
       EXPECT_NE(a.spec.speed, b.spec.speed);
       EXPECT_NE(a.spec.lane_offset, b.spec.lane_offset);
       EXPECT_NE(a.group_on, b.group_on);  // season or movable furniture differ
@@ -285,13 +286,13 @@ TEST(SimSite, SameSeedSameSiteOtherSeedOther) {
   }
   ASSERT_EQ(pa.drives.size(), pb.drives.size());
   for (std::size_t d = 0; d < pa.drives.size(); ++d)
-    for (std::size_t k = 0; k < pa.drives[d].poses.size(); ++k)
-      ASSERT_TRUE(pa.drives[d].poses[k].isApprox(pb.drives[d].poses[k], 0)) << d << " " << k;
+    for (std::size_t k = 0; k < pa.drives[d].T_world_lidar.size(); ++k)
+      ASSERT_TRUE(pa.drives[d].T_world_lidar[k].isApprox(pb.drives[d].T_world_lidar[k], 0)) << d << " " << k;
   bool differs = pa.world.prims.size() != pc.world.prims.size();
   for (std::size_t i = 0; !differs && i < pa.world.prims.size(); ++i)
     differs = pa.world.prims[i].c != pc.world.prims[i].c;
   EXPECT_TRUE(differs) << "seed 2 gives the same layout as seed 1";
-  EXPECT_FALSE(pa.drives[0].poses[0].isApprox(pc.drives[0].poses[0], 1e-6));
+  EXPECT_FALSE(pa.drives[0].T_world_lidar[0].isApprox(pc.drives[0].T_world_lidar[0], 1e-6));
 }
 
 TEST(SimSite, PresetWritesAReadableDataset) {
@@ -312,7 +313,7 @@ TEST(SimSite, PresetWritesAReadableDataset) {
   for (std::size_t q = 0; q < ds.sequences.size(); ++q) {
     const Sequence& s = ds.sequences[q];
     ASSERT_EQ(s.size(), 5u) << s.name;
-    ASSERT_EQ(s.poses.size(), 5u);
+    ASSERT_EQ(s.T_world_lidar.size(), 5u);
     ASSERT_EQ(s.times.size(), 5u);
     for (std::size_t k = 0; k < s.size(); ++k) {
       const PointCloud c = s.scan(k);
@@ -321,7 +322,7 @@ TEST(SimSite, PresetWritesAReadableDataset) {
       EXPECT_GT(c.size(), 3500u);
       EXPECT_EQ(labels.size(), c.size());
       for (const auto& p : c.xyz) ASSERT_LE(off_axis_deg(p.cast<double>()), 35.21);
-      EXPECT_LT((s.poses[k].translation() - plan.drives[q].poses[k].translation()).norm(), 1e-4);
+      EXPECT_LT((s.T_world_lidar[k].translation() - plan.drives[q].T_world_lidar[k].translation()).norm(), 1e-4);
     }
   }
   cfg.out = again;  // the same seed again: byte-identical scans
@@ -350,8 +351,8 @@ TEST(SimSite, ManySeedsGiveWalkableSites) {
     EXPECT_GT(inside, 20) << "seed " << seed;
     EXPECT_GT(w.num_buildings, 2) << "seed " << seed;
     for (const Drive& d : p.drives)
-      for (std::size_t k = 0; k < d.poses.size(); ++k) {
-        const Eigen::Vector3d o = d.poses[k].translation();
+      for (std::size_t k = 0; k < d.T_world_lidar.size(); ++k) {
+        const Eigen::Vector3d o = d.T_world_lidar[k].translation();
         ASSERT_GT(o.x(), w.walk_lo.x() + 1.5) << "seed " << seed << " " << d.spec.name;
         ASSERT_LT(o.x(), w.walk_hi.x() - 1.5) << "seed " << seed << " " << d.spec.name;
         ASSERT_GT(o.y(), w.walk_lo.y() + 1.5) << "seed " << seed << " " << d.spec.name;

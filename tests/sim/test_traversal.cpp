@@ -66,9 +66,9 @@ bool persistent_static(const PointLabel& l) {
 std::pair<std::size_t, std::size_t> closest_pair(const Drive& a, const Drive& b) {
   double best = 1e9;
   std::pair<std::size_t, std::size_t> out{0, 0};
-  for (std::size_t i = 0; i < a.poses.size(); ++i)
-    for (std::size_t j = 0; j < b.poses.size(); ++j) {
-      const double d = (a.poses[i].translation() - b.poses[j].translation()).norm();
+  for (std::size_t i = 0; i < a.T_world_lidar.size(); ++i)
+    for (std::size_t j = 0; j < b.T_world_lidar.size(); ++j) {
+      const double d = (a.T_world_lidar[i].translation() - b.T_world_lidar[j].translation()).norm();
       if (d < best) best = d, out = {i, j};
     }
   return out;
@@ -77,15 +77,15 @@ std::pair<std::size_t, std::size_t> closest_pair(const Drive& a, const Drive& b)
 
 TEST(SimTraversal, PosesLikeA10HzSensorOnACar) {
   for (const Drive& d : fx().plan.drives) {
-    ASSERT_EQ(d.poses.size(), 30u);
+    ASSERT_EQ(d.T_world_lidar.size(), 30u);
     ASSERT_EQ(d.times.size(), 30u);
-    for (std::size_t k = 1; k < d.poses.size(); ++k) {
-      const double step = (d.poses[k].translation() - d.poses[k - 1].translation()).norm();
+    for (std::size_t k = 1; k < d.T_world_lidar.size(); ++k) {
+      const double step = (d.T_world_lidar[k].translation() - d.T_world_lidar[k - 1].translation()).norm();
       EXPECT_GT(step, 0.1) << d.spec.name << " " << k;
       EXPECT_LT(step, 1.6) << d.spec.name << " " << k;
       EXPECT_NEAR(d.times[k] - d.times[k - 1], 0.1, 1e-12);
     }
-    for (const Pose& p : d.poses) {
+    for (const Pose& p : d.T_world_lidar) {
       const Eigen::Vector3d up = p.linear().col(2);
       EXPECT_GT(up.z(), std::cos(6.0 * M_PI / 180));  // roll/pitch within a few degrees
       EXPECT_TRUE((p.linear().transpose() * p.linear()).isIdentity(1e-9));
@@ -98,7 +98,7 @@ TEST(SimTraversal, PosesLikeA10HzSensorOnACar) {
 TEST(SimTraversal, RollAndPitchFollowTheTerrain) {
   double max_tilt = 0;
   for (const Drive& d : fx().plan.drives)
-    for (const Pose& p : d.poses) max_tilt = std::max(max_tilt, std::acos(std::min(1.0, p.linear()(2, 2))));
+    for (const Pose& p : d.T_world_lidar) max_tilt = std::max(max_tilt, std::acos(std::min(1.0, p.linear()(2, 2))));
   EXPECT_GT(max_tilt, 0.002);  // not perfectly level
 }
 
@@ -107,11 +107,11 @@ TEST(SimTraversal, TrainAndTestShareStreetsAndSomeTestsDriveAgainstTraining) {
   int against = 0, with = 0;
   for (const Drive& t : drives) {
     if (t.spec.role != "test") continue;
-    for (const Pose& q : t.poses) {
+    for (const Pose& q : t.T_world_lidar) {
       double best = 1e9, dh = 0;
       for (const Drive& r : drives) {
         if (r.spec.role != "train") continue;
-        for (const Pose& p : r.poses) {
+        for (const Pose& p : r.T_world_lidar) {
           const double d = (p.translation() - q.translation()).head<2>().norm();
           if (d < best) best = d, dh = angle_diff(heading(p), heading(q));
         }
@@ -131,13 +131,13 @@ TEST(SimTraversal, DynamicObjectsPresentAndDifferentBetweenTraversals) {
   Grid gb;
   int dyn_a = 0, dyn_b = 0, matched = 0;
   for (std::size_t k = 0; k < b.cloud.size(); ++k)
-    if (b.labels[k].dynamic()) gb.add(f.plan.drives[1].poses[j] * b.cloud.xyz[k].cast<double>()), ++dyn_b;
+    if (b.labels[k].dynamic()) gb.add(f.plan.drives[1].T_world_lidar[j] * b.cloud.xyz[k].cast<double>()), ++dyn_b;
   for (std::size_t k = 0; k < a.cloud.size(); ++k) {
     if (!a.labels[k].dynamic()) continue;
     ++dyn_a;
     const auto c = static_cast<PointClass>(a.labels[k].cls);
     EXPECT_TRUE(c == PointClass::kMovingCar || c == PointClass::kPedestrian);
-    matched += gb.nearest(f.plan.drives[0].poses[i] * a.cloud.xyz[k].cast<double>()) < 0.3;
+    matched += gb.nearest(f.plan.drives[0].T_world_lidar[i] * a.cloud.xyz[k].cast<double>()) < 0.3;
   }
   EXPECT_GT(dyn_a, 50);
   EXPECT_GT(dyn_b, 50);
@@ -154,12 +154,12 @@ TEST(SimTraversal, StaticStructureReobservedWithinNoise) {
   const auto [i, j] = closest_pair(da, db);
   const Scan a = scan_of(f.plan, *f.caster, f.cfg, 0, i);
   const Scan b = scan_of(f.plan, *f.caster, f.cfg, 1, j);
-  const DynamicScene dyn(dynamic_prims(f.plan.world, db, j), db.poses[j].translation(), 100);
-  const Eigen::Vector3d ob = db.poses[j].translation();
+  const DynamicScene dyn(dynamic_prims(f.plan.world, db, j), db.T_world_lidar[j].translation(), 100);
+  const Eigen::Vector3d ob = db.T_world_lidar[j].translation();
   int same = 0, occluded = 0, missing = 0;
   for (std::size_t k = 0; k < a.cloud.size(); k += 7) {
     if (!persistent_static(a.labels[k])) continue;
-    const Eigen::Vector3d p = da.poses[i] * a.cloud.xyz[k].cast<double>();
+    const Eigen::Vector3d p = da.T_world_lidar[i] * a.cloud.xyz[k].cast<double>();
     const double dist = (p - ob).norm();
     if (dist < 2 || dist > 90) continue;
     Hit hit;
@@ -182,12 +182,12 @@ TEST(SimTraversal, StaticStructureReobservedWithinNoise) {
   };
   Grid gb;
   for (std::size_t k = 0; k < b.cloud.size(); ++k)
-    if (vertical(b.labels[k])) gb.add(db.poses[j] * b.cloud.xyz[k].cast<double>());
+    if (vertical(b.labels[k])) gb.add(db.T_world_lidar[j] * b.cloud.xyz[k].cast<double>());
   std::vector<double> nn;
   for (std::size_t k = 0; k < a.cloud.size(); k += 3)
     if (vertical(a.labels[k])) {
-      const Eigen::Vector3d p = da.poses[i] * a.cloud.xyz[k].cast<double>();
-      if ((p - da.poses[i].translation()).norm() < 30) nn.push_back(gb.nearest(p));
+      const Eigen::Vector3d p = da.T_world_lidar[i] * a.cloud.xyz[k].cast<double>();
+      if ((p - da.T_world_lidar[i].translation()).norm() < 30) nn.push_back(gb.nearest(p));
     }
   ASSERT_GT(nn.size(), 200u);
   std::sort(nn.begin(), nn.end());
@@ -203,11 +203,11 @@ int uncovered_test_scans(const Plan& plan, bool with_uturns = true) {
   int uncovered = 0;
   for (const Drive& t : plan.drives) {
     if (t.spec.role != "test" || (!with_uturns && t.spec.kind == RouteKind::kUTurn)) continue;
-    for (const Pose& q : t.poses) {
+    for (const Pose& q : t.T_world_lidar) {
       bool covered = false;
       for (const Drive& r : plan.drives) {
         if (r.spec.role != "train") continue;
-        for (const Pose& p : r.poses)
+        for (const Pose& p : r.T_world_lidar)
           covered = covered || ((p.translation() - q.translation()).head<2>().norm() < 3.0 &&
                                 angle_diff(heading(p), heading(q)) < M_PI / 6);
       }
@@ -231,12 +231,12 @@ TEST(SimTraversal, TrainCoverStretchesTrainingOverEveryTestScanAndLeavesTestsAlo
   for (std::size_t i = 0; i < covered.drives.size(); ++i) {
     const Drive &a = plain.drives[i], &b = covered.drives[i];
     if (a.spec.role == "test") {  // the same drive, pose for pose
-      ASSERT_EQ(a.poses.size(), b.poses.size());
-      for (std::size_t k = 0; k < a.poses.size(); ++k)
-        EXPECT_LT((a.poses[k].matrix() - b.poses[k].matrix()).norm(), 1e-12);
+      ASSERT_EQ(a.T_world_lidar.size(), b.T_world_lidar.size());
+      for (std::size_t k = 0; k < a.T_world_lidar.size(); ++k)
+        EXPECT_LT((a.T_world_lidar[k].matrix() - b.T_world_lidar[k].matrix()).norm(), 1e-12);
     } else {  // longer, at the same cruise speed, so the same spacing
-      EXPECT_GT(b.poses.size(), a.poses.size());
-      EXPECT_EQ(b.spec.scans, static_cast<int>(b.poses.size()));
+      EXPECT_GT(b.T_world_lidar.size(), a.T_world_lidar.size());
+      EXPECT_EQ(b.spec.scans, static_cast<int>(b.T_world_lidar.size()));
       EXPECT_DOUBLE_EQ(a.spec.speed, b.spec.speed);
     }
   }

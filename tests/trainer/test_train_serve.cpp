@@ -131,7 +131,7 @@ TEST(TrainServe, ServerFirstThenStage1AndStage2JobsServeTheNewScene) {
     EXPECT_EQ(res.server_id, "fresh");
     if (res.code != msg::STATUS_OK) continue;
     ++ok;
-    const double e = translation_error(seq.poses[i], res.result.solve.T_world_lidar);
+    const double e = translation_error(seq.T_world_lidar[i], res.result.solve.T_world_lidar);
     best = std::min(best, e);
     errs += " " + std::to_string(e).substr(0, 4);
     near += e < 3.0;

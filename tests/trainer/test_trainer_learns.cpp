@@ -89,7 +89,7 @@ TEST(TrainerTiny, StagesLearnAndBundleLocalizes) {
       const auto res = loc->localize({LocalizeQuery{"town", &cloud}});
       ++total;
       if (!res[0].ok) continue;
-      const double e = translation_error(seq->poses[i], res[0].solve.T_world_lidar);
+      const double e = translation_error(seq->T_world_lidar[i], res[0].solve.T_world_lidar);
       errs.push_back(e);
       good += e < 2.0;
     }

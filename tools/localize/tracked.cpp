@@ -109,7 +109,7 @@ void run_tracked(const Localizer& localizer, const SceneInfo& scene, const std::
       const TrackUpdate u = tracker.correct(scan);
       track_us += us_since(t1);
 
-      const Pose& truth = s->poses[static_cast<std::size_t>(pos)];
+      const Pose& truth = s->T_world_lidar[static_cast<std::size_t>(pos)];
       const bool has_pose = u.state != TrackState::kNone;
       const double nan = std::nan("");
       const double t_err = has_pose ? translation_error(truth, u.T_world_lidar) : nan;

@@ -223,19 +223,19 @@ int main(int argc, char** argv) {
           if (d.spec.name == seq) drive = &d;
         long k = -1;
         if (colon != std::string::npos) k = std::strtol(show_scan.c_str() + colon + 1, nullptr, 10);
-        if (!drive || k < 0 || k >= static_cast<long>(drive->poses.size())) {
+        if (!drive || k < 0 || k >= static_cast<long>(drive->T_world_lidar.size())) {
           std::fprintf(stderr, "reloc_sim: error: --scan '%s' names no scan (SEQUENCE:INDEX)\n", show_scan.c_str());
           return 2;
         }
         const auto ku = static_cast<std::size_t>(k);
         const reloc::sim::Raycaster caster(plan.world);
         const reloc::sim::DynamicScene dyn(reloc::sim::dynamic_prims(plan.world, *drive, ku),
-                                           drive->poses[ku].translation(), cfg.sensor.max_range);
+                                           drive->T_world_lidar[ku].translation(), cfg.sensor.max_range);
         const auto scan =
-            reloc::sim::simulate_scan(caster, cfg.sensor, drive->poses[ku], drive->group_on, &dyn,
+            reloc::sim::simulate_scan(caster, cfg.sensor, drive->T_world_lidar[ku], drive->group_on, &dyn,
                                       reloc::sim::scan_key(cfg.seed, drive->spec.index, static_cast<int>(k)),
                                       reloc::sim::sensor_time(cfg.seed, *drive, ku));
-        const reloc::sim::PreviewScan shown{scan, drive->poses[ku], show_scan};
+        const reloc::sim::PreviewScan shown{scan, drive->T_world_lidar[ku], show_scan};
         reloc::sim::write_preview(plan, cfg.out, title, &shown);
         spdlog::info("scan {}: {} points", show_scan, scan.cloud.size());
       }

@@ -29,7 +29,7 @@ TrainSet load_train_set(const std::string& root, int scan_step, int max_scans) {
   for (std::size_t s = 0; s < t.sequences.size(); ++s) {
     const Sequence& seq = *t.sequences[s];
     for (std::size_t i = 0; i < seq.size(); i += static_cast<std::size_t>(scan_step))
-      all.push_back({static_cast<int>(s), i, seq.poses.at(i)});
+      all.push_back({static_cast<int>(s), i, seq.T_world_lidar.at(i)});
   }
   if (all.empty()) throw JobError("dataset '" + root + "': its train sequences hold no scans");
   if (max_scans > 0 && all.size() > static_cast<std::size_t>(max_scans)) {

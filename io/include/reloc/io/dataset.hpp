@@ -19,7 +19,7 @@ struct Sequence {
   CloudFormat format = CloudFormat::kKittiBin;
   std::vector<std::string> scan_paths;  // absolute/relative paths, one per scan
   std::vector<std::string> label_paths;  // empty or one per scan
-  std::vector<Pose, Eigen::aligned_allocator<Pose>> poses;  // world <- lidar, one per scan
+  std::vector<Pose, Eigen::aligned_allocator<Pose>> T_world_lidar;  // one per scan
   std::vector<double> times;  // seconds, one per scan
   // Odometry since the previous scan (odometry.txt), empty or one per scan (the first: identity).
   std::vector<OdometryStep> odometry;

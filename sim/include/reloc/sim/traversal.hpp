@@ -72,7 +72,7 @@ struct Drive {
   TraversalSpec spec;
   std::vector<Eigen::Vector2d> path;  // lane path (xy), dense
   std::vector<double> path_s;
-  std::vector<Pose, Eigen::aligned_allocator<Pose>> poses;  // world <- lidar, one per scan
+  std::vector<Pose, Eigen::aligned_allocator<Pose>> T_world_lidar;  // one per scan
   std::vector<double> times;
   std::vector<double> scan_s;  // arclength on `path` at each scan
   std::vector<uint8_t> group_on;
