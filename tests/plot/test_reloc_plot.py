@@ -403,3 +403,36 @@ def test_track_draws_tracked_and_single_scan_error_with_kidnaps(tmp_path):
     assert rc == 0 and is_png(tmp_path / "t.png")
     with pytest.raises(rp.PlotInputError, match="missing column"):
         rp.read_table(str(csv_path), rp.TRACK_COLUMNS + ["nope"])
+
+
+def test_frame_gives_a_picture_drawn_elsewhere_a_title_labels_and_a_legend(tmp_path, capsys):
+    src = tmp_path / "bare.png"
+    fig, ax = rp.plt.subplots(figsize=(3, 2))
+    ax.plot([0, 1, 2], [3, 1, 2], color="tab:blue")
+    ax.axis("off")
+    fig.savefig(src)
+    rp.plt.close(fig)
+    fig = rp.frame_figure(str(src), "Stage 2 loss", "epoch", "L1 loss (m)",
+                          ["per step=tab:blue", "epoch mean=tab:orange"], "position error (m)")
+    (ax,) = fig.axes
+    assert ax.get_title() == "Stage 2 loss" and ax.get_xlabel() == "epoch" and UNIT.search(ax.get_ylabel())
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["per step", "epoch mean"]
+    assert len(ax.images) == 1 and ax.images[0].get_array().shape[:2] == rp.plt.imread(src).shape[:2]
+    assert any(t.get_text() == "position error (m)" for t in ax.texts)
+    rp.plt.close(fig)
+    out = tmp_path / "framed.png"
+    rc, printed, err = run_here(capsys, "frame", src, "--title", "t", "--xlabel", "x (m)", "--ylabel", "y (m)",
+                                "--legend", "estimate=tab:green", "--out", out)
+    assert rc == 0, err
+    assert printed.strip() == str(out) and is_png(out)
+    for args, message in [
+            (["frame", tmp_path / "none.png"], "not a readable PNG"),
+            (["frame", src, "--legend", "no colour"], "expected LABEL=COLOUR"),
+            (["frame", src, "--legend", "a=notacolour"], "expected LABEL=COLOUR"),
+            (["frame", src], "at least one LABEL=COLOUR")]:
+        rc, _, err = run_here(capsys, *args, "--title", "t", "--xlabel", "x", "--ylabel", "y", "--out",
+                              tmp_path / "o.png")
+        assert rc == 2 and message in err, (args, err)
+    rc, _, err = run_here(capsys, "frame", src, "--title", "t", "--xlabel", "x", "--ylabel", "y",
+                          "--legend", "a=red", "--out", src)
+    assert rc == 2 and "another file" in err

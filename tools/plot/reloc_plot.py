@@ -9,6 +9,8 @@
   world      top view of a simulated world            (reloc_sim preview --out world.json)
   series     one line per column against an x column  (any CSV: bench/ros2's round trips)
   track      tracked vs single-scan error per scan    (reloc_localize --track-out track.csv)
+  frame      a picture drawn elsewhere, framed with a title, axis labels and a legend (the
+             committed pictures of the hand-written renderer this module replaced: their data is gone)
 
 Every figure has a title, axis labels with units and a legend or colorbar. Output format from the
 file name (.png, .svg, .pdf). Exit codes: 0 ok, 2 bad input (with a message), 3 no matplotlib.
@@ -381,6 +383,38 @@ def track_figure(rows, path, title=None):
     return fig
 
 
+def frame_figure(image_path, title, xlabel, ylabel, legend, colorbar_label=None):
+    """The picture as it is (its own ticks and marks), inside axes that say what they are."""
+    try:
+        img = plt.imread(image_path)
+    except (OSError, ValueError, SyntaxError) as e:
+        raise PlotInputError(f"{image_path}: not a readable PNG ({e})") from None
+    if img.ndim < 2 or img.shape[0] < 8 or img.shape[1] < 8:
+        raise PlotInputError(f"{image_path}: not a picture ({img.shape})")
+    entries = []
+    for item in legend:
+        label, sep, colour = item.rpartition("=")
+        if not sep or not label or not matplotlib.colors.is_color_like(colour):
+            raise PlotInputError(f"--legend '{item}': expected LABEL=COLOUR (e.g. 'epoch mean=tab:orange')")
+        entries.append(Patch(color=colour, label=label))
+    if not entries:
+        raise PlotInputError("--legend: at least one LABEL=COLOUR")
+    h, w = img.shape[:2]
+    fig, ax = plt.subplots(figsize=(w / 100 + 1.4, h / 100 + 1.3))
+    ax.imshow(img, interpolation="none")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_title(title)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.legend(handles=entries, loc="upper center", bbox_to_anchor=(0.5, -0.06), ncol=min(4, len(entries)),
+              frameon=False)
+    if colorbar_label:
+        ax.text(1.035, 0.5, colorbar_label, transform=ax.transAxes, rotation=90, va="center", ha="left")
+    fig.tight_layout(pad=1.5)
+    return fig
+
+
 # ---------------------------------------------------------------- the command line
 
 def save(fig, path):
@@ -455,6 +489,12 @@ def cmd_track(a):
     save(track_figure(rows, a.track_csv, a.title), a.out)
 
 
+def cmd_frame(a):
+    if os.path.abspath(a.image) == os.path.abspath(a.out):
+        raise PlotInputError(f"{a.out}: write the framed picture to another file than its source")
+    save(frame_figure(a.image, a.title, a.xlabel, a.ylabel, a.legend or [], a.colorbar_label), a.out)
+
+
 def arg(*names, **options):
     return names, options
 
@@ -490,6 +530,12 @@ COMMANDS = [
     ("track", "tracked vs single-scan position error per scan, kidnaps marked", cmd_track, [
         arg("track_csv", metavar="TRACK_CSV", help="reloc_localize --track-out"),
         arg("--title", help="default: 'Tracked vs single-scan position error'"), OUT]),
+    ("frame", "a picture drawn elsewhere, with a title, axis labels and a legend", cmd_frame, [
+        arg("image", metavar="PNG"), arg("--title", required=True),
+        arg("--xlabel", required=True, help="what the picture's x axis is, with its unit"),
+        arg("--ylabel", required=True, help="what the picture's y axis is, with its unit"),
+        arg("--legend", action="append", metavar="LABEL=COLOUR", help="one per mark in the picture (repeat)"),
+        arg("--colorbar-label", help="what the picture's colour scale is, with its unit"), OUT]),
 ]
 
 
