@@ -138,8 +138,8 @@ void run_interop(const std::string& name, const std::vector<std::string>& ros2_a
       std::size_t i;
       double qx, qy, qz, qw;
       std::string inliers;
-      ls >> i >> row.status >> row.level >> row.T_world_lidar >> row.t.x() >> row.t.y() >> row.t.z() >> qx >> qy >>
-          qz >> qw >> row.frame >> row.sec >> row.nsec >> row.cov_xx >> inliers;
+      ls >> i >> row.status >> row.level >> row.poses >> row.t.x() >> row.t.y() >> row.t.z() >> qx >> qy >> qz >> qw >>
+          row.frame >> row.sec >> row.nsec >> row.cov_xx >> inliers;
       ASSERT_EQ(i, r.rows.size());
       row.q = Eigen::Quaterniond(qw, qx, qy, qz);
       r.rows.push_back(row);
@@ -165,8 +165,7 @@ void expect_poses_like_in_process(const InteropRun& run) {
     const auto res = loc->localize({reloc::LocalizeQuery{"town", &cloud}}).at(0);
     const Row& r = run.rows[i];
     const bool solved = res.ok && res.solve.valid;
-    ASSERT_EQ(r.T_world_lidar, solved ? 1 : 0)
-        << "scan " << i << " " << r.status << " " << res.error << res.solve.reason;
+    ASSERT_EQ(r.poses, solved ? 1 : 0) << "scan " << i << " " << r.status << " " << res.error << res.solve.reason;
     if (!solved) continue;
     EXPECT_TRUE(r.status == "ok" || r.status == "low_confidence") << r.status;
     EXPECT_EQ(r.frame, "map");

@@ -64,7 +64,7 @@ inline void write_synthetic_dataset(const std::string& root, uint32_t seed, int 
     seqs.push_back({{"name", name}, {"role", test ? "test" : "train"}});
     const fs::path dir = fs::path(root) / name;
     fs::create_directories(dir / "velodyne");
-    std::vector<Pose, Eigen::aligned_allocator<Pose>> T_world_lidar;
+    std::vector<Pose, Eigen::aligned_allocator<Pose>> poses;
     std::vector<double> times;
     std::mt19937 rng(seed * 100 + s);
     std::normal_distribution<float> noise(0.f, 0.02f);
