@@ -25,8 +25,8 @@ TEST(Config, UnknownKeysAreRejectedByName) {
 }
 
 TEST(Config, NumbersAreReadStrictly) {
-  const auto j = nlohmann::json::parse(
-      R"({"half": 3.5, "neg": -1, "big": 1e300, "huge": 18446744073709551615, "i": 7, "f": 2})");
+  const auto j =
+      nlohmann::json::parse(R"({"half": 3.5, "neg": -1, "big": 1e300, "huge": 18446744073709551615, "i": 7, "f": 2})");
   int i = 0;
   get_if_present(j, "i", i, "cfg");
   EXPECT_EQ(i, 7);
