@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "reloc/client/server_directory.hpp"
+#include "reloc/core/elapsed.hpp"
 #include "reloc/dds/convert.hpp"
 #include "reloc/dds/motion.hpp"
 
@@ -32,10 +33,6 @@ bool valid_robot_id(const std::string& id) {
   for (char c : id)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.')) return false;
   return true;
-}
-
-double ms_between(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double, std::milli>(b - a).count();
 }
 
 }  // namespace

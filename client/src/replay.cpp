@@ -10,6 +10,7 @@
 #include "cli.hpp"
 #include "reloc/io/dataset.hpp"
 #include "reloc/io/progress.hpp"
+#include "reloc/io/text_parse.hpp"
 
 namespace reloc::client::cli {
 
@@ -42,7 +43,7 @@ ScanList list_files(const std::string& dir, const std::string& format) {
     const std::string stem = fs::path(s.paths[i]).stem().string();
     double t = static_cast<double>(i) * 0.1;
     if (!stem.empty() && stem.size() >= 13 && std::all_of(stem.begin(), stem.end(), ::isdigit))
-      t = std::stod(stem) * (stem.size() >= 19 ? 1e-9 : 1e-6);
+      t = parse_double(stem, s.paths[i], 0, "a time stamp (file name)") * (stem.size() >= 19 ? 1e-9 : 1e-6);
     s.times.push_back(t);
   }
   s.name = fs::path(dir).filename().string();

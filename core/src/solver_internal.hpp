@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "reloc/core/elapsed.hpp"
 #include "reloc/core/solver.hpp"
 
 namespace reloc::solver_detail {
@@ -72,8 +73,6 @@ bool pose_covariance(const CleanSet& set, const std::vector<int>& idx, const Eig
 // without OpenMP).
 int thread_count(int requested);
 
-inline double elapsed_ms(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
+using reloc::ms_since;
 
 }  // namespace reloc::solver_detail

@@ -23,7 +23,7 @@ SolverResult solve_ransac(const std::vector<Eigen::Vector3d>& src, const std::ve
   solver_detail::CleanSet& set = tl_set;
   if (std::string why = solver_detail::sanitize(src, dst, set); !why.empty()) {
     res.reason = std::move(why);
-    res.time_ms = solver_detail::elapsed_ms(t0);
+    res.time_ms = ms_since(t0);
     return res;
   }
   const int n = static_cast<int>(set.src.size());
@@ -73,17 +73,17 @@ SolverResult solve_ransac(const std::vector<Eigen::Vector3d>& src, const std::ve
       const double need = p_good >= 1.0 ? 0.0 : std::ceil(log_fail / std::log1p(-p_good));
       needed = std::min<long long>(params.max_iterations, static_cast<long long>(std::min(need, 1e12)));
     }
-    if (params.time_budget_ms > 0 && solver_detail::elapsed_ms(t0) >= params.time_budget_ms) break;
+    if (params.time_budget_ms > 0 && ms_since(t0) >= params.time_budget_ms) break;
   }
   if (best < 3) {
     res.reason = best < 0 ? "every RANSAC sample was degenerate (collinear)" : "no hypothesis with >= 3 inliers";
-    res.time_ms = solver_detail::elapsed_ms(t0);
+    res.time_ms = ms_since(t0);
     return res;
   }
   Eigen::Isometry3d pose = best_pose;
   if (params.refine) pose = solver_detail::refine_pose(set, pose, params.inlier_threshold);
   solver_detail::finalize(set, pose, params.inlier_threshold, res);
-  res.time_ms = solver_detail::elapsed_ms(t0);
+  res.time_ms = ms_since(t0);
   return res;
 }
 

@@ -317,7 +317,7 @@ SolverResult solve_sc2pcr(const std::vector<Eigen::Vector3d>& src, const std::ve
   CleanSet& set = tl_set;
   if (std::string why = solver_detail::sanitize(src, dst, set); !why.empty()) {
     res.reason = std::move(why);
-    res.time_ms = solver_detail::elapsed_ms(t0);
+    res.time_ms = ms_since(t0);
     return res;
   }
   const std::vector<int> used =
@@ -356,13 +356,13 @@ SolverResult solve_sc2pcr(const std::vector<Eigen::Vector3d>& src, const std::ve
   if (best < 0 || fitness[best] < 3) {
     res.reason =
         best < 0 ? "no seed produced a hypothesis (consensus sets degenerate)" : "no hypothesis with >= 3 inliers";
-    res.time_ms = solver_detail::elapsed_ms(t0);
+    res.time_ms = ms_since(t0);
     return res;
   }
   Eigen::Isometry3d pose = poses[best];
   if (params.refine) pose = solver_detail::refine_pose(set, pose, params.inlier_threshold);
   solver_detail::finalize(set, pose, params.inlier_threshold, res);
-  res.time_ms = solver_detail::elapsed_ms(t0);
+  res.time_ms = ms_since(t0);
   return res;
 }
 

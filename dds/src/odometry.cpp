@@ -2,6 +2,8 @@
 
 #include <Ros2.h>
 
+#include "reloc/io/text_parse.hpp"
+
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -23,10 +25,12 @@ Eigen::Isometry3d parse_extrinsic(const std::string& text) {
   std::stringstream ss(text);
   std::string tok;
   while (std::getline(ss, tok, ',')) {
-    char* end = nullptr;
-    const double x = std::strtod(tok.c_str(), &end);
-    if (tok.empty() || *end != '\0' || !std::isfinite(x))
-      throw std::invalid_argument("extrinsic '" + text + "': '" + tok + "' is not a number");
+    double x = NAN;
+    try {
+      x = parse_double(tok, "extrinsic", 0, "a coordinate");
+    } catch (const IoError&) {
+    }
+    if (!std::isfinite(x)) throw std::invalid_argument("extrinsic '" + text + "': '" + tok + "' is not a number");
     v.push_back(x);
   }
   if (v.size() != 6) throw std::invalid_argument("extrinsic '" + text + "': give x,y,z,roll,pitch,yaw (m, rad)");

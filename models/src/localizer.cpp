@@ -9,6 +9,7 @@
 #include <mutex>
 #include <thread>
 
+#include "reloc/core/elapsed.hpp"
 #include "reloc/core/voxelize.hpp"
 #include "reloc/models/model_io.hpp"
 
@@ -17,7 +18,6 @@ namespace reloc {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
 constexpr int kOutputStride = 8;
 constexpr int kMinCells = 3;  // fewer stride-8 cells cannot constrain a pose

@@ -12,6 +12,7 @@
 
 #include "reloc/dds/motion.hpp"
 #include "reloc/io/sha256.hpp"
+#include "reloc/core/elapsed.hpp"
 #include "ros2_front.hpp"
 #include "server_impl.hpp"
 
@@ -20,7 +21,6 @@ namespace reloc::server {
 using eprosima::fastrtps::types::ReturnCode_t;
 
 namespace {
-double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 void set_stamp(msg::Time& t) {
   const auto ns =
       std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
