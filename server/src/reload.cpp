@@ -70,7 +70,15 @@ bool Server::Impl::try_load(const std::string& path, const std::string& reason, 
   attempted[path] = file_stamp(path);
   const std::string shown = event ? event->path : path;
   try {
-    // The manifest first: a bundle of another scene or backbone must not replace anything.
+    // A network event binds its content first: the bytes it announced, or nothing loads.
+    if (event) {
+      if (event->expect_sha256.empty()) throw std::runtime_error("the event named no content hash (sha256)");
+      const std::string sha = sha256_file_hex(path);
+      if (sha != event->expect_sha256)
+        throw std::runtime_error("its bytes hash to " + short_hash(sha) + ", the event named " +
+                                 short_hash(event->expect_sha256));
+    }
+    // The manifest next: a bundle of another scene or backbone must not replace anything.
     const models::BundleManifest m = models::read_manifest(path);
     if (m.kind != "scene") throw std::runtime_error("kind '" + m.kind + "', expected 'scene'");
     if (event && !event->expect_scene.empty() && m.scene != event->expect_scene)
@@ -243,6 +251,7 @@ void Server::Impl::on_model_ready(const msg::ModelReady& ev) {
   job.expect_scene = ev.scene();
   job.expect_version = ev.version();
   job.backbone_path = ev.backbone_path();
+  job.expect_sha256 = ev.sha256();
   job.reason = "model-ready " + ev.version();
   if (!enqueue_reload(std::move(job)))
     note_failure("bundle " + ev.path() + " rejected (model-ready " + ev.version() +

@@ -40,6 +40,7 @@ struct ReloadJob {
   // it must be newer than the version of that scene being served (no rollback over the network).
   std::string expect_version;
   std::string backbone_path;  // as the event announced it: checked only for bundles without a hash
+  std::string expect_sha256;  // for ModelReady: the bundle's bytes must hash to this (none: refused)
   std::string reason;
   bool rescan = false;  // rescan the directory and the listed bundles instead
 };

@@ -353,8 +353,10 @@ TEST(ServerProcess, OverloadGetsImmediateRepliesNeverSilence) {
 }
 
 namespace {
+// The event names the bundle's content hash: `sha256`, else the hash of `path` as this process
+// sees it (a path relative to the server's model root needs it given).
 void publish_model_ready(int domain, const std::string& scene, const std::string& version, const std::string& path,
-                         const std::string& backbone) {
+                         const std::string& backbone, std::string sha256 = "") {
   rdds::DdsConfig c;
   c.domain = domain;
   rdds::Participant p(c, "test_trainer");
@@ -370,6 +372,8 @@ void publish_model_ready(int domain, const std::string& scene, const std::string
   ev.version(version);
   ev.path(path);
   ev.backbone_path(backbone);
+  if (sha256.empty() && fs::exists(path)) sha256 = reloc::sha256_file_hex(path);
+  ev.sha256(sha256);
   w->write(&ev);
   // Reliable delivery needs the writer alive until acknowledged.
   w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
@@ -585,7 +589,8 @@ TEST(ServerProcess, ModelReadyOutsideTheModelRootIsRejected) {
   EXPECT_NE(server->log().find("outside the model root"), std::string::npos);  // logged with the reason
   // The same bundle inside the root (also via a relative path) loads.
   fs::copy_file(w.scene_v2, root / "town_v2.safetensors");
-  publish_model_ready(domain, "town", "random-seed-2", "town_v2.safetensors", w.backbone.string());
+  publish_model_ready(domain, "town", "random-seed-2", "town_v2.safetensors", w.backbone.string(),
+                      reloc::sha256_file_hex((root / "town_v2.safetensors").string()));
   const auto t0 = std::chrono::steady_clock::now();
   while (scene_version(c) != "random-seed-2" && std::chrono::steady_clock::now() - t0 < 30s)
     std::this_thread::sleep_for(50ms);
@@ -655,7 +660,9 @@ TEST(ServerProcess, StartsWithNoSceneAndChecksBackbonesByContent) {
     return failures();
   };
   // Other bytes: refused, both hashes named; still 0 scenes.
-  publish_model_ready(domain, "town", "random-seed-2", "town_other.safetensors", w.backbone.string());
+  const auto sha_of = [&](const char* name) { return reloc::sha256_file_hex((root / name).string()); };
+  publish_model_ready(domain, "town", "random-seed-2", "town_other.safetensors", w.backbone.string(),
+                      sha_of("town_other.safetensors"));
   ASSERT_EQ(wait_failures(1), 1u) << server.log();
   const std::string err = c.latest_status()->last_reload_error();
   EXPECT_NE(err.find(sha_v2.substr(0, 12)), std::string::npos) << err;
@@ -663,13 +670,14 @@ TEST(ServerProcess, StartsWithNoSceneAndChecksBackbonesByContent) {
   EXPECT_EQ(scene_version(c), "");
   // No hash, announced with a backbone at another path: the old path rule refuses it.
   publish_model_ready(domain, "town", "random-seed-2", "town_old.safetensors",
-                      (w.dir / "models_v2" / "backbone.safetensors").string());
+                      (w.dir / "models_v2" / "backbone.safetensors").string(), sha_of("town_old.safetensors"));
   ASSERT_EQ(wait_failures(2), 2u) << server.log();
   EXPECT_NE(c.latest_status()->last_reload_error().find("needs backbone"), std::string::npos)
       << c.latest_status()->last_reload_error();
   EXPECT_NE(server.log().find("no backbone hash in its manifest"), std::string::npos) << server.log();
   // Same bytes, announced at the trainer's path (not the server's): loads and serves.
-  publish_model_ready(domain, "town", "random-seed-1", "town_same.safetensors", w.backbone.string());
+  publish_model_ready(domain, "town", "random-seed-1", "town_same.safetensors", w.backbone.string(),
+                      sha_of("town_same.safetensors"));
   const auto t2 = std::chrono::steady_clock::now();
   while (scene_version(c) != "random-seed-1" && std::chrono::steady_clock::now() - t2 < 30s)
     std::this_thread::sleep_for(50ms);

@@ -176,8 +176,9 @@ TEST(Faults, TruncatedBundleRejectedWhileThePreviousModelServes) {
 }
 
 // ModelReady only moves a scene forward: an event for an older (or the same) version than the one
-// served is refused, and so is a bundle whose manifest is not the version the event announced.
-TEST(Faults, ModelReadyRollbackAndVersionMismatchAreRefused) {
+// served is refused, and so is a bundle whose manifest is not the version the event announced, or
+// whose bytes are not the ones the event names by hash.
+TEST(Faults, ModelReadyRollbackVersionAndContentMismatchAreRefused) {
   const int domain = test_domain();
   const fs::path dir = make_temp_dir("fault_version");
   Process init({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", (dir / "v2").string(), "--scene",
@@ -229,6 +230,22 @@ TEST(Faults, ModelReadyRollbackAndVersionMismatchAreRefused) {
   publish_model_ready(domain, "town", "", (dir / "v2" / "town.safetensors").string(), backbone);
   ASSERT_TRUE(wait_for([&] { return failures() == 3; })) << server.log();
   EXPECT_NE(c.latest_status()->last_reload_error().find("the event announced no version"), std::string::npos)
+      << c.latest_status()->last_reload_error();
+  // The content an event names binds it: other bytes at the path, or no hash at all, load nothing.
+  // (A newer bundle, so that only the hash refuses it.)
+  Process init3({bin("tools/model/reloc_model"), "init", "--profile", "tiny", "--out", (dir / "v3").string(), "--scene",
+                 "town", "--seed", "3"},
+                (dir / "init3.log").string());
+  ASSERT_EQ(init3.wait(120), 0) << init3.log();
+  const std::string v3 = (dir / "v3" / "town.safetensors").string();
+  publish_model_ready(domain, "town", "random-seed-3", v3, backbone, sha256_file_hex(bundles().scene.string()));
+  ASSERT_TRUE(wait_for([&] { return failures() == 4; })) << server.log();
+  EXPECT_NE(c.latest_status()->last_reload_error().find("its bytes hash to " + short_hash(sha256_file_hex(v3))),
+            std::string::npos)
+      << c.latest_status()->last_reload_error();
+  publish_model_ready(domain, "town", "random-seed-3", v3, backbone, std::string());
+  ASSERT_TRUE(wait_for([&] { return failures() == 5; })) << server.log();
+  EXPECT_NE(c.latest_status()->last_reload_error().find("the event named no content hash"), std::string::npos)
       << c.latest_status()->last_reload_error();
   EXPECT_EQ(version(), "random-seed-2");
   EXPECT_EQ(c.latest_status()->reloads_total(), 1u);

@@ -8,10 +8,12 @@
 #include <condition_variable>
 #include <map>
 #include <mutex>
+#include <optional>
 
 #include "../dds/dds_test_util.hpp"
 #include "reloc/dds/convert.hpp"
 #include "reloc/dds/participant.hpp"
+#include "reloc/io/sha256.hpp"
 
 namespace reloc::test {
 
@@ -58,8 +60,10 @@ inline std::vector<std::string> server_args(int domain, std::vector<std::string>
 }
 
 // Publishes one ModelReady event (as the trainer service does) and waits until it is acknowledged.
+// sha256: what the event names as the bundle's content hash (default: the file's own).
 inline void publish_model_ready(int domain, const std::string& scene, const std::string& version,
-                                const std::string& path, const std::string& backbone) {
+                                const std::string& path, const std::string& backbone,
+                                std::optional<std::string> sha256 = std::nullopt) {
   dds::DdsConfig c;
   c.domain = domain;
   dds::Participant p(c, "test_trainer");
@@ -74,6 +78,7 @@ inline void publish_model_ready(int domain, const std::string& scene, const std:
   ev.version(version);
   ev.path(path);
   ev.backbone_path(backbone);
+  ev.sha256(sha256 ? *sha256 : std::filesystem::exists(path) ? sha256_file_hex(path) : std::string());
   w->write(&ev);
   w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
 }

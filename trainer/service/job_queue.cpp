@@ -7,6 +7,7 @@
 #include <spdlog/spdlog.h>
 
 #include "reloc/io/config.hpp"
+#include "reloc/io/sha256.hpp"
 
 namespace reloc::trainer {
 
@@ -234,7 +235,8 @@ void JobQueue::worker() {
       st.eta_s = 0;
       on_status_(st);
       if (!r.scene_path.empty() && it.cfg.runs(2))
-        on_ready_({r.scene, r.version, fs::absolute(r.scene_path).string(), fs::absolute(r.backbone_path).string()});
+        on_ready_({r.scene, r.version, fs::absolute(r.scene_path).string(), fs::absolute(r.backbone_path).string(),
+                   sha256_file_hex(r.scene_path)});
       spdlog::info("job {} done: {}", st.job_id, st.output);
     } catch (const JobCancelled& e) {
       fin.state = st.state = JobStateKind::kCancelled;

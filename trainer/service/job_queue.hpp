@@ -33,6 +33,7 @@ struct JobStatusData {
 
 struct ModelReadyData {
   std::string scene, version, path, backbone_path;
+  std::string sha256;  // of the bundle at path: what the servers check before they load it
 };
 
 struct ServiceRoots {

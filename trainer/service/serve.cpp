@@ -89,6 +89,7 @@ int serve(const ServeArgs& a) {
       m.version(d.version);
       m.path(d.path);
       m.backbone_path(d.backbone_path);
+      m.sha256(d.sha256);
       std::lock_guard<std::mutex> lock(write_mu);
       ready_w->write(&m);
       spdlog::info("model ready: scene {} version {} at {}", d.scene, d.version, d.path);
