@@ -346,7 +346,16 @@ void Ros2Front::hint_track(Robot& robot, const std::string& robot_id, uint64_t r
   // No motion on the first cloud or after stale odometry: the track takes the scan's pose as it is.
   const auto motion = robot.odometry->motion_since_last_scan(received);
   dds::fill_motion_hint(robot.last_tracked_id, robot.last_tracked_id != 0 ? motion : std::nullopt, std::nullopt, hint);
-  s_.tracks.add_hint(robot_id, request_id, dds::motion_from_hint(hint), received);
+  dds::MotionCheck check = dds::motion_from_hint(hint);
+  if (!check.input) {
+    // Odometry the track cannot use (a reset that jumps far, a broken covariance): the cloud is
+    // still served, and the track goes on from its scan alone.
+    spdlog::warn("ROS 2 robot {}: odometry motion dropped ({}); the track takes the cloud alone", robot.ns,
+                 check.error);
+    dds::fill_motion_hint(robot.last_tracked_id, std::nullopt, std::nullopt, hint);
+    check = dds::motion_from_hint(hint);
+  }
+  s_.tracks.add_hint(robot_id, request_id, std::move(check), received);
   robot.last_tracked_id = request_id;
 }
 

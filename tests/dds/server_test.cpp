@@ -849,7 +849,9 @@ TEST(ServerProcess, Ros2RobotWithOdometryGetsItsTrackedPose) {
     std::this_thread::sleep_for(50ms);
   }
   const reloc::Sequence seq = reloc::load_dataset(w.data.string()).sequences.at(0);
-  const int clouds = 6;
+  // The last cloud's odometry jumps 1 km (an odometry reset): that cloud is served all the same,
+  // and the track takes it without motion.
+  const int clouds = 7, jump = 6;
   std::map<int32_t, Eigen::Vector3d> poses;  // by stamp
   const auto take_tracked = [&] {
     geom::PoseWithCovarianceStamped_ p;
@@ -868,7 +870,7 @@ TEST(ServerProcess, Ros2RobotWithOdometryGetsItsTrackedPose) {
     // motion is the odometry's, not the scans').
     nav_msgs::msg::dds_::Odometry_ o;
     o.pose().pose().orientation().w(1.0);
-    o.pose().pose().position().x(0.5 * i);
+    o.pose().pose().position().x(i == jump ? 1000.0 : 0.5 * i);
     for (int k = 0; k < 3; ++k) {
       odom->write(&o);
       std::this_thread::sleep_for(20ms);
@@ -906,6 +908,12 @@ TEST(ServerProcess, Ros2RobotWithOdometryGetsItsTrackedPose) {
       if (poses.count(1000 + i)) first_fix = i;
       continue;
     }
+    EXPECT_NE(kv["status"], "bad_input") << "cloud " << i;
+    if (i == jump) {  // no motion: the track starts again from this cloud
+      EXPECT_EQ(kv["track_motion_used"], "false");
+      EXPECT_TRUE(kv["track_state"] == "global" || kv["track_state"] == "none") << kv["track_state"];
+      continue;
+    }
     EXPECT_EQ(kv["track_motion_used"], "true") << "cloud " << i;
     EXPECT_EQ(kv["track_state"], "tracking") << "cloud " << i;
     // Coasting (the random model's scan not fused): the track moves by the odometry.
@@ -915,7 +923,7 @@ TEST(ServerProcess, Ros2RobotWithOdometryGetsItsTrackedPose) {
     }
   }
   ASSERT_GE(first_fix, 0) << "no cloud gave the track a pose\n" << server->log();
-  EXPECT_EQ(static_cast<int>(poses.size()), clouds - first_fix) << server->log();
+  EXPECT_GE(static_cast<int>(poses.size()), clouds - first_fix - 1) << server->log();  // all but the restart, maybe
   std::cout << poses.size() << " tracked poses of " << clouds << " clouds, " << coasted << " steps on odometry alone\n";
 }
 
