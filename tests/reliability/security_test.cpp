@@ -1,6 +1,6 @@
 // DDS Security end to end with the PKI scripts/make-pki writes: an authenticated robot localizes;
 // participants without a fleet certificate discover and receive nothing; a robot cannot open a
-// training-job writer; a loopback capture of a secure exchange holds none of its plaintext (root
+// training-job writer, and only the trainer a ModelReady writer; a loopback capture of a secure exchange holds none of its plaintext (root
 // only: without it the binary exits 77, which ctest reports as skipped).
 #include <TrainingPubSubTypes.h>
 #include <arpa/inet.h>
@@ -202,6 +202,24 @@ TEST(Security, OnlyOperatorsMayOpenTrainingJobWriters) {
   // A robot may still do its own job.
   auto* s = robot.topic<msg::ScanRequestPubSubType>(reloc::dds::kScanRequestTopic);
   EXPECT_NO_THROW(robot.writer(s, reloc::dds::kRequestWriterQos));
+}
+
+// ModelReady loads a bundle on every server that reads it: only the trainer identity may write one.
+TEST(Security, OnlyTheTrainerMayAnnounceModels) {
+  const int domain = test_domain();
+  for (const char* who : {"robot1", "rel_server", "operator"}) {
+    reloc::dds::Participant p(secure(domain, pki().fleet, who), who);
+    EXPECT_THROW(
+        {
+          auto* t = p.topic<msg::ModelReadyPubSubType>(reloc::dds::kModelReadyTopic);
+          p.writer(t, reloc::dds::kEventWriterQos);
+        },
+        std::exception)
+        << who << " may announce a model";
+  }
+  reloc::dds::Participant trainer(secure(domain, pki().fleet, "trainer"), "trainer");
+  auto* t = trainer.topic<msg::ModelReadyPubSubType>(reloc::dds::kModelReadyTopic);
+  EXPECT_NO_THROW(trainer.writer(t, reloc::dds::kEventWriterQos));
 }
 
 TEST(Security, BadSecuritySettingsFailClearly) {
