@@ -1,5 +1,6 @@
 # Shared by the bench drivers (sourced, not run): progress steps, short hashes for cache stamps,
-# the machine line every results file carries, and a private DDS domain per run (issue #14).
+# the machine line every results file carries, a private DDS domain per run, and the data and stage
+# caches keyed on their real inputs (issue #14).
 # shellcheck shell=bash
 
 # "==> [HH:MM:SS] what": one line per step of a long run.
@@ -19,3 +20,72 @@ machine_line() {
 
 # A DDS domain in [first, first + count): benchmark servers stay off the test suites' 100..149.
 random_domain() { echo $(($1 + RANDOM % $2)); }
+
+# ---- caches keyed on their real inputs (callers set B, the build directory) ----
+
+# The drives reloc_sim plans for a preset, seed and arguments ("name:length_m" words; a tenth of a
+# second, nothing is simulated), and the drives a generated dataset holds, in the same form.
+sim_plan() {  # preset seed args...
+  local f rc=0
+  f=$(mktemp --suffix .json)
+  "$B/tools/sim/reloc_sim" preview --preset "$1" --seed "$2" "${@:3}" --out "$f" > /dev/null 2>&1 &&
+    /usr/bin/python3 -c "import json,sys; print(' '.join(f\"{t['name']}:{t['length_m']:.1f}\" for t in json.load(open(sys.argv[1]))['traversals']))" "$f" || rc=$?
+  rm -f "$f"
+  return $rc
+}
+sim_plan_of() {  # dataset dir
+  /usr/bin/python3 -c "import json,sys; print(' '.join(f\"{s['name']}:{s['length_m']:.1f}\" for s in json.load(open(sys.argv[1]))['sequences']))" "$1/dataset.json" 2>/dev/null
+}
+
+# reloc_sim generate into DIR, skipped while DIR holds data generated with the same preset, seed
+# and arguments whose drives the simulator still plans the same way: a simulator change that moves
+# the drives regenerates it, one that leaves them alone does not. SIM_GENERATED: 1 when it ran.
+sim_cached() {  # dir preset seed args...
+  local dir=$1 stamp="preset=$2 seed=$3 args=${*:4}"
+  if [ -f "$dir/dataset.json" ] && [ "$(cat "$dir/.sim-args" 2>/dev/null)" = "$stamp" ] &&
+    [ "$(sim_plan_of "$dir")" = "$(sim_plan "${@:2}")" ]; then
+    echo "  $(basename "$dir") cached"
+    SIM_GENERATED=0
+    return
+  fi
+  rm -rf "${dir:?}"
+  "$B/tools/sim/reloc_sim" generate --preset "$2" --seed "$3" --out "$dir" "${@:4}"
+  echo "$stamp" > "$dir/.sim-args"
+  SIM_GENERATED=1
+}
+
+# The resolved config of a `reloc_trainer run` (profile defaults included: a changed default
+# retrains too), without what is not an input (where the model goes, how the job runs).
+config_hash() {  # reloc_trainer-run-args...
+  "$B/trainer/reloc_trainer" run "$@" --print-config |
+    grep -v -e '"out":' -e '"resume":' -e '"progress":' -e '"threads":' | sha256sum | cut -c1-16
+}
+
+# `reloc_trainer run ARGS --resume` into OUT, skipped while OUT/.done-stageN holds STAMP (its first
+# line: the seconds the run took). A checkpoint resumes only the run that wrote it: the stamp of a
+# run in progress is kept beside it, so an interrupted run resumes and a stale one restarts. LOG
+# (optional, "" for none): the trainer's output is also written there.
+train_stage() {  # out stage stamp log args...
+  local out=$1 stage=$2 stamp=$3 log=$4
+  shift 4
+  if [ -f "$out/.done-stage$stage" ] && [ "$(sed -n 2p "$out/.done-stage$stage")" = "$stamp" ]; then
+    echo "  $(basename "$out") stage $stage cached"
+    return
+  fi
+  local started=$out/.started-stage$stage
+  if [ ! -f "$started" ] || [ "$(cat "$started")" != "$stamp" ]; then
+    rm -rf "$out/checkpoints"
+    mkdir -p "$out"
+    printf '%s\n' "$stamp" > "$started"
+  fi
+  rm -f "$out/.done-stage$stage"
+  local t0
+  t0=$(date +%s)
+  if [ -n "$log" ]; then
+    "$B/trainer/reloc_trainer" run "$@" --resume 2>&1 | tee "$log"
+  else
+    "$B/trainer/reloc_trainer" run "$@" --resume
+  fi
+  printf '%s\n%s\n' $(( $(date +%s) - t0 )) "$stamp" > "$out/.done-stage$stage"
+  rm -f "$started"
+}
