@@ -89,3 +89,16 @@ train_stage() {  # out stage stamp log args...
   printf '%s\n%s\n' $(( $(date +%s) - t0 )) "$stamp" > "$out/.done-stage$stage"
   rm -f "$started"
 }
+
+# Waits until a server's log says it is ready. Fails, printing the log, after SECONDS or as soon as
+# PID (optional: the server's) has exited.
+wait_ready() {  # log seconds [pid]
+  local log=$1 end=$((SECONDS + $2)) pid=${3:-}
+  until grep -q " ready" "$log" 2>/dev/null; do
+    if [ "$SECONDS" -ge "$end" ] || { [ -n "$pid" ] && ! kill -0 "$pid" 2>/dev/null; }; then
+      cat "$log" >&2
+      return 1
+    fi
+    sleep 0.1
+  done
+}
