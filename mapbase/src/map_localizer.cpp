@@ -140,7 +140,7 @@ MapResult MapLocalizer::localize(const PointCloud& scan) const {
     icp.setMaximumIterations(p.icp_iterations);
     icp.align(aligned, sac.getFinalTransformation());
     const Eigen::Matrix4f T = icp.hasConverged() ? icp.getFinalTransformation() : sac.getFinalTransformation();
-    r.pose.matrix() = T.cast<double>();
+    r.T_world_lidar.matrix() = T.cast<double>();
     r.fitness = icp.getFitnessScore(p.icp_max_distance);
     r.valid = true;
   }

@@ -69,8 +69,8 @@ TEST(MapBaseline, LocalizesAScanWithoutPrior) {
   auto m2 = mapbase::MapLocalizer::load(d.str("map.pcd"), p);
   const auto r = m2->localize(ds.sequence("test").scan(0));
   ASSERT_TRUE(r.valid) << r.reason;
-  EXPECT_LT(translation_error(T2, r.pose), 0.5);
-  EXPECT_LT(rotation_error_deg(T2, r.pose), 2.0);
+  EXPECT_LT(translation_error(T2, r.T_world_lidar), 0.5);
+  EXPECT_LT(rotation_error_deg(T2, r.T_world_lidar), 2.0);
   // Too few points: a clear failure, no crash.
   PointCloud tiny;
   tiny.push_back({1, 2, 3}, 0);

@@ -60,8 +60,8 @@ int main(int argc, char** argv) {
         row.timestamp = s->times[i];
         row.status = r.valid ? "ok" : "failed";
         if (r.valid) {
-          row.t = r.pose.translation();
-          row.q = Eigen::Quaterniond(r.pose.linear());
+          row.t = r.T_world_lidar.translation();
+          row.q = Eigen::Quaterniond(r.T_world_lidar.linear());
         }
         row.latency_ms = r.time_ms;
         append_result_row(out, row);

@@ -30,7 +30,7 @@ struct MapParams {
 struct MapResult {
   bool valid = false;
   std::string reason;
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // world <- lidar
+  Eigen::Isometry3d T_world_lidar = Eigen::Isometry3d::Identity();
   double fitness = 0;  // ICP mean squared distance of matched points
   int query_points = 0;
   double time_ms = 0;
