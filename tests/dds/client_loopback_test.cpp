@@ -3,6 +3,7 @@
 // request ids are random, not a counter, and `reloc_client replay --rate 0` keeps up to
 // --max-in-flight requests outstanding (issue #15).
 #include <LocalizationPubSubTypes.h>
+#include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <gtest/gtest.h>
 
@@ -52,6 +53,16 @@ struct Responder : fdds::DataReaderListener {
   }
   ~Responder() override { p->shutdown(); }
 
+  // Until `readers` reply readers are matched (the clients' reply routes), at most 10 s.
+  bool wait_for_reply_readers(int readers) const {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    fdds::PublicationMatchedStatus st;
+    while (writer->get_publication_matched_status(st) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK &&
+           st.current_count < readers && std::chrono::steady_clock::now() < end)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    return st.current_count >= readers;
+  }
+
   void reply(const std::string& robot, uint64_t id, msg::ReplyStatus st = msg::STATUS_OK) {
     msg::PoseReply rep;
     rep.robot_id(robot);
@@ -96,7 +107,7 @@ TEST(ClientLoopback, EachRobotGetsOnlyItsReplies) {
   client::Client a(options(domain, "robot_a")), b(options(domain, "robot_b"));
   ASSERT_TRUE(a.wait_for_server(10));
   ASSERT_TRUE(b.wait_for_server(10));
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // reply routes match too
+  ASSERT_TRUE(server.wait_for_reply_readers(2));  // the reply routes too, not only the requests'
   EXPECT_TRUE(a.content_filtered());
   std::vector<std::future<client::ClientResult>> fa, fb;
   for (int i = 0; i < 20; ++i) {
@@ -119,7 +130,10 @@ TEST(ClientLoopback, EachRobotGetsOnlyItsReplies) {
   // Replies for a third robot and an unknown id of robot_a: robot_b must see none of them.
   server.reply("robot_c", 42);
   server.reply("robot_a", 7);
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  // Both went out together: once robot_a has its stray reply, robot_b would have had anything.
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (a.unmatched_replies() < 1 && std::chrono::steady_clock::now() < end)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   EXPECT_EQ(a.foreign_replies(), 0u);
   EXPECT_EQ(b.foreign_replies(), 0u);
   EXPECT_EQ(a.unmatched_replies(), 1u);  // the stray id 7 reached robot_a only
