@@ -894,9 +894,17 @@ TEST(ServerProcess, Ros2RobotWithOdometryGetsItsTrackedPose) {
     }
     ASSERT_TRUE(diag_values.count(1000 + i)) << "no answer to cloud " << i << "\n" << server->log();
   }
-  // Tracked poses and diagnostics travel on separate topics: the last pose may come after its diagnostic.
-  std::this_thread::sleep_for(300ms);
-  take_tracked();
+  // Tracked poses and diagnostics travel on separate topics: a pose may come after its diagnostic.
+  const auto all_poses_in = [&] {
+    for (int i = 0; i < clouds; ++i)
+      if (diag_values[1000 + i]["tracked_pose_published"] == "true" && !poses.count(1000 + i)) return false;
+    return true;
+  };
+  for (const auto until = std::chrono::steady_clock::now() + 10s;
+       !all_poses_in() && std::chrono::steady_clock::now() < until;) {
+    take_tracked();
+    std::this_thread::sleep_for(10ms);
+  }
   // The first fix starts the track (from the scan alone); every later cloud moves it by its motion.
   int first_fix = -1, coasted = 0;
   for (int i = 0; i < clouds; ++i) {
@@ -999,7 +1007,14 @@ TEST(ServerProcess, LiveRobotSendsItsOdometryTopicWithEachRevolution) {
   to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   // A street-like ring: every channel returns at 8-20 m depending on the azimuth.
   const auto distance = [](int blk, int c) -> uint16_t { return static_cast<uint16_t>(4000 + 200 * ((blk + c) % 31)); };
-  std::this_thread::sleep_for(1s);  // discovery of the odometry topic
+  {  // the client's odometry reader matched (it exists once the client listens)
+    eprosima::fastdds::dds::PublicationMatchedStatus st;
+    const auto until = std::chrono::steady_clock::now() + 10s;
+    while (writer->get_publication_matched_status(st) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK &&
+           st.current_count < 1 && std::chrono::steady_clock::now() < until)
+      std::this_thread::sleep_for(10ms);
+    ASSERT_GE(st.current_count, 1) << live.log();
+  }
   const int revolutions = 6;
   for (int r = 0; r <= revolutions; ++r) {
     revolution = r;
