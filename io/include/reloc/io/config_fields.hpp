@@ -11,6 +11,7 @@
 //   }
 // A member that has its own visit_fields is a nested JSON object. A closed choice is an enum with
 // an EnumNames specialisation; it is written and read as its name.
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -19,6 +20,7 @@
 #include <string>
 #include <type_traits>
 #include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -122,26 +124,20 @@ nlohmann::json fields_to_json(const T& s) {
   return j;
 }
 
-// Reads the keys j has into s and leaves the others as they are (a nested object merges over the
-// nested struct). Strict: an unknown key, a wrong type or an unknown choice throws
-// std::invalid_argument naming the key. Ranges are checked by fields_problem.
+namespace config_detail {
+
 template <class T>
-void fields_from_json(const nlohmann::json& j, T& s, const std::string& context) {
+void read_fields(const nlohmann::json& j, T& s, const std::string& context) {
   if (!j.is_object()) throw std::invalid_argument(context + ": expected a JSON object");
-  try {
-    (void)j.dump();  // every string must be UTF-8: the config is written out again as JSON
-  } catch (const nlohmann::json::type_error& e) {
-    throw std::invalid_argument(context + ": " + e.what());
-  }
-  std::string known;
+  std::vector<std::string> keys;
   visit_fields(s, [&](const Field& f, auto& m, const Range& = {}) {
     using M = std::decay_t<decltype(m)>;
-    known += (known.empty() ? "" : ", ") + std::string(f.key);
+    keys.emplace_back(f.key);
     const auto it = j.find(f.key);
     if (it == j.end()) return;
-    if constexpr (config_detail::has_fields<M>::value) {
-      fields_from_json(*it, m, context + "." + f.key);
-    } else if constexpr (config_detail::is_named_enum<M>::value) {
+    if constexpr (has_fields<M>::value) {
+      read_fields(*it, m, context + "." + f.key);
+    } else if constexpr (is_named_enum<M>::value) {
       const std::string got = it->is_string() ? it->get<std::string>() : json_text(*it);
       for (const auto& [value, name] : EnumNames<M>::names)
         if (it->is_string() && got == name) {
@@ -153,11 +149,27 @@ void fields_from_json(const nlohmann::json& j, T& s, const std::string& context)
       get_if_present(j, f.key, m, context);
     }
   });
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    bool found = false;
-    visit_fields(s, [&](const Field& f, auto&, const Range& = {}) { found = found || it.key() == f.key; });
-    if (!found) throw std::invalid_argument(context + ": unknown key '" + it.key() + "' (known: " + known + ")");
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (std::find(keys.begin(), keys.end(), it.key()) == keys.end()) {
+      std::string known;
+      for (const auto& k : keys) known += (known.empty() ? "" : ", ") + k;
+      throw std::invalid_argument(context + ": unknown key '" + it.key() + "' (known: " + known + ")");
+    }
+}
+
+}  // namespace config_detail
+
+// Reads the keys j has into s and leaves the others as they are (a nested object merges over the
+// nested struct). Strict: an unknown key, a wrong type, an unknown choice or a string that is not
+// UTF-8 throws std::invalid_argument naming the key. Ranges are checked by fields_problem.
+template <class T>
+void fields_from_json(const nlohmann::json& j, T& s, const std::string& context) {
+  try {
+    (void)j.dump();  // every string must be UTF-8: the config is written out again as JSON
+  } catch (const nlohmann::json::type_error& e) {
+    throw std::invalid_argument(context + ": " + e.what());
   }
+  config_detail::read_fields(j, s, context);
 }
 
 // The first field outside its range, as "stage2.epochs must be in [1, 100000]"; empty when none.
