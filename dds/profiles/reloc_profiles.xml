@@ -1,11 +1,14 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!-- ReLoc DDS QoS and transports (Fast DDS 2.9). Pick the participant profile with
-     RELOC_DDS_PROFILE=shm|udp or --dds-profile; RELOC_DDS_PROFILES_FILE overrides this file.
+     RELOC_DDS_PROFILE=shm|udp|lossy or --dds-profile; RELOC_DDS_PROFILES_FILE overrides this file.
      shm: explicit shared memory with a 16 MiB segment (500 KB..2 MB scans travel without the
           buffer-invalidated repairs a 0.5 MiB default segment gives) + UDPv4 for remote peers,
           built-in transports off.
      udp: UDPv4 only (containers without ipc: host, remote links) with 4 MiB socket buffers:
           default buffers drop fragments of 400 KB samples and NACK repair costs ~20 ms.
+     lossy: UDPv4 in datagrams under a 1500-byte link MTU (WiFi, cellular, a VPN): the kernel no
+          longer splits a 64 KB datagram into ~45 IP fragments, of which one lost one loses all;
+          DDS fragments the sample and repairs only the lost pieces (reliability_netem_test).
      Both: participants announce themselves every 0.5 s (default 3 s). A server restarted after
      SIGKILL reuses the dead one's SHM port, so a peer's direct reply to its first announcement
      is lost and it meets its clients only at their next periodic announcement (0.2 s -> 2.9 s
@@ -25,6 +28,14 @@
         <sendBufferSize>4194304</sendBufferSize>
         <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
+      <transport_descriptor>
+        <transport_id>reloc_udp_mtu</transport_id>
+        <type>UDPv4</type>
+        <!-- 1500-byte MTU less IP (20), UDP (8) and room for a tunnel's header. -->
+        <maxMessageSize>1400</maxMessageSize>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
+      </transport_descriptor>
     </transport_descriptors>
 
     <participant profile_name="shm">
@@ -40,6 +51,22 @@
         <userTransports>
           <transport_id>reloc_shm</transport_id>
           <transport_id>reloc_udp</transport_id>
+        </userTransports>
+      </rtps>
+    </participant>
+
+    <participant profile_name="lossy">
+      <rtps>
+        <name>reloc_lossy</name>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>10</sec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>reloc_udp_mtu</transport_id>
         </userTransports>
       </rtps>
     </participant>
@@ -76,6 +103,10 @@
           <max_samples_per_instance>32</max_samples_per_instance>
         </resourceLimitsQos>
       </topic>
+      <!-- A sample or fragment lost on the wire is re-sent after the reader's NACK, which answers
+           a heartbeat: every 0.1 s while a sample is unacknowledged, not Fast DDS's default 3 s
+           (longer than a request's time-out). No heartbeats while everything is acknowledged. -->
+      <times><heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod></times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="request_reader">
@@ -106,6 +137,10 @@
           <max_samples_per_instance>64</max_samples_per_instance>
         </resourceLimitsQos>
       </topic>
+      <!-- A sample or fragment lost on the wire is re-sent after the reader's NACK, which answers
+           a heartbeat: every 0.1 s while a sample is unacknowledged, not Fast DDS's default 3 s
+           (longer than a request's time-out). No heartbeats while everything is acknowledged. -->
+      <times><heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod></times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="reply_reader">

@@ -27,7 +27,8 @@ void add_dds_options(CLI::App& app, DdsConfig& config) {
       ->check(CLI::Range(0, 232))
       ->capture_default_str();
   app.add_option("--dds-profile", config.profile,
-                 "DDS transport profile: shm (shared memory + UDPv4) or udp (UDPv4 only); "
+                 "DDS transport profile: shm (shared memory + UDPv4), udp (UDPv4 only) or lossy (UDPv4 in "
+                 "datagrams under the link MTU, for WiFi and other lossy links); "
                  "default $RELOC_DDS_PROFILE or shm");
   app.add_option("--dds-profiles-file", config.profiles_file,
                  "Fast DDS XML profiles file; default $RELOC_DDS_PROFILES_FILE or the shipped one");
@@ -53,8 +54,8 @@ DdsConfig resolve_dds_config(DdsConfig config) {
     const char* env = std::getenv("RELOC_DDS_PROFILE");
     config.profile = (env && *env) ? env : "shm";
   }
-  if (config.profile != "shm" && config.profile != "udp")
-    throw DdsError("unknown DDS profile '" + config.profile + "' (known: shm, udp)");
+  if (config.profile != "shm" && config.profile != "udp" && config.profile != "lossy")
+    throw DdsError("unknown DDS profile '" + config.profile + "' (known: shm, udp, lossy)");
   if (config.profiles_file.empty()) {
     const char* env = std::getenv("RELOC_DDS_PROFILES_FILE");
     config.profiles_file = (env && *env) ? env : default_profiles_file();

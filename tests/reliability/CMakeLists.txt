@@ -23,7 +23,12 @@ if(TARGET reloc_server AND TARGET reloc_client_lib)
   # In-process server: a throwing localization is answered internal, a flooding robot overloaded.
   reloc_add_gtest(reliability_worker_test SOURCES worker_test.cpp
     LIBS reloc_server_lib reloc_client_lib reloc_io LABELS slow TIMEOUT 300)
-  foreach(t reliability_bad_input_test reliability_fault_test reliability_security_test reliability_worker_test)
+  # Server and robot in two network namespaces over a veth pair with 10 % loss and a 5 s
+  # partition (tc netem). Needs root: reported skipped (exit 77) without it; CI runs as root.
+  reloc_add_gtest(reliability_netem_test SOURCES netem_test.cpp
+    LIBS reloc_client_lib reloc_io LABELS slow TIMEOUT 300 SKIP_RETURN_CODE 77)
+  foreach(t reliability_bad_input_test reliability_fault_test reliability_security_test reliability_worker_test
+      reliability_netem_test)
     # The tests run these executables from RELOC_BUILD_DIR.
     add_dependencies(${t} reloc_server reloc_model)
   endforeach()
