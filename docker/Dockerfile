@@ -13,7 +13,8 @@ RUN RELOC_JOBS=$(nproc) scripts/build -DRELOC_BUILD_TESTS=OFF -DRELOC_BUILD_BENC
  && cp build/server/reloc_server build/client/reloc_client build/trainer/reloc_trainer \
        build/tools/sim/reloc_sim build/tools/model/reloc_model /out/bin/ \
  && cp dds/profiles/reloc_profiles.xml docker/reloc_discovery_profiles.xml /out/share/ \
- && cp scripts/install-deps scripts/healthcheck /out/bin/
+ && cp -r dds/security /out/share/security \
+ && cp scripts/install-deps scripts/healthcheck scripts/make-pki /out/bin/
 
 # Shared runtime base: non-root user, volumes for models and datasets, DDS profile from the env.
 FROM ${DEBIAN} AS runtime-base
@@ -22,13 +23,15 @@ ENV RELOC_DDS_PROFILES_FILE=/opt/reloc/share/reloc_profiles.xml \
     RELOC_DOMAIN=0 \
     RELOC_LOG_LEVEL=info \
     OMP_WAIT_POLICY=PASSIVE
-RUN useradd --create-home --uid 10001 reloc && mkdir -p /models /data && chown reloc /models /data
+# /run/reloc/pki: where compose mounts a participant's DDS Security bundle (docker/compose.yaml).
+RUN useradd --create-home --uid 10001 reloc && mkdir -p /models /data /run/reloc/pki \
+ && chown reloc /models /data /run/reloc/pki
 VOLUME ["/models", "/data"]
 
 FROM runtime-base AS client
 COPY --from=build /out/bin/install-deps /opt/reloc/bin/install-deps
 RUN /opt/reloc/bin/install-deps --runtime-client && rm -rf /var/lib/apt/lists/*
-COPY --from=build /out/bin/reloc_client /out/bin/reloc_sim /opt/reloc/bin/
+COPY --from=build /out/bin/reloc_client /out/bin/reloc_sim /out/bin/make-pki /opt/reloc/bin/
 COPY --from=build /out/share /opt/reloc/share
 USER reloc
 ENTRYPOINT ["/opt/reloc/bin/reloc_client"]

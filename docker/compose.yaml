@@ -5,7 +5,17 @@
 #   RELOC_DDS_PROFILES_FILE=/opt/reloc/share/reloc_discovery_profiles.xml \
 #     docker compose -f docker/compose.yaml --profile discovery up
 # Env (host shell or docker/.env): RELOC_DOMAIN (DDS domain id, default 0), RELOC_DDS_PROFILE (udp),
-# RELOC_DDS_PROFILES_FILE, RELOC_TRAIN_PROFILE (tiny | cpu), RELOC_LOG_LEVEL.
+# RELOC_DDS_PROFILES_FILE, RELOC_TRAIN_PROFILE (tiny | cpu), RELOC_LOG_LEVEL, RELOC_PKI_DAYS (365).
+#
+# DDS Security is on: the one-shot `pki` service makes the fleet's PKI (scripts/make-pki) and
+# every DDS participant mounts only its own bundle (its key, its certificate, the two CA
+# certificates, its signed permissions, the signed governance, the CRL) at /run/reloc/pki; the CA
+# keys stay in the pki-ca volume, which only `pki` mounts. Revoke a robot with
+#   docker compose -f docker/compose.yaml run --rm pki /opt/reloc/bin/make-pki --out /pki --revoke robot-2
+# and restart the server. Opting out (a lab network, the discovery profile below) is explicit,
+# and every participant logs that security is off:  RELOC_SECURITY_DIR= docker compose ... up
+# The discovery server (`fastdds discovery`) takes no DDS Security settings in Fast DDS 2.9, so the
+# discovery profile needs that opt-out.
 #
 # Transport: UDP-only by default. Each container has its own IPC namespace, so Fast DDS shared
 # memory cannot reach another container; the "udp" profile (4 MiB socket buffers) carries 400 KB
@@ -17,6 +27,7 @@ x-dds-env: &dds-env
   RELOC_DDS_PROFILE: ${RELOC_DDS_PROFILE:-udp}
   RELOC_DDS_PROFILES_FILE: ${RELOC_DDS_PROFILES_FILE:-/opt/reloc/share/reloc_profiles.xml}
   RELOC_LOG_LEVEL: ${RELOC_LOG_LEVEL:-info}
+  RELOC_SECURITY_DIR: ${RELOC_SECURITY_DIR-/run/reloc/pki}  # set to empty: security off
 
 x-client-image: &client-image
   image: reloc-client:latest
@@ -26,14 +37,30 @@ x-client-image: &client-image
 x-robot: &robot
   <<: *client-image
   environment: *dds-env
-  volumes: ["data:/data"]
   networks: [reloc]
   depends_on:
+    pki: {condition: service_completed_successfully}
     sim: {condition: service_completed_successfully}
     server: {condition: service_healthy}
   restart: "no"
 
 services:
+  # One-shot: the fleet's DDS Security PKI, one bundle per participant in its own volume (kept
+  # when present: re-running adds nothing and refreshes the CRL). Root only to hand each bundle
+  # to the images' user (uid 10001); no network.
+  pki:
+    <<: *client-image
+    user: root
+    network_mode: none
+    entrypoint: ["/bin/sh", "-ec"]
+    command:
+      - |
+        /opt/reloc/bin/make-pki --out /pki --robots robot-1,robot-2,robot-3 --servers server-1 \
+          --trainers trainer --operators monitor --days ${RELOC_PKI_DAYS:-365}
+        for b in robot-1 robot-2 robot-3 server-1 trainer monitor; do chown -R 10001 /pki/$$b; done
+    volumes: ["pki-ca:/pki/ca", "pki-server-1:/pki/server-1", "pki-trainer:/pki/trainer", "pki-monitor:/pki/monitor",
+              "pki-robot-1:/pki/robot-1", "pki-robot-2:/pki/robot-2", "pki-robot-3:/pki/robot-3"]
+
   # One-shot: the synthetic town (2 training + 3 test traversals) and a pre-training town for the
   # scene-agnostic backbone, into the data volume. Skipped when already there.
   sim:
@@ -75,7 +102,9 @@ services:
     environment:
       <<: *dds-env
       RELOC_SERVER_ID: server-1  # scripts/healthcheck looks for this server's heartbeat
-    volumes: ["models:/models:ro"]
+      # The health check reads the status topic as an operator identity of its own.
+      RELOC_HEALTH_SECURITY_DIR: ${RELOC_SECURITY_DIR-/run/reloc/monitor}
+    volumes: ["models:/models:ro", "pki-server-1:/run/reloc/pki:ro", "pki-monitor:/run/reloc/monitor:ro"]
     networks: [reloc]
     healthcheck:
       test: ["CMD", "/opt/reloc/bin/healthcheck"]
@@ -84,6 +113,7 @@ services:
       start_period: 60s
       retries: 3
     depends_on:
+      pki: {condition: service_completed_successfully}
       train: {condition: service_completed_successfully}
     restart: unless-stopped
 
@@ -94,24 +124,28 @@ services:
     build: {context: .., dockerfile: docker/Dockerfile, target: trainer}
     command: ["serve", "--data-root", "/data", "--model-root", "/models", "--domain", "${RELOC_DOMAIN:-0}"]
     environment: *dds-env
-    volumes: ["data:/data:ro", "models:/models"]
+    volumes: ["data:/data:ro", "models:/models", "pki-trainer:/run/reloc/pki:ro"]
     networks: [reloc]
     depends_on:
+      pki: {condition: service_completed_successfully}
       train: {condition: service_completed_successfully}
     restart: unless-stopped
 
   robot-1:
     <<: *robot
+    volumes: ["data:/data", "pki-robot-1:/run/reloc/pki:ro"]
     command: ["replay", "/data/town", "--sequence", "test_00", "--scene", "town", "--robot-id", "robot-1",
               "--rate", "10", "--wait-server", "120", "--no-progress", "--domain", "${RELOC_DOMAIN:-0}",
               "--out", "/data/results/robot-1.csv"]
   robot-2:
     <<: *robot
+    volumes: ["data:/data", "pki-robot-2:/run/reloc/pki:ro"]
     command: ["replay", "/data/town", "--sequence", "test_01", "--scene", "town", "--robot-id", "robot-2",
               "--rate", "10", "--wait-server", "120", "--no-progress", "--domain", "${RELOC_DOMAIN:-0}",
               "--out", "/data/results/robot-2.csv"]
   robot-3:
     <<: *robot
+    volumes: ["data:/data", "pki-robot-3:/run/reloc/pki:ro"]
     command: ["replay", "/data/town", "--sequence", "test_02", "--scene", "town", "--robot-id", "robot-3",
               "--rate", "10", "--wait-server", "120", "--no-progress", "--domain", "${RELOC_DOMAIN:-0}",
               "--out", "/data/results/robot-3.csv"]
@@ -121,15 +155,24 @@ services:
   discovery:
     <<: *client-image
     profiles: [discovery]
-    entrypoint: ["fastdds", "discovery", "-i", "0", "-l", "0.0.0.0", "-p", "11811"]
+    # Bound to its own address on the fleet network, not every interface; published on the host
+    # address RELOC_DISCOVERY_BIND (default loopback only) for participants on other hosts.
+    entrypoint: ["fastdds", "discovery", "-i", "0", "-l", "172.28.0.2", "-p", "11811"]
     networks:
       reloc: {ipv4_address: 172.28.0.2}
-    ports: ["11811:11811/udp"]  # so participants on other hosts can reach it
+    ports: ["${RELOC_DISCOVERY_BIND:-127.0.0.1}:11811:11811/udp"]
     restart: unless-stopped
 
 volumes:
   data: {}
   models: {}
+  pki-ca: {}
+  pki-server-1: {}
+  pki-trainer: {}
+  pki-monitor: {}
+  pki-robot-1: {}
+  pki-robot-2: {}
+  pki-robot-3: {}
 
 networks:
   reloc:

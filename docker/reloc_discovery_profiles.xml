@@ -2,7 +2,7 @@
 <!-- ReLoc DDS profiles for networks without multicast (the compose profile "discovery", or
      hosts on different subnets): the same transports and QoS as dds/profiles/reloc_profiles.xml
      (tests/deploy/check_deploy.py keeps them identical), but every participant is a DISCOVERY
-     CLIENT of a Fast DDS discovery server (`fastdds discovery -i 0 -l 0.0.0.0 -p 11811`) instead
+     CLIENT of a Fast DDS discovery server (`fastdds discovery -i 0 -l 172.28.0.2 -p 11811`) instead
      of announcing itself by multicast. Select it with
        RELOC_DDS_PROFILES_FILE=/opt/reloc/share/reloc_discovery_profiles.xml
      The server address is 172.28.0.2:11811, the discovery container's fixed address on the compose
@@ -20,6 +20,14 @@
       <transport_descriptor>
         <transport_id>reloc_udp</transport_id>
         <type>UDPv4</type>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
+      </transport_descriptor>
+      <transport_descriptor>
+        <transport_id>reloc_udp_mtu</transport_id>
+        <type>UDPv4</type>
+        <!-- 1500-byte MTU less IP (20), UDP (8) and room for a tunnel's header. -->
+        <maxMessageSize>1400</maxMessageSize>
         <sendBufferSize>4194304</sendBufferSize>
         <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
@@ -72,6 +80,29 @@
       </rtps>
     </participant>
 
+    <participant profile_name="lossy">
+      <rtps>
+        <name>reloc_lossy</name>
+        <builtin>
+          <discovery_config>
+            <!-- A client of the `fastdds discovery -i 0` server (prefix 44.53.00.5f...: server id 0). -->
+            <discoveryProtocol>CLIENT</discoveryProtocol>
+            <discoveryServersList>
+              <RemoteServer prefix="44.53.00.5f.45.50.52.4f.53.49.4d.41">
+                <metatrafficUnicastLocatorList>
+                  <locator><udpv4><address>172.28.0.2</address><port>11811</port></udpv4></locator>
+                </metatrafficUnicastLocatorList>
+              </RemoteServer>
+            </discoveryServersList>
+          </discovery_config>
+        </builtin>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>reloc_udp_mtu</transport_id>
+        </userTransports>
+      </rtps>
+    </participant>
+
     <!-- Requests and replies: reliable, bounded per-robot history (instances are keyed by
          robot_id), realloc memory for the unbounded point sequence, synchronous publish
          (fragments fine and is faster than ASYNC in 2.9). -->
@@ -88,6 +119,10 @@
           <max_samples_per_instance>32</max_samples_per_instance>
         </resourceLimitsQos>
       </topic>
+      <!-- A sample or fragment lost on the wire is re-sent after the reader's NACK, which answers
+           a heartbeat: every 0.1 s while a sample is unacknowledged, not Fast DDS's default 3 s
+           (longer than a request's time-out). No heartbeats while everything is acknowledged. -->
+      <times><heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod></times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="request_reader">
@@ -118,6 +153,10 @@
           <max_samples_per_instance>64</max_samples_per_instance>
         </resourceLimitsQos>
       </topic>
+      <!-- A sample or fragment lost on the wire is re-sent after the reader's NACK, which answers
+           a heartbeat: every 0.1 s while a sample is unacknowledged, not Fast DDS's default 3 s
+           (longer than a request's time-out). No heartbeats while everything is acknowledged. -->
+      <times><heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod></times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="reply_reader">

@@ -104,6 +104,14 @@ Participant::Participant(const DdsConfig& cfg, const std::string& name) : config
   qos.name(name + "@" + std::to_string(::getpid()));
   const SecurityConfig sec = resolve_security_config(config_.security, name);
   apply_security(qos, sec);
+  // Running without DDS Security is an explicit choice (no PKI given): say so, once per process.
+  static std::once_flag insecure_warned;
+  if (!enabled(sec))
+    std::call_once(insecure_warned, [] {
+      spdlog::warn(
+          "DDS Security off (no --security-dir / RELOC_SECURITY_DIR): every participant on the domain can read the "
+          "poses and send requests; scripts/make-pki makes a fleet PKI");
+    });
   participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(config_.domain), qos);
   if (!participant_)
     throw DdsError("cannot create DDS participant (domain " + std::to_string(config_.domain) + ", profile " +

@@ -131,10 +131,15 @@ def check_dockerfile(src, build):
     return stages
 
 
+def dep_ok(svc, dep):
+    d = svc.get("depends_on", {})
+    return d.get(dep, {}).get("condition") == "service_completed_successfully"
+
+
 def check_compose(src, stages):
     doc = yaml.safe_load((src / "docker/compose.yaml").read_text())
     services = doc.get("services", {})
-    for s in ("sim", "train", "server", "trainer", "discovery"):
+    for s in ("pki", "sim", "train", "server", "trainer", "discovery"):
         check(s in services, f"compose: service '{s}' missing")
     robots = sorted(s for s in services if s.startswith("robot-"))
     check(len(robots) >= 2, "compose: fewer than two robots")
@@ -148,13 +153,24 @@ def check_compose(src, stages):
         for vol in svc.get("volumes", []):
             vname = vol.split(":")[0]
             check(vname in doc.get("volumes", {}), f"compose {name}: volume {vname} not declared")
-        if name in ("discovery", "sim"):  # no DDS participant in these
+        mounts = {v.split(":")[0]: v.split(":")[1] for v in svc.get("volumes", [])}
+        if name != "pki":
+            check("pki-ca" not in mounts, f"compose {name}: mounts the CA keys (pki-ca)")
+        if name in ("discovery", "sim", "pki", "train"):  # no DDS participant in these
             continue
         env = svc.get("environment", {})
         for k in ("RELOC_DOMAIN", "RELOC_DDS_PROFILE", "RELOC_DDS_PROFILES_FILE"):
             check(k in env, f"compose {name}: env {k} missing")
         check(str(env.get("RELOC_DDS_PROFILE")).endswith(":-udp}"), f"compose {name}: default DDS profile is not udp")
         check("${RELOC_DOMAIN" in str(env.get("RELOC_DOMAIN")), f"compose {name}: domain not from $RELOC_DOMAIN")
+        # Secure by default: its own bundle (and no other participant's) where RELOC_SECURITY_DIR points.
+        check(env.get("RELOC_SECURITY_DIR") == "${RELOC_SECURITY_DIR-/run/reloc/pki}",
+              f"compose {name}: DDS Security not on by default")
+        own = "pki-" + ("server-1" if name == "server" else name)
+        check(mounts.get(own) == "/run/reloc/pki", f"compose {name}: its bundle {own} not at /run/reloc/pki")
+        others = sorted(v for v in mounts if v.startswith("pki-") and v not in (own, "pki-monitor"))
+        check(not others, f"compose {name}: mounts other participants' bundles {others}")
+        check(dep_ok(svc, "pki"), f"compose {name}: does not wait for the pki service")
         check("ipc" not in svc and "network_mode" not in svc, f"compose {name}: SHM/host mode must stay commented out")
         cmd = svc.get("command", [])
         cmdline = " ".join(cmd) if isinstance(cmd, list) else str(cmd)
@@ -183,11 +199,21 @@ def check_compose(src, stages):
     sim_cmd = " ".join(services["sim"]["command"])
     n_test = max([int(n) for n in re.findall(r"--test (\d+)", sim_cmd)] or [0])
     check(n_test >= len(robots), f"compose sim makes {n_test} test traversals for {len(robots)} robots")
+    pki = services["pki"]
+    pki_cmd = " ".join(pki["command"])
+    check("make-pki --out /pki" in pki_cmd, "compose pki: does not run make-pki into /pki")
+    for n in ["server-1", "trainer", "monitor"] + robots:
+        check(f"pki-{n}" in doc.get("volumes", {}), f"compose: no bundle volume pki-{n}")
+        check(n in pki_cmd, f"compose pki: makes no bundle for {n}")
+    check(srv["environment"].get("RELOC_HEALTH_SECURITY_DIR") == "${RELOC_SECURITY_DIR-/run/reloc/monitor}",
+          "compose server: the health check has no identity of its own")
     disc = services["discovery"]
     check(disc.get("profiles") == ["discovery"], "compose discovery: not behind the 'discovery' profile")
-    check(disc.get("entrypoint") == ["fastdds", "discovery", "-i", "0", "-l", "0.0.0.0", "-p", "11811"],
-          "compose discovery: entrypoint")
     ip = disc["networks"]["reloc"]["ipv4_address"]
+    check(disc.get("entrypoint") == ["fastdds", "discovery", "-i", "0", "-l", ip, "-p", "11811"],
+          "compose discovery: entrypoint (bound to its fleet-network address, not 0.0.0.0)")
+    check(all(not str(p).startswith("11811") for p in disc.get("ports", [])),
+          "compose discovery: published on every host interface")
     return ip
 
 
@@ -215,7 +241,8 @@ def check_discovery_profiles(src, ip):
         addr = p.find(".//f:RemoteServer//f:address", ns)
         check(addr is not None and addr.text == ip, f"discovery profile {name}: server address != compose {ip}")
     names = {p.get("profile_name") for p in disc.iter(f"{{{ns['f']}}}participant")}
-    check(names == {"shm", "udp"}, f"discovery profiles: participant profiles {names}, want shm and udp")
+    want = {p.get("profile_name") for p in shipped.iter(f"{{{ns['f']}}}participant")}
+    check(names == want, f"discovery profiles: participant profiles {names}, want those of the shipped file {want}")
     df = (src / "docker/Dockerfile").read_text()
     check("reloc_discovery_profiles.xml" in df, "Dockerfile does not ship docker/reloc_discovery_profiles.xml")
 
@@ -237,7 +264,7 @@ def check_deploy_hosts(src):
               "deploy-hosts: server command lacks its scenes or domain")
         disc = ET.fromstring(strip_comments((Path(d) / "reloc_discovery_profiles.xml").read_text()))
         addrs = [a.text for a in disc.iter("{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}address")]
-        check(addrs == ["10.1.2.3", "10.1.2.3"], f"deploy-hosts: discovery addresses {addrs}")
+        check(addrs == ["10.1.2.3"] * 3, f"deploy-hosts: discovery addresses {addrs}")
         bad = subprocess.run([str(src / "scripts/deploy-hosts"), "--discovery", "host-name", "--server", "a=b",
                               "--out", d], capture_output=True, text=True)
         check(bad.returncode == 2, "deploy-hosts accepted a host name as discovery address")

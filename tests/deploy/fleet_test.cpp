@@ -1,7 +1,8 @@
 // The multi-robot path of docker/compose.yaml without containers: the same processes with the
 // same arguments (reloc_server on the /models layout, reloc_trainer serve, two robots replaying
 // different traversals) on one private domain over the UDP-only profile compose uses, plus the
-// health check the server container runs.
+// health check the server container runs; secured as compose secures them: the PKI of its `pki`
+// service, each process given only its own bundle.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -28,13 +29,26 @@ TEST(Fleet, ServerTrainerAndTwoRobotsOnOneDomain) {
   // compose sets these for every service.
   setenv("RELOC_DDS_PROFILE", "udp", 1);
   setenv("RELOC_DOMAIN", dom.c_str(), 1);
+  // compose's pki service, and each participant's bundle where RELOC_SECURITY_DIR points.
+  const fs::path pki = dir / "pki";
+  {
+    Process mk({"/bin/bash", src("scripts/make-pki"), "--out", pki.string(), "--robots", "robot-1,robot-2", "--servers",
+                "server-1", "--trainers", "trainer", "--operators", "monitor", "--days", "365"},
+               (dir / "pki.log").string());
+    ASSERT_EQ(mk.wait(60), 0) << mk.log();
+  }
+  auto bundle = [&](const std::string& who) { setenv("RELOC_SECURITY_DIR", (pki / who).c_str(), 1); };
 
+  bundle("server-1");
   auto server = start_server(domain, "server-1", dir / "server.log");
+  EXPECT_NE(server->log().find("DDS Security on"), std::string::npos) << server->log();
   fs::create_directories(dir / "trainer_models");
+  bundle("trainer");
   Process trainer({bin("trainer/reloc_trainer"), "serve", "--data-root", (w.dir / "data").string(), "--model-root",
                    (dir / "trainer_models").string(), "--domain", dom},
                   (dir / "trainer.log").string());
   ASSERT_TRUE(trainer.wait_for_log("trainer service on domain", 60)) << trainer.log();
+  setenv("RELOC_HEALTH_SECURITY_DIR", (pki / "monitor").c_str(), 1);  // as in the server container
 
   // The server container's health check: healthy while server-1's heartbeat advances ...
   setenv("RELOC_CLIENT", bin("client/reloc_client").c_str(), 1);
@@ -57,6 +71,7 @@ TEST(Fleet, ServerTrainerAndTwoRobotsOnOneDomain) {
   std::vector<std::unique_ptr<Process>> robots;
   for (std::size_t r = 0; r < 2; ++r) {
     const std::string id = "robot-" + std::to_string(r + 1);
+    bundle(id);
     robots.push_back(std::make_unique<Process>(std::vector<std::string>{bin("client/reloc_client"),
                                                                         "replay",
                                                                         w.data.string(),
@@ -100,6 +115,8 @@ TEST(Fleet, ServerTrainerAndTwoRobotsOnOneDomain) {
   EXPECT_EQ(trainer.stop(), 0) << trainer.log();
   EXPECT_EQ(server->stop(), 0) << server->log();
   unsetenv("RELOC_CLIENT");
+  unsetenv("RELOC_SECURITY_DIR");
+  unsetenv("RELOC_HEALTH_SECURITY_DIR");
 }
 
 }  // namespace
@@ -116,6 +133,7 @@ TEST(Fleet, DiscoveryServerProfilesConnectOnlyThroughTheServer) {
   (void)w;
   const int domain = reloc::test::test_domain(2);
   const fs::path dir = reloc::test::make_temp_dir("discovery");
+  unsetenv("RELOC_SECURITY_DIR");  // the discovery server takes no DDS Security settings (compose.yaml)
   const int port = 21000 + static_cast<int>(::getpid() % 4000);
   std::ifstream in(src("docker/reloc_discovery_profiles.xml"));
   std::stringstream ss;
@@ -129,7 +147,7 @@ TEST(Fleet, DiscoveryServerProfilesConnectOnlyThroughTheServer) {
       xml.replace(at, from.size(), to);
       ++n;
     }
-    ASSERT_EQ(n, 2u) << from;  // the shm and the udp participant profile
+    ASSERT_EQ(n, 3u) << from;  // the shm, udp and lossy participant profiles
   }
   const fs::path profiles = dir / "discovery_profiles.xml";
   std::ofstream(profiles) << xml;

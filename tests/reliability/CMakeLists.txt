@@ -14,6 +14,9 @@ if(TARGET reloc_server AND TARGET reloc_client_lib)
   endif()
   reloc_add_gtest(reliability_security_test SOURCES security_test.cpp
     LIBS reloc_client_lib reloc_io LABELS slow TIMEOUT 600 ARGS --gtest_filter=-Security.LoopbackCapture*)
+  # make-pki's layout (two CAs, one bundle per participant) and revocation by CRL.
+  reloc_add_gtest(reliability_pki_test SOURCES pki_test.cpp
+    LIBS reloc_client_lib reloc_io LABELS slow TIMEOUT 300)
   # The wire capture needs root (AF_PACKET): its own entry, reported skipped (exit 77) without it.
   reloc_add_gtest_run(reliability_security_capture_test EXECUTABLE reliability_security_test
     ARGS --gtest_filter=Security.LoopbackCapture* LABELS slow TIMEOUT 600 SKIP_RETURN_CODE 77)
@@ -28,7 +31,7 @@ if(TARGET reloc_server AND TARGET reloc_client_lib)
   reloc_add_gtest(reliability_netem_test SOURCES netem_test.cpp
     LIBS reloc_client_lib reloc_io LABELS slow TIMEOUT 300 SKIP_RETURN_CODE 77)
   foreach(t reliability_bad_input_test reliability_fault_test reliability_security_test reliability_worker_test
-      reliability_netem_test)
+      reliability_netem_test reliability_pki_test)
     # The tests run these executables from RELOC_BUILD_DIR.
     add_dependencies(${t} reloc_server reloc_model)
   endforeach()

@@ -46,8 +46,8 @@ struct LossyLink {
          sh(r + "ip link set " + robot_if + " up") == 0 &&
          // DDS discovery is multicast (239.255.0.1): route it over the link.
          sh(s + "ip route add 224.0.0.0/4 dev " + server_if) == 0 &&
-         sh(r + "ip route add 224.0.0.0/4 dev " + robot_if) == 0 &&
-         sh(s + "nft add table netdev reloc_fault") == 0 && sh(r + "nft add table netdev reloc_fault") == 0 &&
+         sh(r + "ip route add 224.0.0.0/4 dev " + robot_if) == 0 && sh(s + "nft add table netdev reloc_fault") == 0 &&
+         sh(r + "nft add table netdev reloc_fault") == 0 &&
          sh(s + "nft add chain netdev reloc_fault in '{ type filter hook ingress device " + server_if +
             " priority 0; policy accept; }'") == 0 &&
          sh(r + "nft add chain netdev reloc_fault in '{ type filter hook ingress device " + robot_if +
@@ -62,7 +62,8 @@ struct LossyLink {
   bool set_loss(int percent) {
     // numgen yields 0..99; a cut link drops everything.
     const std::string match = percent >= 100 ? "" : "numgen random mod 100 '<' " + std::to_string(percent) + " ";
-    const std::string rule = "nft flush chain netdev reloc_fault in && nft add rule netdev reloc_fault in " + match + "drop";
+    const std::string rule =
+        "nft flush chain netdev reloc_fault in && nft add rule netdev reloc_fault in " + match + "drop";
     return sh("ip netns exec " + server_ns + " sh -c \"" + rule + "\"") == 0 &&
            sh("ip netns exec " + robot_ns + " sh -c \"" + rule + "\"") == 0;
   }

@@ -1,8 +1,9 @@
 #pragma once
 // DDS Security switch (DESIGN.md section 8): PKI-DH authentication, Access-Permissions with signed
-// governance/permissions, AES-GCM-GMAC crypto. Off unless a security directory is given; the
-// directory is what scripts/make-pki writes (ca.pem, governance.p7s, <identity>/{cert,key}.pem,
-// <identity>/permissions.p7s).
+// governance/permissions, AES-GCM-GMAC crypto. Off unless a security directory is given: one
+// participant's bundle as scripts/make-pki writes it (key.pem, cert.pem, identity_ca.pem,
+// permissions_ca.pem, governance.p7s, permissions.p7s, crl.pem), or a fleet directory holding
+// one bundle per identity (<dir>/<identity>/...).
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <string>
 
