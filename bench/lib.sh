@@ -1,6 +1,6 @@
 # Shared by the bench drivers (sourced, not run): progress steps, short hashes for cache stamps,
 # the machine line every results file carries, a private DDS domain per run, and the data and stage
-# caches keyed on their real inputs (issue #14).
+# caches keyed on their real inputs (issue #14), shipped stage outputs included.
 # shellcheck shell=bash
 
 # "==> [HH:MM:SS] what": one line per step of a long run.
@@ -72,6 +72,10 @@ train_stage() {  # out stage stamp log args...
     echo "  $(basename "$out") stage $stage cached"
     return
   fi
+  if restore_stage "$out" "$stage" "$stamp"; then
+    echo "  $(basename "$out") stage $stage restored from the shipped $WEIGHTS_DIR/$(weights_key "$stage" "$stamp")"
+    return
+  fi
   local started=$out/.started-stage$stage
   if [ ! -f "$started" ] || [ "$(cat "$started")" != "$stamp" ]; then
     rm -rf "$out/checkpoints"
@@ -88,6 +92,38 @@ train_stage() {  # out stage stamp log args...
   fi
   printf '%s\n%s\n' $(( $(date +%s) - t0 )) "$stamp" > "$out/.done-stage$stage"
   rm -f "$started"
+}
+
+# Shipped stage outputs: bench/weights/<key>/ (committed) holds what a finished stage wrote (its
+# bundle, job.json, its training log, its .done-stageN stamp) and their SHA256SUMS. A fresh machine
+# restores a stage whose stamp is shipped instead of retraining it: the full bench's stages take
+# hours on 2 cores, and a session's out/ does not outlive its machine. key: "stage N STAMP" hashed.
+WEIGHTS_DIR=${RELOC_BENCH_WEIGHTS:-bench/weights}
+weights_key() { printf 'stage %s %s' "$1" "$2" | sha256sum | cut -c1-16; }
+stage_files() {  # out stage: the files the stage wrote (the scene is "scene" in every bench driver)
+  local f
+  for f in "$1/scene.stage$2.safetensors" "$1/scene.safetensors" "$1/job.json" "$1/stage$2_log.csv"; do
+    case "$2:$f" in 1:*/scene.safetensors | 2:*/scene.stage2.safetensors) continue ;; esac
+    [ -f "$f" ] && echo "$f"
+  done
+  return 0
+}
+restore_stage() {  # out stage stamp   (0: restored)
+  local d; d=$WEIGHTS_DIR/$(weights_key "$2" "$3")
+  [ -f "$d/.done-stage$2" ] && [ "$(sed -n 2p "$d/.done-stage$2")" = "$3" ] || return 1
+  (cd "$d" && sha256sum --quiet -c SHA256SUMS) || { echo "bench: $d does not match its SHA256SUMS: retraining" >&2; return 1; }
+  mkdir -p "$1"
+  find "$d" -maxdepth 1 -type f ! -name SHA256SUMS -exec cp -p {} "$1/" \;
+}
+ship_stage() {  # out stage   (a finished stage into WEIGHTS_DIR)
+  local done=$1/.done-stage$2 d
+  [ -f "$done" ] || { echo "bench: $1 has no finished stage $2" >&2; return 1; }
+  d=$WEIGHTS_DIR/$(weights_key "$2" "$(sed -n 2p "$done")")
+  rm -rf "$d" && mkdir -p "$d"
+  # shellcheck disable=SC2046
+  cp -p $(stage_files "$1" "$2") "$done" "$d/"
+  (cd "$d" && sha256sum -- * > SHA256SUMS)
+  echo "  $1 stage $2 -> $d ($(du -sh "$d" | cut -f1))"
 }
 
 # Waits until a server's log says it is ready. Fails, printing the log, after SECONDS or as soon as
