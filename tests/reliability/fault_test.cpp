@@ -11,6 +11,7 @@
 #include <set>
 
 #include "rel_util.hpp"
+#include "request_stream.hpp"
 #include "reloc/client/client.hpp"
 
 using namespace reloc;
@@ -30,29 +31,11 @@ TEST(Faults, ServerKilledMidStreamClientTimesOutThenResumes) {
   o.max_retries = 0;
   client::Client c(o);
   ASSERT_TRUE(c.wait_for_scene("town", 30));
-  const PointCloud scan = synthetic_scan(4000);
-
-  struct Sent {
-    Clock::time_point at;
-    std::future<client::ClientResult> fut;
-  };
-  std::deque<Sent> sent;
-  std::vector<std::pair<Clock::time_point, client::ClientResult>> done;
-  // A 5 Hz stream, collecting what resolved. One worker on a shared 2-core machine does not keep
-  // up with 10 Hz (the queue fills and 'overloaded' replies follow): that is not the fault here.
-  auto pump = [&](double seconds) {
-    const auto end = Clock::now() + std::chrono::duration<double>(seconds);
-    while (Clock::now() < end) {
-      sent.push_back({Clock::now(), c.localize(scan, "town")});
-      std::this_thread::sleep_for(std::chrono::milliseconds(200));
-      while (!sent.empty() && sent.front().fut.wait_for(std::chrono::seconds(0)) == std::future_status::ready) {
-        done.emplace_back(sent.front().at, sent.front().fut.get());
-        sent.pop_front();
-      }
-    }
-  };
+  RequestStream stream(c, synthetic_scan(4000), "town");
+  auto pump = [&](double seconds) { stream.pump(seconds); };
+  auto& done = stream.done;
   pump(2.0);
-  const std::size_t before_kill = done.size() + sent.size();
+  const std::size_t before_kill = done.size() + stream.pending();
   server->signal(SIGKILL);
   EXPECT_EQ(server->wait(10), 128 + SIGKILL);
   const auto killed_at = Clock::now();
@@ -62,7 +45,7 @@ TEST(Faults, ServerKilledMidStreamClientTimesOutThenResumes) {
   ASSERT_TRUE(server->wait_for_log("ready", 90)) << server->log();
   const auto ready_at = Clock::now();
   pump(5.0);
-  for (auto& s : sent) done.emplace_back(s.at, s.fut.get());  // every future resolves
+  stream.finish();  // every future resolves
 
   std::size_t timeouts_in_gap = 0, replied_before = 0;
   std::optional<double> resume_s;

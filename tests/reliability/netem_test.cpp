@@ -11,10 +11,10 @@
 #include <fcntl.h>
 #include <sched.h>
 
-#include <deque>
 #include <set>
 
 #include "rel_util.hpp"
+#include "request_stream.hpp"
 #include "reloc/client/client.hpp"
 
 using namespace reloc;
@@ -108,25 +108,9 @@ TEST(NetworkFaults, LossAndPartitionEveryRequestResolvesOnceAndServiceResumes) {
   o.server_timeout_s = 8.0;  // longer than the partition: the server is not failed over
   client::Client c(o);
   ASSERT_TRUE(c.wait_for_scene("town", 60)) << "no server seen across the lossy link\n" << srv.log();
-  const PointCloud scan = synthetic_scan(4000);
-
-  struct Sent {
-    Clock::time_point at;
-    std::future<client::ClientResult> fut;
-  };
-  std::deque<Sent> sent;
-  std::vector<std::pair<Clock::time_point, client::ClientResult>> done;
-  auto pump = [&](double seconds) {  // 5 Hz, as fault_test.cpp: one worker keeps up on 2 cores
-    const auto end = Clock::now() + std::chrono::duration<double>(seconds);
-    while (Clock::now() < end) {
-      sent.push_back({Clock::now(), c.localize(scan, "town")});
-      std::this_thread::sleep_for(std::chrono::milliseconds(200));
-      while (!sent.empty() && sent.front().fut.wait_for(std::chrono::seconds(0)) == std::future_status::ready) {
-        done.emplace_back(sent.front().at, sent.front().fut.get());
-        sent.pop_front();
-      }
-    }
-  };
+  RequestStream stream(c, synthetic_scan(4000), "town");
+  auto pump = [&](double seconds) { stream.pump(seconds); };
+  const auto& done = stream.done;
   pump(8.0);
   // Each side's rule changes in its own `ip netns exec` (tens of ms apart): the link is cut from
   // when both have changed until the first one heals.
@@ -138,7 +122,7 @@ TEST(NetworkFaults, LossAndPartitionEveryRequestResolvesOnceAndServiceResumes) {
   ASSERT_TRUE(link.set_loss(10));
   const auto heal_done = Clock::now();
   pump(8.0);
-  for (auto& s : sent) done.emplace_back(s.at, s.fut.get());  // every future resolves
+  stream.finish();  // every future resolves
 
   std::size_t answered_lossy = 0, sent_lossy = 0, timeouts_cut = 0;
   std::optional<double> resume_s;

@@ -57,7 +57,7 @@ TEST(Pki, BundlesHoldTheirOwnKeyOnlyAndLeafCertificatesCannotSign) {
   ASSERT_EQ(make_pki(out, {"--robots", "robot1,robot2", "--servers", "server", "--trainers", "trainer", "--operators",
                            "operator", "--days", "30"}),
             0);
-  const std::set<std::string> bundle_files = {"cert.pem",      "key.pem",         "identity_ca.pem",
+  const std::set<std::string> bundle_files = {"cert.pem",           "key.pem",        "identity_ca.pem",
                                               "permissions_ca.pem", "governance.p7s", "permissions.xml",
                                               "permissions.p7s",    "crl.pem",        "role"};
   for (const char* name : {"robot1", "robot2", "server", "trainer", "operator"}) {
@@ -69,13 +69,14 @@ TEST(Pki, BundlesHoldTheirOwnKeyOnlyAndLeafCertificatesCannotSign) {
     EXPECT_NE(ext.find("CA:FALSE"), std::string::npos) << name << ": " << ext;
     EXPECT_EQ(ext.find("Certificate Sign"), std::string::npos) << name << ": " << ext;
     // Signed by the identity CA, which is not the permissions CA.
-    EXPECT_NE(run("openssl verify -CAfile " + (out / name / "identity_ca.pem").string() + " " + cert.string()).find(": OK"),
-              std::string::npos)
+    EXPECT_NE(
+        run("openssl verify -CAfile " + (out / name / "identity_ca.pem").string() + " " + cert.string()).find(": OK"),
+        std::string::npos)
         << name;
-    EXPECT_EQ(run("openssl verify -CAfile " + (out / name / "permissions_ca.pem").string() + " " + cert.string() +
-                  " 2>&1")
-                  .find(": OK"),
-              std::string::npos)
+    EXPECT_EQ(
+        run("openssl verify -CAfile " + (out / name / "permissions_ca.pem").string() + " " + cert.string() + " 2>&1")
+            .find(": OK"),
+        std::string::npos)
         << name << "'s identity verifies against the permissions CA";
     // The permissions end --days (30) after today, not in a fixed year.
     char until[16];
@@ -99,8 +100,8 @@ TEST(Pki, RevokedRobotIsRefusedAfterTheServerRestartsWithTheNewCrl) {
   const int domain = test_domain();
   const fs::path dir = make_temp_dir("pki_revoke");
   const fs::path out = dir / "fleet";
-  ASSERT_EQ(make_pki(out, {"--robots", "robot1,robot2", "--servers", "rel_server", "--trainers", "", "--operators", ""}),
-            0);
+  ASSERT_EQ(
+      make_pki(out, {"--robots", "robot1,robot2", "--servers", "rel_server", "--trainers", "", "--operators", ""}), 0);
   auto server_cmd = [&] {
     return server_args(domain, {"--dds-profile", "udp", "--security-dir", (out / "rel_server").string()});
   };
