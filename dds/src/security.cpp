@@ -47,13 +47,13 @@ fs::path bundle_dir(const SecurityConfig& c) {
     throw DdsError("DDS Security directory " + dir.string() +
                    " is of the old layout (one CA, its key beside the participants): make a new one with "
                    "scripts/make-pki");
+  if (fs::is_regular_file(dir / "cert.pem", ec)) return dir;  // a participant's own bundle
   // The identity names a sub-directory: a name with separators or dots could point anywhere.
   if (c.identity.empty() ||
       c.identity.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-") !=
           std::string::npos)
     throw DdsError("bad DDS Security identity '" + c.identity + "' (letters, digits, _ and - only)");
   if (fs::is_regular_file(dir / c.identity / "cert.pem", ec)) return dir / c.identity;
-  if (fs::is_regular_file(dir / "cert.pem", ec)) return dir;
   throw DdsError("DDS Security: no bundle for identity '" + c.identity + "' in " + dir.string() + " (neither " +
                  (dir / c.identity / "cert.pem").string() + " nor " + (dir / "cert.pem").string() +
                  "; scripts/make-pki --out DIR creates the fleet PKI)");
