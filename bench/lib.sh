@@ -101,11 +101,9 @@ train_stage() {  # out stage stamp log args...
 WEIGHTS_DIR=${RELOC_BENCH_WEIGHTS:-bench/weights}
 weights_key() { printf 'stage %s %s' "$1" "$2" | sha256sum | cut -c1-16; }
 stage_files() {  # out stage: the files the stage wrote (the scene is "scene" in every bench driver)
-  local f
-  for f in "$1/scene.stage$2.safetensors" "$1/scene.safetensors" "$1/job.json" "$1/stage$2_log.csv"; do
-    case "$2:$f" in 1:*/scene.safetensors | 2:*/scene.stage2.safetensors) continue ;; esac
-    [ -f "$f" ] && echo "$f"
-  done
+  local bundle=scene.safetensors f
+  [ "$2" = 1 ] && bundle=scene.stage1.safetensors
+  for f in "$1/$bundle" "$1/job.json" "$1/stage$2_log.csv"; do [ -f "$f" ] && echo "$f"; done
   return 0
 }
 restore_stage() {  # out stage stamp   (0: restored)

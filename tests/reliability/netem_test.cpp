@@ -12,6 +12,7 @@
 #include <sched.h>
 
 #include <set>
+#include <tuple>
 
 #include "rel_util.hpp"
 #include "request_stream.hpp"
@@ -36,23 +37,20 @@ struct LossyLink {
     robot_ns = "reloc_bot_" + id;
     server_if = "rls" + id;
     robot_if = "rlr" + id;
-    const std::string s = "ip netns exec " + server_ns + " ", r = "ip netns exec " + robot_ns + " ";
     ok = sh("ip netns add " + server_ns) == 0 && sh("ip netns add " + robot_ns) == 0 &&
          sh("ip link add " + server_if + " netns " + server_ns + " type veth peer name " + robot_if + " netns " +
-            robot_ns) == 0 &&
-         sh(s + "ip addr add 10.77.0.1/24 dev " + server_if) == 0 &&
-         sh(r + "ip addr add 10.77.0.2/24 dev " + robot_if) == 0 && sh(s + "ip link set lo up") == 0 &&
-         sh(r + "ip link set lo up") == 0 && sh(s + "ip link set " + server_if + " up") == 0 &&
-         sh(r + "ip link set " + robot_if + " up") == 0 &&
-         // DDS discovery is multicast (239.255.0.1): route it over the link.
-         sh(s + "ip route add 224.0.0.0/4 dev " + server_if) == 0 &&
-         sh(r + "ip route add 224.0.0.0/4 dev " + robot_if) == 0 && sh(s + "nft add table netdev reloc_fault") == 0 &&
-         sh(r + "nft add table netdev reloc_fault") == 0 &&
-         sh(s + "nft add chain netdev reloc_fault in '{ type filter hook ingress device " + server_if +
-            " priority 0; policy accept; }'") == 0 &&
-         sh(r + "nft add chain netdev reloc_fault in '{ type filter hook ingress device " + robot_if +
-            " priority 0; policy accept; }'") == 0 &&
-         set_loss(10);
+            robot_ns) == 0;
+    for (const auto& [ns, dev, addr] :
+         {std::tuple<std::string, std::string, std::string>{server_ns, server_if, "10.77.0.1/24"},
+          {robot_ns, robot_if, "10.77.0.2/24"}})
+      for (const std::string& cmd :
+           {"ip addr add " + addr + " dev " + dev, std::string("ip link set lo up"), "ip link set " + dev + " up",
+            // DDS discovery is multicast (239.255.0.1): route it over the link.
+            "ip route add 224.0.0.0/4 dev " + dev, std::string("nft add table netdev reloc_fault"),
+            "nft add chain netdev reloc_fault in '{ type filter hook ingress device " + dev +
+                " priority 0; policy accept; }'"})
+        ok = ok && sh("ip netns exec " + ns + " " + cmd) == 0;
+    ok = ok && set_loss(10);
   }
   ~LossyLink() {
     sh("ip netns del " + server_ns);
@@ -64,8 +62,10 @@ struct LossyLink {
     const std::string match = percent >= 100 ? "" : "numgen random mod 100 '<' " + std::to_string(percent) + " ";
     const std::string rule =
         "nft flush chain netdev reloc_fault in && nft add rule netdev reloc_fault in " + match + "drop";
-    return sh("ip netns exec " + server_ns + " sh -c \"" + rule + "\"") == 0 &&
-           sh("ip netns exec " + robot_ns + " sh -c \"" + rule + "\"") == 0;
+    bool changed = true;
+    for (const auto& ns : {server_ns, robot_ns})
+      changed = changed && sh("ip netns exec " + ns + " sh -c \"" + rule + "\"") == 0;
+    return changed;
   }
   // This process (its calling thread, and every thread it starts later) joins the robot's
   // namespace: the DDS participant made afterwards has its sockets there.
@@ -85,10 +85,9 @@ TEST(NetworkFaults, LossAndPartitionEveryRequestResolvesOnceAndServiceResumes) {
   const int domain = test_domain();
   const fs::path dir = make_temp_dir("netem");
   const std::string profile = env_or("RELOC_NETEM_PROFILE", "lossy");
-  const Bundles& models = bundles();  // made before the namespaces: reloc_model needs no network
-  (void)models;
+  bundles();  // made before the namespaces: reloc_model needs no network
   LossyLink link;
-  ASSERT_TRUE(link.ok) << "could not build the namespaces, veth pair and netem qdiscs";
+  ASSERT_TRUE(link.ok) << "could not build the namespaces, veth pair and nftables loss rules";
 
   // The server inside its namespace: `ip netns exec` execs it (same pid, so signals reach it).
   const std::string ip = fs::exists("/usr/sbin/ip") ? "/usr/sbin/ip" : "/sbin/ip";
