@@ -56,9 +56,16 @@ sim_cached() {  # dir preset seed args...
 
 # The resolved config of a `reloc_trainer run` (profile defaults included: a changed default
 # retrains too), without what is not an input (where the model goes, how the job runs).
+# A stage-1 hash also leaves out the fields only stage 2 reads that came after stage-1 weights were
+# shipped (bench/weights): they cannot change stage 1, so they do not retrain it.
+STAGE2_ONLY_KEYS=(lfe_context_cells)
 config_hash() {  # reloc_trainer-run-args...
-  "$B/trainer/reloc_trainer" run "$@" --print-config |
-    grep -v -e '"out":' -e '"resume":' -e '"progress":' -e '"threads":' | sha256sum | cut -c1-16
+  local cfg; cfg=$("$B/trainer/reloc_trainer" run "$@" --print-config |
+    grep -v -e '"out":' -e '"resume":' -e '"progress":' -e '"threads":')
+  if grep -q '"stage": "1"' <<< "$cfg"; then
+    local k; for k in "${STAGE2_ONLY_KEYS[@]}"; do cfg=$(grep -v "\"$k\":" <<< "$cfg"); done
+  fi
+  sha256sum <<< "$cfg" | cut -c1-16
 }
 
 # `reloc_trainer run ARGS --resume` into OUT, skipped while OUT/.done-stageN holds STAMP (its first

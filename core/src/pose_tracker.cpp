@@ -46,6 +46,8 @@ std::string TrackerParams::validate() const {
   if (!(prior_radius >= 0) || !(prior_sigmas >= 0)) return "prior_radius and prior_sigmas must be >= 0";
   if (relocalize_after < 1) return "relocalize_after must be >= 1";
   if (lost_after < relocalize_after) return "lost_after must be >= relocalize_after";
+  if (!(relocalize_independence >= 0 && relocalize_independence <= 1))
+    return "relocalize_independence must be in [0, 1]";
   if (!(process_sigma_t >= 0) || !(process_sigma_r >= 0)) return "process_sigma_t and process_sigma_r must be >= 0";
   return {};
 }
@@ -206,7 +208,8 @@ TrackUpdate PoseTracker::correct(const std::optional<ScanPose>& scan) {
       if (candidate_support_ >= params_.relocalize_after) {
         // The rejected scans agree with each other, not with the track: they replace it.
         T_world_lidar_ = candidate_T_world_lidar_;
-        covariance_ = candidate_covariance_;
+        covariance_ = candidate_covariance_ *
+                      std::pow(static_cast<double>(candidate_support_), 1.0 - params_.relocalize_independence);
         has_candidate_ = false;
         rejections_ = 0;
         u.state = TrackState::kGlobal;

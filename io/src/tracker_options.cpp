@@ -15,6 +15,10 @@ void add_tracker_options(CLI::App& app, TrackerParams& p, const std::string& whe
   app.add_option("--track-relocalize-after", p.relocalize_after,
                  when + "rejected scans in a row agreeing with each other that replace the track")
       ->capture_default_str();
+  app.add_option("--track-relocalize-independence", p.relocalize_independence,
+                 when + "how independent those scans count in the new track's covariance (1 fused, 0 one scan)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   app.add_option("--track-prior-radius", p.prior_radius,
                  when + "a correspondence the prediction misses by more than this (+3 sigma) is dropped (m)")
       ->capture_default_str();

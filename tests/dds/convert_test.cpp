@@ -2,8 +2,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <limits>
 
+#include <fastdds/rtps/common/SerializedPayload.h>
+
+#include "LocalizationPubSubTypes.h"
+#include "reloc/dds/checked_type.hpp"
 #include "reloc/dds/convert.hpp"
 #include "reloc/dds/participant.hpp"
 
@@ -188,4 +195,67 @@ TEST(DdsConfig, ProfileSelection) {
   c.domain = 1;
   c.profiles_file = "/nonexistent/profiles.xml";
   EXPECT_THROW(reloc::dds::resolve_dds_config(c), reloc::dds::DdsError);
+}
+
+namespace {
+// A sample's CDR bytes through the generated deserializer, as the server's DataReader (and
+// fuzz_scan_request) get them.
+bool from_cdr(const std::vector<uint8_t>& bytes, msg::ScanRequest& out) {
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(bytes.size()));
+  std::copy(bytes.begin(), bytes.end(), payload.data);
+  payload.length = static_cast<uint32_t>(bytes.size());
+  reloc::dds::CheckedPubSubType<msg::ScanRequestPubSubType> type;
+  return type.deserialize(&payload, &out);
+}
+
+std::vector<uint8_t> fuzz_seed(const std::string& name) {
+  const char* src = std::getenv("RELOC_SOURCE_DIR");
+  std::ifstream f(std::string(src ? src : ".") + "/tests/fuzz/corpus/scan_request/" + name, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+}  // namespace
+
+// The ScanRequest fuzz target's seeds are what a real writer puts on the wire: a request survives
+// the CDR round trip, the valid seeds pass the server's validation and the broken ones get the
+// status they were written to get (so the fuzzer starts past the deserializer).
+TEST(DdsValidate, FuzzSeedsAreTheSamplesAWriterSends) {
+  msg::ScanRequestPubSubType type;
+  msg::ScanRequest sent = good_request(), back;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&sent)());
+  ASSERT_TRUE(type.serialize(&sent, &payload));
+  ASSERT_TRUE(from_cdr(std::vector<uint8_t>(payload.data, payload.data + payload.length), back));
+  EXPECT_EQ(back.points(), sent.points());
+  EXPECT_EQ(back.robot_id(), "r1");
+
+  ScanLimits limits;
+  limits.min_points = 1;
+  for (const char* seed : {"seed_valid_xyz", "seed_valid_voxels", "seed_valid_xyzi"}) {
+    const std::vector<uint8_t> bytes = fuzz_seed(seed);
+    ASSERT_FALSE(bytes.empty()) << seed;
+    msg::ScanRequest r;
+    ASSERT_TRUE(from_cdr(bytes, r)) << seed;
+    const auto err = reloc::dds::validate_scan_request(r, limits, scenes);
+    EXPECT_FALSE(err) << seed << ": " << err->message;
+  }
+  const std::pair<const char*, const char*> broken[] = {{"seed_count_mismatch", "inconsistent"},
+                                                        {"seed_unknown_scene", "unknown scene"},
+                                                        {"seed_nan_point", "non-finite"}};
+  for (const auto& [seed, why] : broken) {
+    msg::ScanRequest r;
+    ASSERT_TRUE(from_cdr(fuzz_seed(seed), r)) << seed;
+    const auto err = reloc::dds::validate_scan_request(r, limits, scenes);
+    ASSERT_TRUE(err) << seed;
+    EXPECT_NE(err->message.find(why), std::string::npos) << seed << ": " << err->message;
+  }
+  msg::ScanRequest r;
+  std::vector<uint8_t> cut = fuzz_seed("seed_valid_xyz");
+  cut.resize(cut.size() / 2);
+  EXPECT_FALSE(from_cdr(cut, r));  // a truncated sample is refused by the deserializer
+  std::vector<uint8_t> bad = fuzz_seed("seed_valid_xyz");
+  bad[0] = 0x7f;  // not a CDR encapsulation: the generated code throws, the checked type drops it
+  eprosima::fastrtps::rtps::SerializedPayload_t raw(static_cast<uint32_t>(bad.size()));
+  std::copy(bad.begin(), bad.end(), raw.data);
+  raw.length = static_cast<uint32_t>(bad.size());
+  EXPECT_THROW(msg::ScanRequestPubSubType().deserialize(&raw, &r), std::exception);
+  EXPECT_FALSE(from_cdr(bad, r));
 }

@@ -7,7 +7,7 @@ set(_models_src ${CMAKE_SOURCE_DIR}/models/src/bundle.cpp ${CMAKE_SOURCE_DIR}/mo
 set(_velodyne_src ${CMAKE_SOURCE_DIR}/client/src/velodyne.cpp ${CMAKE_SOURCE_DIR}/client/src/pcap.cpp)
 
 function(reloc_fuzz name)
-  cmake_parse_arguments(A "" "" "SOURCES;INCLUDES" ${ARGN})
+  cmake_parse_arguments(A "" "" "SOURCES;INCLUDES;LIBS" ${ARGN})
   set(_corpus ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
   if(RELOC_BUILD_FUZZERS)
     add_executable(fuzz_${name} fuzz_${name}.cpp ${A_SOURCES})
@@ -20,7 +20,7 @@ function(reloc_fuzz name)
     add_test(NAME fuzz_regress_${name} COMMAND fuzz_regress_${name} ${_corpus})
     set_tests_properties(fuzz_regress_${name} PROPERTIES LABELS fast TIMEOUT 120)
   endif()
-  target_link_libraries(${_t} PRIVATE reloc_io)
+  target_link_libraries(${_t} PRIVATE reloc_io ${A_LIBS})
   target_include_directories(${_t} PRIVATE ${A_INCLUDES})
 endfunction()
 
@@ -33,3 +33,8 @@ reloc_fuzz(pcap SOURCES ${_velodyne_src} INCLUDES ${CMAKE_SOURCE_DIR}/client/inc
 # The trainer's job config (torch-free: job_config.cpp on nlohmann and reloc_io).
 reloc_fuzz(job_config SOURCES ${CMAKE_SOURCE_DIR}/trainer/src/job_config.cpp
   INCLUDES ${CMAKE_SOURCE_DIR}/trainer/include)
+# A ScanRequest sample's CDR bytes through the generated deserializer and the server's validation
+# (needs the DDS layer: scripts/fuzz builds with it, without libtorch).
+if(TARGET reloc_dds)
+  reloc_fuzz(scan_request LIBS reloc_dds)
+endif()

@@ -177,6 +177,33 @@ TEST(PoseTracker, AKidnappedRobotIsRelocalizedAfterRelocalizeAfterScans) {
   EXPECT_TRUE(updates[18].scan_used);
 }
 
+// relocalize_independence 0: the scans that replaced the track count as one measurement, so the
+// new track's covariance is support (3) times what fusing them as independent gives.
+TEST(PoseTracker, RelocalizeIndependenceSetsHowMuchTheAgreeingScansShrinkTheNewTrack) {
+  auto truth = arc_drive(20);
+  for (std::size_t i = 10; i < truth.size(); ++i) truth[i] = pose_xyyaw(150, 40, -1.0) * truth[i];
+  auto relocalized_covariance = [&](double independence) {
+    TrackerParams p;
+    p.relocalize_independence = independence;
+    PoseTracker tracker(p);
+    for (std::size_t i = 0; i < truth.size(); ++i) {
+      std::optional<OdometryStep> odo;
+      if (i > 0)
+        odo = OdometryStep{truth[i == 10 ? 0 : i - 1].inverse() * truth[i == 10 ? 1 : i], diag_cov(0.001, 0.02)};
+      const TrackUpdate u = tracker.update(odo, ScanPose{truth[i], diag_cov(0.001, 0.01)});
+      if (u.relocalized) return u.covariance;
+    }
+    ADD_FAILURE() << "never relocalized";
+    return Matrix6d(Matrix6d::Zero());
+  };
+  const Matrix6d fused = relocalized_covariance(1.0), one_scan = relocalized_covariance(0.0);
+  EXPECT_NEAR(one_scan.trace() / fused.trace(), 3.0, 1e-6);
+  EXPECT_NEAR(relocalized_covariance(0.5).trace() / fused.trace(), std::sqrt(3.0), 1e-6);
+  TrackerParams bad;
+  bad.relocalize_independence = 1.5;
+  EXPECT_THROW(PoseTracker{bad}, std::invalid_argument);
+}
+
 TEST(PoseTracker, ScansThatAgreeWithNothingNeitherMoveTheTrackNorReplaceItThenItIsLost) {
   TrackerParams p;
   p.relocalize_after = 3;

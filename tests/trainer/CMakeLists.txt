@@ -16,6 +16,10 @@ add_dependencies(test_trainer_cli reloc_trainer)
 # (stages 0-1 ran clean there); test_trainer_service runs stages 0-2 (3 epochs each) under it.
 reloc_add_gtest(test_trainer_learns SOURCES test_trainer_learns.cpp LIBS reloc_trainer_lib reloc_models reloc_io
   LABELS "slow;nosanitize" TIMEOUT 400)
+# The service's job queue without DDS: caps on waiting jobs (all, per requester).
+reloc_add_gtest(test_trainer_job_queue SOURCES test_job_queue.cpp ${PROJECT_SOURCE_DIR}/trainer/service/job_queue.cpp
+  LIBS reloc_trainer_lib reloc_io spdlog::spdlog LABELS fast TIMEOUT 120)
+target_include_directories(test_trainer_job_queue PRIVATE ${PROJECT_SOURCE_DIR}/trainer/service)
 if(RELOC_WITH_DDS)
   # A real `reloc_trainer serve` process driven by `reloc_trainer submit` over DDS.
   reloc_add_gtest(test_trainer_service SOURCES test_trainer_service.cpp LIBS reloc_io LABELS "slow" TIMEOUT 400)

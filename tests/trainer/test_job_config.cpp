@@ -20,6 +20,7 @@ TEST(JobConfig, PaperDefaultsAndRoundTrip) {
   EXPECT_DOUBLE_EQ(c.stage2.grad_clip, 1.0);
   EXPECT_GT(c.stage1_aug_variants, 0);  // stage 1 augmented as in the reference
   EXPECT_EQ(c.samples_per_scan, 256);
+  EXPECT_EQ(c.lfe_context_cells, 0);  // the reference attends over every cell of a scan
   EXPECT_DOUBLE_EQ(c.pose_beta, 100.0);
   EXPECT_DOUBLE_EQ(c.barlow_weight, 1e-4);
   EXPECT_DOUBLE_EQ(c.barlow_lambda, 5e-3);
@@ -31,6 +32,7 @@ TEST(JobConfig, PaperDefaultsAndRoundTrip) {
 TEST(JobConfig, GlobalNoiseDefaultsRoundTripAndIsChecked) {
   // cpu: the reference's 0.1 (ablation row 9); paper: < 0, the profile's own value.
   EXPECT_DOUBLE_EQ(JobConfig::defaults("cpu").global_noise, 0.1);
+  EXPECT_EQ(JobConfig::defaults("cpu").lfe_context_cells, 512);  // ablation row 17
   EXPECT_LT(JobConfig::defaults("paper").global_noise, 0.0);
   JobConfig c = JobConfig::defaults("cpu");
   c.global_noise = 0.05;

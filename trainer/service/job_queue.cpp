@@ -83,8 +83,8 @@ JobConfig config_from_request(const JobRequestData& r, const ServiceRoots& roots
   }
 }
 
-JobQueue::JobQueue(ServiceRoots roots, StatusFn on_status, ReadyFn on_ready)
-    : roots_(std::move(roots)), on_status_(std::move(on_status)), on_ready_(std::move(on_ready)) {
+JobQueue::JobQueue(ServiceRoots roots, StatusFn on_status, ReadyFn on_ready, QueueLimits limits)
+    : roots_(std::move(roots)), limits_(limits), on_status_(std::move(on_status)), on_ready_(std::move(on_ready)) {
   thread_ = std::thread([this] { worker(); });
 }
 
@@ -103,25 +103,33 @@ void JobQueue::submit(const JobRequestData& r) {
   st.job_id = r.job_id;
   st.stage = r.stage;
   Item it{r, {}, {}};
+  std::unique_lock<std::mutex> lock(mu_, std::defer_lock);
   try {
     it.cfg = config_from_request(r, roots_, &it.stage1_job);
-    std::lock_guard<std::mutex> lock(mu_);
+    lock.lock();
+    for (const auto& q : queue_)
+      if (q.req.job_id == r.job_id) return;  // a re-delivered request: already queued
+    if (running_id_ == r.job_id) return;
     // Jobs run in order, so a stage-1 job still queued or running is done by the time this starts.
     if (!it.stage1_job.empty() && !known(it.stage1_job))
       throw JobError("stage1_job '" + it.stage1_job +
                      "' is not a job of this service (it knows the jobs since it "
                      "started; name the bundle with stage1_bundle instead)");
+    if (queue_.size() >= limits_.max_queued)
+      throw JobError("the queue is full (" + std::to_string(queue_.size()) + " jobs waiting); submit again later");
+    const auto mine =
+        std::count_if(queue_.begin(), queue_.end(), [&](const Item& q) { return q.req.requester == r.requester; });
+    if (static_cast<std::size_t>(mine) >= limits_.max_queued_per_requester)
+      throw JobError("requester '" + r.requester + "' has " + std::to_string(mine) +
+                     " jobs waiting, the most one requester may queue; submit again when one has started");
   } catch (const std::exception& e) {
+    if (lock.owns_lock()) lock.unlock();
     st.state = JobStateKind::kFailed;
     st.message = e.what();
     spdlog::warn("job {} rejected: {}", r.job_id, st.message);
     on_status_(st);
     return;
   }
-  std::lock_guard<std::mutex> lock(mu_);
-  for (const auto& q : queue_)
-    if (q.req.job_id == r.job_id) return;  // a re-delivered request: already queued
-  if (running_id_ == r.job_id) return;
   queue_.push_back(std::move(it));
   spdlog::info("job {} queued (stage {}, dataset {})", r.job_id, r.stage, r.dataset);
   publish_positions();
@@ -154,13 +162,21 @@ bool JobQueue::cancel(const std::string& id) {
       st.stage = enum_name(it->cfg.stage);
       st.state = JobStateKind::kCancelled;
       st.message = "cancelled while queued";
-      finished_[id] = {JobStateKind::kCancelled, {}};
+      remember_finished(id, {JobStateKind::kCancelled, {}});
       queue_.erase(it);
       on_status_(st);
       publish_positions();
       return true;
     }
   return false;
+}
+
+void JobQueue::remember_finished(const std::string& id, Finished f) {
+  if (finished_.insert_or_assign(id, std::move(f)).second) finished_order_.push_back(id);
+  while (finished_order_.size() > limits_.max_finished) {
+    finished_.erase(finished_order_.front());
+    finished_order_.pop_front();
+  }
 }
 
 bool JobQueue::known(const std::string& id) const {
@@ -251,7 +267,7 @@ void JobQueue::worker() {
       spdlog::warn("job {} failed: {}", st.job_id, st.message);
     }
     std::lock_guard<std::mutex> lock(mu_);
-    finished_[st.job_id] = fin;
+    remember_finished(st.job_id, fin);
     running_id_.clear();
   }
 }

@@ -40,6 +40,13 @@ struct ServiceRoots {
   std::string data_root, model_root;
 };
 
+// What one service holds at most: a flood of requests is refused with a status, not queued.
+struct QueueLimits {
+  std::size_t max_queued = 64;  // jobs waiting (the running one not counted)
+  std::size_t max_queued_per_requester = 16;  // of those, from one requester
+  std::size_t max_finished = 4096;  // finished jobs remembered for stage1_job (oldest dropped)
+};
+
 // Resolves `rel` under `root`; throws JobError for empty, absolute or ".."-containing paths.
 std::string confined_path(const std::string& root, const std::string& rel, const std::string& what);
 // Request -> config (profile defaults <- config_json overrides). Throws JobError with the reason.
@@ -52,7 +59,7 @@ class JobQueue {
  public:
   using StatusFn = std::function<void(const JobStatusData&)>;
   using ReadyFn = std::function<void(const ModelReadyData&)>;
-  JobQueue(ServiceRoots roots, StatusFn on_status, ReadyFn on_ready);
+  JobQueue(ServiceRoots roots, StatusFn on_status, ReadyFn on_ready, QueueLimits limits = {});
   ~JobQueue();  // cancels the running job and joins the worker
   // Validates and queues; a bad request is published as failed right away.
   void submit(const JobRequestData& r);
@@ -76,14 +83,18 @@ class JobQueue {
   // The stage-1 bundle of a finished job; throws JobError naming why there is none.
   std::string stage1_of(const std::string& job_id) const;
 
+  void remember_finished(const std::string& job_id, Finished f);  // caller holds mu_
+
   ServiceRoots roots_;
+  QueueLimits limits_;
   StatusFn on_status_;
   ReadyFn on_ready_;
   mutable std::mutex mu_;
   std::condition_variable cv_;
   std::deque<Item> queue_;
   std::string running_id_;
-  std::map<std::string, Finished> finished_;  // since the service started
+  std::map<std::string, Finished> finished_;  // since the service started, at most limits_.max_finished
+  std::deque<std::string> finished_order_;  // oldest first
   std::atomic<bool> cancel_running_{false};
   bool stop_ = false;
   std::thread thread_;

@@ -40,6 +40,7 @@ msg::JobState to_wire(JobStateKind k) {
 struct ServeArgs {
   dds::DdsConfig dds;
   std::string data_root, model_root;
+  QueueLimits limits;
 };
 
 class RequestListener : public fdds::DataReaderListener {
@@ -96,7 +97,8 @@ int serve(const ServeArgs& a) {
     };
     std::mutex queue_mu;  // listeners vs. shutdown
     auto queue = std::make_unique<JobQueue>(
-        ServiceRoots{fs::absolute(a.data_root).string(), fs::absolute(a.model_root).string()}, publish, ready);
+        ServiceRoots{fs::absolute(a.data_root).string(), fs::absolute(a.model_root).string()}, publish, ready,
+        a.limits);
 
     RequestListener req_l([&](fdds::DataReader* r) {
       msg::TrainJobRequest m;
@@ -151,6 +153,13 @@ Command add_serve_command(CLI::App& app) {
   dds::add_dds_options(*c, a->dds);
   c->add_option("--data-root", a->data_root, "datasets are resolved under this directory")->required();
   c->add_option("--model-root", a->model_root, "bundles are written under this directory")->required();
+  c->add_option("--max-queued-jobs", a->limits.max_queued, "jobs waiting at most; more are refused (failed status)")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  c->add_option("--max-queued-per-requester", a->limits.max_queued_per_requester,
+                "jobs one requester may have waiting at most")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
   return {c, [a] { return serve(*a); }};
 }
 

@@ -70,6 +70,10 @@ JobConfig JobConfig::defaults(const std::string& profile) {
     // 0.02: ReLoc full 1.56 -> 1.30 m mean, 83 -> 85 % recall at (2 m, 5 deg), LightLoc-style
     // 1.30 -> 1.33 m (ablation row 9): the regressor leans less on the global descriptor.
     c.global_noise = 0.1;
+    // The LFE attends over 512 random cells of each training scan instead of all (~2,000): stage 2
+    // of ReLoc full 45.5 -> 24.5 s per epoch on the full bench, held out within noise (40 epochs:
+    // 2.26 -> 2.16 m mean, 1.10 -> 1.09 m median, 80 -> 80 % at (2 m, 5 deg); ablation row 17).
+    c.lfe_context_cells = 512;
   } else if (profile == "tiny") {
     c.stage0 = {4, 4, 2e-4, 2e-3, 1e-2, 0.3, 1.0};
     c.stage1 = {40, 16, 5e-4, 5e-3, 1e-2, 0.3, 0.0};

@@ -231,18 +231,31 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
       g = scene->descriptor(b.feats, b.off);
     }
     // Sample voxels per scan; the LFE computes only those rows, with keys and values from the
-    // whole scan, so each sampled row is what the full pass would give it.
-    std::vector<torch::Tensor> pick, pick_global;
-    models::Offsets soff{0};
+    // whole scan (or from lfe_context_cells random cells of it, the sampled ones among them).
+    std::vector<torch::Tensor> pick, pick_global, context;
+    models::Offsets soff{0}, coff{0};
     for (std::size_t k = 0; k + 1 < b.off.size(); ++k) {
       const int64_t rows = b.off[k + 1] - b.off[k];
       const int64_t take = std::min<int64_t>(rows, c.samples_per_scan);
-      pick.push_back(torch::randperm(rows, torch::kInt64).narrow(0, 0, take));
-      pick_global.push_back(pick.back() + b.off[k]);
+      const torch::Tensor perm = torch::randperm(rows, torch::kInt64);
+      const int64_t ctx =
+          c.lfe && c.lfe_context_cells > 0 ? std::clamp<int64_t>(c.lfe_context_cells, take, rows) : rows;
+      if (ctx < rows) {  // the first `take` of the context are the sampled rows
+        context.push_back(perm.narrow(0, 0, ctx) + b.off[k]);
+        coff.push_back(coff.back() + ctx);
+        pick.push_back(torch::arange(take, torch::kInt64));
+      } else {
+        context.push_back(torch::arange(b.off[k], b.off[k + 1], torch::kInt64));
+        coff.push_back(coff.back() + rows);
+        pick.push_back(perm.narrow(0, 0, take));
+      }
+      pick_global.push_back(context.back().index_select(0, pick.back()));
       soff.push_back(soff.back() + take);
     }
     const torch::Tensor sel = torch::cat(pick_global).to(dev);
-    const torch::Tensor local = scene->local(b.feats, b.off, pick);
+    const bool subset = coff.back() < b.off.back();
+    const torch::Tensor local = subset ? scene->local(b.feats.index_select(0, torch::cat(context).to(dev)), coff, pick)
+                                       : scene->local(b.feats, b.off, pick);
     const torch::Tensor pred = scene->regress(g, local, soff, b.cell_xyz.index_select(0, sel), global_noise);
     return StepLoss{torch::nn::functional::l1_loss(pred, b.labels.index_select(0, sel)), {}};
   };

@@ -55,6 +55,12 @@ struct TrackerParams {
   // Rejected scans in a row that agree with each other (through the odometry) and so replace the
   // track: a kidnap is recovered after this many scans.
   int relocalize_after = 3;
+  // How independent those agreeing scans count when they replace the track: its covariance is
+  // their fused one times support^(1 - this). 1: as fused (N scans shrink it N-fold); 0: one
+  // scan's worth, because consecutive scans at a place share their regression bias, so a young
+  // track keeps following the scans that come next. 0: kidnaps of the full bench recovered within
+  // 5 scans 83.9 -> 89.3 %, tracking unchanged (bench/results/tracking-calibration.md).
+  double relocalize_independence = 0.0;
   // Rejected scans in a row, agreeing with nothing, after which the track is dropped (kLost).
   int lost_after = 10;
   // Extra process noise per scan on top of the odometry's own (1 sigma): keeps the filter from

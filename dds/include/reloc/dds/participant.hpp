@@ -11,6 +11,8 @@
 #include <fastdds/dds/topic/ContentFilteredTopic.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include "reloc/dds/checked_type.hpp"
 #include <map>
 #include <memory>
 #include <mutex>
@@ -86,7 +88,7 @@ class Participant {
     std::lock_guard<std::mutex> lock(mutex_);
     auto it = topics_.find(name);
     if (it != topics_.end()) return it->second;
-    fdds::TypeSupport type(new PubSubType());
+    fdds::TypeSupport type(new CheckedPubSubType<PubSubType>());  // bad samples dropped, never thrown
     return make_topic(name, type);
   }
   // A content-filtered view of `topic`; nullptr when the filter cannot be created (e.g. no type

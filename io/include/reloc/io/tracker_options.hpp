@@ -12,7 +12,7 @@ class App;
 
 namespace reloc {
 
-// --track-scale, --track-min-sigma-t/-r, --track-gate, --track-relocalize-after,
+// --track-scale, --track-min-sigma-t/-r, --track-gate, --track-relocalize-after/-independence,
 // --track-lost-after, --track-prior-radius; `when` prefixes each help line (e.g. "--track: ").
 void add_tracker_options(CLI::App& app, TrackerParams& p, const std::string& when = "");
 

@@ -94,6 +94,7 @@ struct JobConfig {
   double stage0_segment_m = 50.0;
   StageConfig stage0, stage1, stage2;
   int samples_per_scan = 256;
+  int lfe_context_cells = 0;
   double global_noise = -1.0;
   double pose_beta = 100.0;
   double barlow_weight = 1e-4;
@@ -158,6 +159,11 @@ void visit_fields(Self& c, Visit&& v) {
   v(Field{"stage1", "", "stage 1 optimisation"}, c.stage1);
   v(Field{"stage2", "", "stage 2 optimisation"}, c.stage2);
   v(Field{"samples_per_scan", "", "stage 2: voxels sampled per scan after the LFE"}, c.samples_per_scan, Range{1});
+  // The LFE's keys/values per training scan: a random subset (key dropout) costs attention in
+  // proportion; the server still attends over every cell.
+  v(Field{"lfe_context_cells", "",
+          "stage 2: cells per scan the LFE attends over while training, the sampled ones among them (0 = all)"},
+    c.lfe_context_cells, Range{0});
   v(Field{"global_noise", "", "stage 2: std of the N(0, s) noise on the unit global descriptor (< 0 = the profile's)"},
     c.global_noise, Range{-std::numeric_limits<double>::infinity(), 10});
   v(Field{"pose_beta", "", "stage 1 loss: L1(t) + beta L1(log q)"}, c.pose_beta, Range{0});
