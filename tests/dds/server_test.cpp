@@ -114,6 +114,16 @@ nlohmann::json summary_of(const std::string& log) {
   return nlohmann::json::parse(log.substr(at + 9, log.find('\n', at) - at - 9));
 }
 
+// Waits (at most 10 s) until the writer matches a reader; false if none did.
+bool wait_matched(eprosima::fastdds::dds::DataWriter* w) {
+  eprosima::fastdds::dds::PublicationMatchedStatus st;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (w->get_publication_matched_status(st) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK &&
+         st.current_count == 0 && std::chrono::steady_clock::now() - t0 < 10s)
+    std::this_thread::sleep_for(20ms);
+  return st.current_count > 0;
+}
+
 reloc::msg::ScanRequest request_from(const reloc::PointCloud& c, const std::string& scene, float voxel) {
   reloc::msg::ScanRequest r;
   r.scene(scene);
@@ -353,6 +363,63 @@ TEST(ServerProcess, OverloadGetsImmediateRepliesNeverSilence) {
 }
 
 namespace {
+// A writer of the server's request type whose samples are not CDR: the encapsulation bytes wrong
+// (the generated deserializer throws BadParamException) or a string length past the sample (it
+// throws NotEnoughMemoryException). What a broken or hostile participant can put on the wire.
+class MalformedScanRequestType : public reloc::msg::ScanRequestPubSubType {
+ public:
+  explicit MalformedScanRequestType(std::vector<uint8_t> bytes = {}) : bytes_(std::move(bytes)) {}
+  bool serialize(void*, eprosima::fastrtps::rtps::SerializedPayload_t* payload) override {
+    const std::vector<uint8_t>& b = bytes_.empty() ? next() : bytes_;
+    std::memcpy(payload->data, b.data(), b.size());
+    payload->length = static_cast<uint32_t>(b.size());
+    return true;
+  }
+
+ private:
+  static const std::vector<uint8_t>& next() {
+    static const std::vector<std::vector<uint8_t>> kinds = {
+        {0x7f, 0x01, 0x00, 0x00, 0xff, 0xff, 0xff, 0xff},  // no CDR encapsulation
+        {0x00, 0x01, 0x00, 0x00, 0xf0, 0xff, 0xff, 0x7f, 'r', '1'}};  // a 2 GB robot id in 10 bytes
+    static std::size_t i = 0;
+    return kinds[i++ % kinds.size()];
+  }
+  std::vector<uint8_t> bytes_;
+};
+}  // namespace
+
+// Samples the generated deserializer throws on are dropped: the server keeps running and answers
+// the next real request (before the checked type, the first such sample ended the process).
+TEST(ServerProcess, MalformedSamplesAreDroppedAndTheServerKeepsServing) {
+  const World& w = world();
+  const int domain = reloc::test::test_domain();
+  const fs::path dir = reloc::test::make_temp_dir("malformed");
+  auto server = start_server(domain, dir / "server.log", {"--scene-bundle", w.scene.string()});
+  reloc::client::Client c(client_options(domain, "robot_m"));
+  ASSERT_TRUE(c.wait_for_scene("town", 30));
+  {
+    rdds::DdsConfig cfg;
+    cfg.domain = domain;
+    rdds::Participant p(cfg, "test_malformed");
+    auto* t = p.topic<MalformedScanRequestType>(rdds::kScanRequestTopic);
+    auto* wr = p.writer(t, rdds::kRequestWriterQos);
+    ASSERT_TRUE(wait_matched(wr)) << "the server's request reader never matched";
+    for (int i = 0; i < 4; ++i) {
+      reloc::msg::ScanRequest key;
+      key.robot_id("robot_bad" + std::to_string(i));
+      ASSERT_EQ(wr->write(&key), eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK);
+    }
+    ASSERT_EQ(wr->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0)),
+              eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK);
+  }
+  auto req = request_from(reloc::load_dataset(w.data.string()).sequences[0].scan(0), "town", 0.25f);
+  auto r = c.send(req).get();
+  ASSERT_TRUE(r.replied) << "no reply after the malformed samples:\n" << server->log();
+  EXPECT_TRUE(r.status == "ok" || r.status == "low_confidence") << r.status;
+  EXPECT_EQ(server->stop(), 0) << server->log();
+}
+
+namespace {
 // The event names the bundle's content hash: `sha256`, else the hash of `path` as this process
 // sees it (a path relative to the server's model root needs it given).
 void publish_model_ready(int domain, const std::string& scene, const std::string& version, const std::string& path,
@@ -362,11 +429,7 @@ void publish_model_ready(int domain, const std::string& scene, const std::string
   rdds::Participant p(c, "test_trainer");
   auto* t = p.topic<reloc::msg::ModelReadyPubSubType>(rdds::kModelReadyTopic);
   auto* w = p.writer(t, rdds::kEventWriterQos);
-  eprosima::fastdds::dds::PublicationMatchedStatus st;
-  const auto t0 = std::chrono::steady_clock::now();
-  while (w->get_publication_matched_status(st) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK &&
-         st.current_count == 0 && std::chrono::steady_clock::now() - t0 < 10s)
-    std::this_thread::sleep_for(20ms);
+  wait_matched(w);
   reloc::msg::ModelReady ev;
   ev.scene(scene);
   ev.version(version);
