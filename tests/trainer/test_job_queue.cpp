@@ -46,8 +46,9 @@ TEST(TrainerJobQueue, RefusesWhatIsOverTheCapsAndKeepsWhatItQueued) {
   QueueLimits limits;
   limits.max_queued = 3;
   limits.max_queued_per_requester = 2;
-  JobQueue q({tmp.str("data"), tmp.str("models")}, [&](const JobStatusData& s) { st.on(s); },
-             [](const ModelReadyData&) {}, limits);
+  JobQueue q(
+      {tmp.str("data"), tmp.str("models")}, [&](const JobStatusData& s) { st.on(s); }, [](const ModelReadyData&) {},
+      limits);
   // A stage-0 job long enough to hold the worker while the test queues behind it (cancelled by
   // the queue's destructor).
   q.submit({"long", "ops", "0", "town", "town", "", R"({"profile": "tiny", "stage0": {"epochs": 100000}})"});
