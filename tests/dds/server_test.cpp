@@ -407,7 +407,7 @@ TEST(ServerProcess, MalformedSamplesAreDroppedAndTheServerKeepsServing) {
     for (int i = 0; i < 4; ++i) {
       reloc::msg::ScanRequest key;
       key.robot_id("robot_bad" + std::to_string(i));
-      ASSERT_EQ(wr->write(&key), eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK);
+      ASSERT_TRUE(wr->write(&key));  // 2.9: write(void*) returns bool
     }
     ASSERT_EQ(wr->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0)),
               eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK);
