@@ -1,7 +1,8 @@
 // A ScanRequest as the server's DataReader gets it: the sample's CDR bytes through the type the
-// participant registers (the generated deserializer, its exceptions caught), then the server's validation, then (when accepted) the conversion and the
-// voxelizing the server does next. Whatever the bytes, nothing may crash or allocate past the
-// sample; an accepted request must give exactly num_points finite points within the limits.
+// participant registers (the generated deserializer, its exceptions caught), then the server's
+// validation, then (when accepted) the conversion and the voxelizing the server does next.
+// Whatever the bytes, nothing may crash or allocate past the sample; an accepted request must give
+// exactly num_points finite points within the limits.
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
