@@ -1,6 +1,6 @@
 # reloc_io: point-cloud files (KITTI/NCLT/Oxford bin, PCD/PLY, labels), ROS PointCloud2, datasets,
 # results CSV, JSON config files, SHA-256 of files, logging set-up, progress lines, the tracker's
-# command-line options. On reloc_core.
+# command-line options, paths confined to a directory. On reloc_core.
 # PCL (PCD/PLY), spdlog and OpenSSL stay private: no public header includes them.
 add_library(reloc_io STATIC
   src/cloud_io.cpp
@@ -15,7 +15,8 @@ add_library(reloc_io STATIC
   src/sha256.cpp
   src/log.cpp
   src/progress.cpp
-  src/tracker_options.cpp)
+  src/tracker_options.cpp
+  src/confined_path.cpp)
 target_include_directories(reloc_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(reloc_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 # dataset.hpp and config.hpp take nlohmann::json.

@@ -27,6 +27,26 @@ Eigen::Vector3d so3_log(const Eigen::Matrix3d& r) {
 
 bool finite(const Matrix6d& m) { return m.allFinite(); }
 
+// How an error [w; v] in the frame before a motion T reads in the frame after it (T^-1's adjoint).
+Matrix6d motion_adjoint(const Eigen::Isometry3d& T) {
+  const Eigen::Matrix3d r = T.linear();
+  Matrix6d a = Matrix6d::Zero();
+  a.block<3, 3>(0, 0) = r.transpose();
+  a.block<3, 3>(3, 0) = -r.transpose() * skew(T.translation());
+  a.block<3, 3>(3, 3) = r.transpose();
+  return a;
+}
+
+Matrix6d symmetric(const Matrix6d& m) { return 0.5 * (m + m.transpose()); }
+
+// The nearest matrix with eigenvalues >= a tiny floor: rounding in the consider update must not
+// report a covariance that gives a negative NEES.
+Matrix6d positive(const Matrix6d& m) {
+  const Eigen::SelfAdjointEigenSolver<Matrix6d> es(symmetric(m));
+  const Vector6d lambda = es.eigenvalues().cwiseMax(1e-12);
+  return es.eigenvectors() * lambda.asDiagonal() * es.eigenvectors().transpose();
+}
+
 }  // namespace
 
 const char* track_state_name(TrackState state) {
@@ -49,6 +69,8 @@ std::string TrackerParams::validate() const {
   if (!(relocalize_independence >= 0 && relocalize_independence <= 1))
     return "relocalize_independence must be in [0, 1]";
   if (!(process_sigma_t >= 0) || !(process_sigma_r >= 0)) return "process_sigma_t and process_sigma_r must be >= 0";
+  if (!(bias_scale >= 0)) return "bias_scale must be >= 0";
+  if (!(bias_length_m > 0)) return "bias_length_m must be > 0";
   return {};
 }
 
@@ -73,12 +95,7 @@ double pose_nees(const Eigen::Isometry3d& truth, const Eigen::Isometry3d& estima
 
 OdometryStep compose_odometry(const OdometryStep& first, const OdometryStep& then) {
   // T = T_1·T_2; the first's error [w; v] maps through T_2^-1's adjoint, then the second's adds.
-  const Eigen::Matrix3d r = then.T_prev_curr.linear();
-  const Eigen::Vector3d t = then.T_prev_curr.translation();
-  Matrix6d a = Matrix6d::Zero();
-  a.block<3, 3>(0, 0) = r.transpose();
-  a.block<3, 3>(3, 0) = -r.transpose() * skew(t);
-  a.block<3, 3>(3, 3) = r.transpose();
+  const Matrix6d a = motion_adjoint(then.T_prev_curr);
   OdometryStep out;
   out.T_prev_curr = first.T_prev_curr * then.T_prev_curr;
   out.covariance = a * first.covariance * a.transpose() + then.covariance;
@@ -107,10 +124,11 @@ TrackUpdate PoseTracker::start_from(const ScanPose& scan, TrackState state) {
   rejections_ = 0;
   T_world_lidar_ = scan.T_world_lidar;
   covariance_ = measurement_covariance(scan.covariance);
+  consider_restart(covariance_, covariance_);
   TrackUpdate u;
   u.state = state;
   u.T_world_lidar = T_world_lidar_;
-  u.covariance = covariance_;
+  u.covariance = reported_covariance_;
   u.scan_used = true;
   return u;
 }
@@ -121,6 +139,46 @@ void PoseTracker::set_pose(const ScanPose& pose) {
   rejections_ = 0;
   T_world_lidar_ = pose.T_world_lidar;
   covariance_ = pose.covariance;
+  reported_covariance_ = pose.covariance;  // the robot's own: no scan bias in it
+  bias_valid_ = false;
+}
+
+void PoseTracker::consider_restart(const Matrix6d& white, const Matrix6d& r) {
+  if (params_.bias_scale <= 0) {
+    reported_covariance_ = covariance_;
+    return;
+  }
+  // The track's error is the scan's: e = -(v + b), so P = white + B and E[e b^T] = -B.
+  bias_covariance_ = params_.bias_scale * r;
+  reported_covariance_ = symmetric(white + bias_covariance_);
+  bias_cross_ = -bias_covariance_;
+  bias_valid_ = true;
+}
+
+void PoseTracker::consider_fused(const Matrix6d& k, const Matrix6d& r) {
+  if (params_.bias_scale <= 0) {
+    reported_covariance_ = covariance_;
+    return;
+  }
+  const Matrix6d b = params_.bias_scale * r;
+  // This scan's bias b = L_b L_prev^-1 (the earlier bias, carried and decayed) + fresh noise: its
+  // cross-covariance with the track's error follows by the same map (keeps [e; b] jointly PSD).
+  Matrix6d cross = Matrix6d::Zero();
+  if (bias_valid_) {
+    const Eigen::LLT<Matrix6d> prev(bias_covariance_), now(b);
+    if (prev.info() == Eigen::Success && now.info() == Eigen::Success) {
+      const Matrix6d l_prev_inv_t = prev.matrixL().solve(Matrix6d::Identity()).transpose();
+      cross = bias_cross_ * l_prev_inv_t * Matrix6d(now.matrixL()).transpose();
+    }
+  }
+  // e+ = (I - K) e- - K v - K b.
+  const Matrix6d i_k = Matrix6d::Identity() - k;
+  const Matrix6d p = i_k * reported_covariance_ * i_k.transpose() + k * (r + b) * k.transpose() -
+                     i_k * cross * k.transpose() - k * cross.transpose() * i_k.transpose();
+  reported_covariance_ = positive(p);
+  bias_cross_ = i_k * cross - k * b;
+  bias_covariance_ = b;
+  bias_valid_ = true;
 }
 
 void PoseTracker::predict(const std::optional<OdometryStep>& odometry) {
@@ -136,6 +194,15 @@ void PoseTracker::predict(const std::optional<OdometryStep>& odometry) {
   const OdometryStep moved = compose_odometry({T_world_lidar_, covariance_}, {odometry->T_prev_curr, q});
   T_world_lidar_ = moved.T_prev_curr;
   covariance_ = moved.covariance;
+  if (params_.bias_scale > 0) {
+    const Matrix6d a = motion_adjoint(odometry->T_prev_curr);
+    reported_covariance_ = symmetric(a * reported_covariance_ * a.transpose() + q);
+    const double decay = std::exp(-odometry->T_prev_curr.translation().norm() / params_.bias_length_m);
+    bias_cross_ = decay * a * bias_cross_ * a.transpose();
+    bias_covariance_ = symmetric(a * bias_covariance_ * a.transpose());
+  } else {
+    reported_covariance_ = covariance_;
+  }
   if (has_candidate_) {
     const OdometryStep c =
         compose_odometry({candidate_T_world_lidar_, candidate_covariance_}, {odometry->T_prev_curr, q});
@@ -158,15 +225,16 @@ std::optional<PosePrior> PoseTracker::prior() const {
 namespace {
 
 // Kalman update of (pose, covariance) by a scan pose with covariance r; false (nothing changed) when
-// the innovation fails the gate. mahalanobis2: the innovation's squared distance.
+// the innovation fails the gate. mahalanobis2: the innovation's squared distance; gain: K.
 bool gated_update(Eigen::Isometry3d& pose, Matrix6d& covariance, const Eigen::Isometry3d& measured, const Matrix6d& r,
-                  double gate_chi2, double* mahalanobis2) {
+                  double gate_chi2, double* mahalanobis2, Matrix6d* gain = nullptr) {
   const Vector6d y = pose_difference(pose, measured);
   const Eigen::LDLT<Matrix6d> s_ldlt(covariance + r);
   const double d2 = y.dot(s_ldlt.solve(y));
   if (mahalanobis2) *mahalanobis2 = d2;
   if (!(d2 <= gate_chi2)) return false;
   const Matrix6d k = s_ldlt.solve(covariance).transpose();  // P S^-1 (P, S symmetric)
+  if (gain) *gain = k;
   pose = pose_plus(pose, k * y);
   const Matrix6d i_k = Matrix6d::Identity() - k;
   covariance = i_k * covariance * i_k.transpose() + k * r * k.transpose();  // Joseph form
@@ -197,7 +265,9 @@ TrackUpdate PoseTracker::correct(const std::optional<ScanPose>& scan) {
   u.state = TrackState::kTracking;
   if (scan) {
     const Matrix6d r = measurement_covariance(scan->covariance);
-    if (gated_update(T_world_lidar_, covariance_, scan->T_world_lidar, r, params_.gate_chi2, &u.mahalanobis2)) {
+    Matrix6d k;
+    if (gated_update(T_world_lidar_, covariance_, scan->T_world_lidar, r, params_.gate_chi2, &u.mahalanobis2, &k)) {
+      consider_fused(k, r);
       rejections_ = 0;
       has_candidate_ = false;
       u.scan_used = true;
@@ -210,6 +280,7 @@ TrackUpdate PoseTracker::correct(const std::optional<ScanPose>& scan) {
         T_world_lidar_ = candidate_T_world_lidar_;
         covariance_ = candidate_covariance_ *
                       std::pow(static_cast<double>(candidate_support_), 1.0 - params_.relocalize_independence);
+        consider_restart(covariance_, r);
         has_candidate_ = false;
         rejections_ = 0;
         u.state = TrackState::kGlobal;
@@ -219,14 +290,14 @@ TrackUpdate PoseTracker::correct(const std::optional<ScanPose>& scan) {
         reset();
         u.state = TrackState::kLost;
         u.T_world_lidar = scan->T_world_lidar;
-        u.covariance = r;
+        u.covariance = (1.0 + params_.bias_scale) * r;
         u.rejections = params_.lost_after;
         return u;
       }
     }
   }
   u.T_world_lidar = T_world_lidar_;
-  u.covariance = covariance_;
+  u.covariance = reported_covariance_;
   u.rejections = rejections_;
   return u;
 }

@@ -19,6 +19,14 @@ void add_tracker_options(CLI::App& app, TrackerParams& p, const std::string& whe
                  when + "how independent those scans count in the new track's covariance (1 fused, 0 one scan)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  app.add_option(
+         "--track-bias-scale", p.bias_scale,
+         when + "a scan pose's bias, shared by consecutive scans, in the reported covariance (x the scan's; 0 none)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--track-bias-length", p.bias_length_m, when + "distance over which that bias decorrelates (m)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   app.add_option("--track-prior-radius", p.prior_radius,
                  when + "a correspondence the prediction misses by more than this (+3 sigma) is dropped (m)")
       ->capture_default_str();

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <filesystem>
 
+#include "reloc/io/confined_path.hpp"
 #include "reloc/io/sha256.hpp"
 #include "reloc/models/bundle.hpp"
 #include "reloc/server/versions.hpp"
@@ -180,33 +181,13 @@ void Server::Impl::run_reload(const ReloadJob& job) {
   // ModelReady paths arrive over the network: only bundles under the model root may load, and
   // the resolved path is what gets loaded (a symlink swapped in later is not followed again).
   std::string why;
-  const std::string path = confine_to_model_root(job.path, why);
+  const std::string path = confine_to_root(opt.model_root, job.path, why);
   if (path.empty()) {
     note_failure("bundle " + job.path + " rejected (" + job.reason + "): " + why +
                  "; the previous model keeps serving");
     return;
   }
   try_load(path, job.reason, &job);
-}
-
-std::string Server::Impl::confine_to_model_root(const std::string& path, std::string& why) const {
-  std::error_code ec;
-  const fs::path root = fs::weakly_canonical(fs::absolute(opt.model_root), ec);
-  if (ec || path.empty()) {
-    why = path.empty() ? "empty path" : "model root " + opt.model_root + ": " + ec.message();
-    return {};
-  }
-  const fs::path real = fs::weakly_canonical(root / path, ec);  // absolute `path` replaces root
-  if (ec) {
-    why = "cannot resolve the path: " + ec.message();
-    return {};
-  }
-  const fs::path rel = real.lexically_relative(root);
-  if (rel.empty() || *rel.begin() == "..") {
-    why = "outside the model root " + root.string() + " (resolves to " + real.string() + ")";
-    return {};
-  }
-  return real.string();
 }
 
 void Server::Impl::rescan() {

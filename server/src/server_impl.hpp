@@ -128,9 +128,6 @@ struct Server::Impl : fdds::DataReaderListener {
   // Empty when a scene of this manifest may run on this server's backbone, else why not.
   std::string backbone_problem(const models::BundleManifest& m, const std::string& path, const ReloadJob* event) const;
   void on_model_ready(const msg::ModelReady& ev);
-  // The bundle path resolved (symlinks, '..'; relative = under the root), or empty with `why`
-  // set when it lies outside opt.model_root.
-  std::string confine_to_model_root(const std::string& path, std::string& why) const;
   void note_failure(const std::string& what);
 };
 

@@ -3,16 +3,21 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <limits>
 
+#include <unistd.h>
+
 #include <fastdds/rtps/common/SerializedPayload.h>
 
 #include "LocalizationPubSubTypes.h"
+#include "TrainingPubSubTypes.h"
 #include "reloc/dds/checked_type.hpp"
 #include "reloc/dds/convert.hpp"
 #include "reloc/dds/participant.hpp"
+#include "reloc/io/confined_path.hpp"
 
 using namespace reloc;
 using reloc::dds::ScanLimits;
@@ -208,9 +213,9 @@ bool from_cdr(const std::vector<uint8_t>& bytes, msg::ScanRequest& out) {
   return type.deserialize(&payload, &out);
 }
 
-std::vector<uint8_t> fuzz_seed(const std::string& name) {
+std::vector<uint8_t> fuzz_seed(const std::string& name, const std::string& target = "scan_request") {
   const char* src = std::getenv("RELOC_SOURCE_DIR");
-  std::ifstream f(std::string(src ? src : ".") + "/tests/fuzz/corpus/scan_request/" + name, std::ios::binary);
+  std::ifstream f(std::string(src ? src : ".") + "/tests/fuzz/corpus/" + target + "/" + name, std::ios::binary);
   return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
 }
 }  // namespace
@@ -258,4 +263,54 @@ TEST(DdsValidate, FuzzSeedsAreTheSamplesAWriterSends) {
   raw.length = static_cast<uint32_t>(bad.size());
   EXPECT_THROW(msg::ScanRequestPubSubType().deserialize(&raw, &r), std::exception);
   EXPECT_FALSE(from_cdr(bad, r));
+}
+
+// The ModelReady fuzz target's seeds: the valid one is byte for byte what the generated type writes
+// for the trainer's announcement, and the server's model-root check accepts only the path that
+// stays inside the root (no '..', no absolute path elsewhere, no symlink out of it).
+TEST(DdsValidate, ModelReadySeedsAreWhatATrainerSendsAndOnlyPathsInsideTheRootPass) {
+  msg::ModelReady sent;
+  sent.scene("town");
+  sent.version("20261223T000000Z");
+  sent.path("town/town.safetensors");
+  sent.backbone_path("models/backbone.safetensors");
+  std::string sha;
+  for (int i = 0; i < 32; ++i) sha += "ab";
+  sent.sha256(sha);
+  msg::ModelReadyPubSubType plain;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(plain.getSerializedSizeProvider(&sent)());
+  ASSERT_TRUE(plain.serialize(&sent, &payload));
+  EXPECT_EQ(std::vector<uint8_t>(payload.data, payload.data + payload.length), fuzz_seed("seed_valid", "model_ready"));
+
+  namespace fs = std::filesystem;
+  const fs::path root = fs::temp_directory_path() / ("reloc_model_root_test_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  fs::create_directories(root / "town");
+  fs::create_directory_symlink("/", root / "escape");
+  fs::create_directory_symlink("..", root / "up");
+  const std::pair<const char*, bool> seeds[] = {{"seed_valid", true},
+                                                {"seed_absolute_outside", false},
+                                                {"seed_dotdot", false},
+                                                {"seed_symlink_to_slash", false},
+                                                {"seed_symlink_to_parent", false},
+                                                {"seed_root_itself", false},
+                                                {"seed_empty_path", false}};
+  for (const auto& [seed, inside] : seeds) {
+    const std::vector<uint8_t> bytes = fuzz_seed(seed, "model_ready");
+    ASSERT_FALSE(bytes.empty()) << seed;
+    eprosima::fastrtps::rtps::SerializedPayload_t p(static_cast<uint32_t>(bytes.size()));
+    std::copy(bytes.begin(), bytes.end(), p.data);
+    p.length = static_cast<uint32_t>(bytes.size());
+    msg::ModelReady ev;
+    ASSERT_TRUE(reloc::dds::CheckedPubSubType<msg::ModelReadyPubSubType>().deserialize(&p, &ev)) << seed;
+    std::string why;
+    const std::string got = reloc::confine_to_root(root.string(), ev.path(), why);
+    if (inside) {
+      EXPECT_EQ(got, (fs::weakly_canonical(root) / "town/town.safetensors").string()) << why;
+    } else {
+      EXPECT_TRUE(got.empty()) << seed << " passed as " << got;
+      EXPECT_FALSE(why.empty()) << seed;
+    }
+  }
+  fs::remove_all(root);
 }

@@ -280,8 +280,11 @@ TEST(ServerProcess, TwoRobotsReplayExactlyOnceAndBadInputs) {
     ASSERT_TRUE(synced) << "no reply to a probe";
     writer->write(&dup);
     writer->write(&dup);
+    // The deadline counts from the writes: the replays keep the server's two workers busy, and
+    // on a loaded 2-core machine the sync above can take most of its own 20 s.
+    const auto written = std::chrono::steady_clock::now();
     std::vector<ReplyStatus> got;
-    while (got.size() < 2 && std::chrono::steady_clock::now() - t0 < 50s) {
+    while (got.size() < 2 && std::chrono::steady_clock::now() - written < 60s) {
       reloc::msg::PoseReply rep;
       if (!take(rep)) {
         std::this_thread::sleep_for(20ms);
@@ -291,8 +294,10 @@ TEST(ServerProcess, TwoRobotsReplayExactlyOnceAndBadInputs) {
       EXPECT_EQ(rep.request_id(), 77u);
       got.push_back(rep.status());
     }
-    ASSERT_EQ(got.size(), 2u);
-    EXPECT_EQ(std::count(got.begin(), got.end(), reloc::msg::STATUS_DUPLICATE), 1);
+    std::string statuses;
+    for (auto st : got) statuses += std::to_string(static_cast<int>(st)) + " ";
+    ASSERT_EQ(got.size(), 2u) << "statuses: " << statuses << "\nserver log:\n" << server->log();
+    EXPECT_EQ(std::count(got.begin(), got.end(), reloc::msg::STATUS_DUPLICATE), 1) << statuses;
   }
 
   // Both replays: every scan answered exactly once, each robot saw only its own replies.

@@ -35,6 +35,8 @@ reloc_fuzz(job_config SOURCES ${CMAKE_SOURCE_DIR}/trainer/src/job_config.cpp
   INCLUDES ${CMAKE_SOURCE_DIR}/trainer/include)
 # A ScanRequest sample's CDR bytes through the generated deserializer and the server's validation
 # (needs the DDS layer: scripts/fuzz builds with it, without libtorch).
+# A ModelReady sample the same way, then the model-root confinement of its path.
 if(TARGET reloc_dds)
   reloc_fuzz(scan_request LIBS reloc_dds)
+  reloc_fuzz(model_ready LIBS reloc_dds)
 endif()

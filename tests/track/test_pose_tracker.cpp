@@ -1,6 +1,8 @@
 // The per-robot tracker (core/pose_tracker): its filter algebra, gating, loss and re-localization.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <iostream>
 #include <random>
 
 #include "reloc/core/geometry.hpp"
@@ -130,6 +132,48 @@ TEST(PoseTracker, FusingLowersTheErrorAndTheCovarianceIsConsistent) {
   const double mean_nees = nees / runs;
   EXPECT_GT(mean_nees, 5.5);
   EXPECT_LT(mean_nees, 6.5);
+}
+
+TEST(PoseTracker, TheReportedCovarianceCarriesABiasTheScansShareAndThePosesStayTheSame) {
+  // Scan errors = white noise + a bias that repeats over consecutive scans (correlated over 20 m,
+  // 4x the white covariance), as a place's regression error does. The filter averages the bias as
+  // if white, so its own covariance is overconfident; the reported one (bias_scale) is consistent.
+  // The gain is the same, so the poses are too.
+  const auto truth = arc_drive(200);
+  const Matrix6d white = diag_cov(0.01, 0.4), odo_cov = diag_cov(0.002, 0.02);
+  const double bias_scale = 4, length = 20, rho = std::exp(-1.0 / length);
+  TrackerParams with_bias = exact_params();
+  with_bias.bias_scale = bias_scale;
+  with_bias.bias_length_m = length;
+  double nees_filter = 0, nees_reported = 0, max_pose_gap = 0;
+  int runs = 0;
+  for (int seed = 0; seed < 20; ++seed) {
+    std::mt19937 rng(seed);
+    PoseTracker plain(exact_params()), biased(with_bias);
+    Vector6d bias = sample(rng, bias_scale * white);
+    for (std::size_t i = 0; i < truth.size(); ++i) {
+      std::optional<OdometryStep> odo;
+      if (i > 0) {
+        const Eigen::Isometry3d rel = truth[i - 1].inverse() * truth[i];
+        odo = OdometryStep{pose_plus(rel, sample(rng, odo_cov)), odo_cov};
+        bias = rho * bias + std::sqrt(1 - rho * rho) * sample(rng, bias_scale * white);
+      }
+      const ScanPose s{pose_plus(truth[i], bias + sample(rng, white)), white};
+      const TrackUpdate a = plain.update(odo, s), b = biased.update(odo, s);
+      max_pose_gap = std::max(max_pose_gap, pose_difference(a.T_world_lidar, b.T_world_lidar).norm());
+      if (i < 20) continue;
+      nees_filter += pose_nees(truth[i], a.T_world_lidar, a.covariance);
+      nees_reported += pose_nees(truth[i], b.T_world_lidar, b.covariance);
+      ++runs;
+    }
+  }
+  EXPECT_LT(max_pose_gap, 1e-9);
+  nees_filter /= runs;
+  nees_reported /= runs;
+  std::cout << "mean NEES: filter " << nees_filter << ", reported " << nees_reported << "\n";
+  EXPECT_GT(nees_filter, 15);  // overconfident
+  EXPECT_GT(nees_reported, 4.5);
+  EXPECT_LT(nees_reported, 8.0);
 }
 
 TEST(PoseTracker, AnOutlierScanIsRejectedAndTheTrackCoasts) {
@@ -275,6 +319,12 @@ TEST(PoseTracker, BadParametersAreRefusedWithTheirName) {
   EXPECT_THROW(PoseTracker{p}, std::invalid_argument);
   p = {};
   p.gate_chi2 = -1;
+  EXPECT_THROW(PoseTracker{p}, std::invalid_argument);
+  p = {};
+  p.bias_scale = -1;
+  EXPECT_THROW(PoseTracker{p}, std::invalid_argument);
+  p = {};
+  p.bias_length_m = 0;
   EXPECT_THROW(PoseTracker{p}, std::invalid_argument);
 }
 

@@ -70,6 +70,14 @@ TEST(TrainerTiny, StagesLearnAndBundleLocalizes) {
             << " m\n";
   EXPECT_LT(t1, 0.5 * t0);
   EXPECT_LT(c1, 0.5 * c0);
+  // Held out: the descriptor's pose error on the dataset's test drive (laterally offset, never
+  // trained on) is recorded too, and what stage 1 learned carries to it.
+  ASSERT_TRUE(s1["final"].contains("mean_t_err_m_heldout")) << s1.dump();
+  EXPECT_GT(s1["final"]["heldout_scans"].get<int>(), 0);
+  const double h0 = s1["init"]["mean_t_err_m_heldout"], h1 = s1["final"]["mean_t_err_m_heldout"];
+  std::cout << "stage 1 held-out pose error " << h0 << " -> " << h1 << " m (median "
+            << s1["final"]["median_t_err_m_heldout"].get<double>() << " m)\n";
+  EXPECT_LT(h1, h0);
   EXPECT_TRUE(m.training.contains("final_losses"));
   EXPECT_TRUE(m.training.contains("config"));
   EXPECT_GT(m.coord_mean.norm(), 1.0);  // the scene is not centred on the origin

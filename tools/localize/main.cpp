@@ -53,8 +53,27 @@ int main(int argc, char** argv) {
   app.add_option("--kidnap-jump", tr.kidnap_jump, "--track: scans skipped by a kidnap (0 = a third of the drive)")
       ->check(CLI::NonNegativeNumber);
   add_tracker_options(app, tr.tracker, "--track: ");
+  std::vector<std::string> sweep;
+  app.add_option("--track-bias-sweep", sweep,
+                 "--track: SCALE:LENGTH pairs whose reported covariance is scored in lockstep (NEES in the summary)");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error");
   CLI11_PARSE(app, argc, argv);
+  for (const std::string& pair : sweep) {
+    const auto colon = pair.find(':');
+    double scale = -1, length = -1;
+    try {
+      if (colon != std::string::npos)
+        scale = std::stod(pair.substr(0, colon)), length = std::stod(pair.substr(colon + 1));
+    } catch (const std::exception&) {
+    }
+    if (!(scale >= 0) || !(length > 0)) {
+      std::fprintf(stderr,
+                   "reloc_localize: error: --track-bias-sweep wants SCALE:LENGTH (SCALE >= 0, LENGTH > 0), got '%s'\n",
+                   pair.c_str());
+      return 2;
+    }
+    tr.bias_sweep.emplace_back(scale, length);
+  }
   if (out.empty() && !(track && !tr.track_csv.empty())) {
     std::fprintf(stderr, "reloc_localize: error: --out is required (with --track, --out or --track-out)\n");
     return 2;

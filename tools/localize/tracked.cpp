@@ -38,6 +38,17 @@ double us_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t).count();
 }
 
+struct NeesSum {
+  long n = 0, inside = 0;
+  double sum = 0;
+  void add(double nees, double lo, double hi) {
+    if (!std::isfinite(nees)) return;
+    ++n;
+    sum += nees;
+    inside += nees >= lo && nees <= hi;
+  }
+};
+
 struct Totals {
   long steps = 0, with_pose = 0, after_fix = 0, after_fix_within = 0, after_fix_fine = 0;
   long scan_within = 0, rejected = 0, lost = 0, global = 0, tracking = 0;
@@ -69,6 +80,7 @@ void run_tracked(const Localizer& localizer, const SceneInfo& scene, const std::
   }
   const double nees_lo = chi2_quantile(6, -1.959964), nees_hi = chi2_quantile(6, 1.959964);
   Totals tot;
+  std::vector<NeesSum> sweep_nees(opt.bias_sweep.size());
   long total_steps = 0, done = 0;
   for (const Sequence* s : seqs) total_steps += (static_cast<long>(s->size()) + opt.every - 1) / opt.every;
   ProgressBar bar("track " + scene.scene, total_steps);
@@ -77,6 +89,13 @@ void run_tracked(const Localizer& localizer, const SceneInfo& scene, const std::
     const int jump = opt.kidnap_jump > 0 ? opt.kidnap_jump : std::max(1, n / 3);
     const int steps = (n + opt.every - 1) / opt.every;
     PoseTracker tracker(opt.tracker);
+    std::vector<PoseTracker> sweep;
+    for (const auto& [scale, length] : opt.bias_sweep) {
+      TrackerParams p = opt.tracker;
+      p.bias_scale = scale;
+      p.bias_length_m = length;
+      sweep.emplace_back(p);
+    }
     int pos = 0, first_fix = -1, kidnap_step = -1;
     for (int step = 0; step < steps; ++step) {
       std::optional<OdometryStep> odo;
@@ -95,6 +114,7 @@ void run_tracked(const Localizer& localizer, const SceneInfo& scene, const std::
       }
       const auto t0 = std::chrono::steady_clock::now();
       tracker.predict(odo);
+      for (auto& t : sweep) t.predict(odo);
       const std::optional<PosePrior> prior = opt.use_prior ? tracker.prior() : std::nullopt;
       double track_us = us_since(t0);
       const PointCloud cloud = s->scan(static_cast<std::size_t>(pos));
@@ -110,6 +130,11 @@ void run_tracked(const Localizer& localizer, const SceneInfo& scene, const std::
       track_us += us_since(t1);
 
       const Pose& truth = s->T_world_lidar[static_cast<std::size_t>(pos)];
+      for (std::size_t k = 0; k < sweep.size(); ++k) {
+        const TrackUpdate v = sweep[k].correct(scan);
+        if (v.state != TrackState::kNone)
+          sweep_nees[k].add(pose_nees(truth, v.T_world_lidar, v.covariance), nees_lo, nees_hi);
+      }
       const bool has_pose = u.state != TrackState::kNone;
       const double nan = std::nan("");
       const double t_err = has_pose ? translation_error(truth, u.T_world_lidar) : nan;
@@ -210,6 +235,16 @@ void run_tracked(const Localizer& localizer, const SceneInfo& scene, const std::
                         {"mean_bounds_95", {chi2_quantile(6 * n, -1.959964) / n, chi2_quantile(6 * n, 1.959964) / n}},
                         {"fraction_inside_95", frac(tot.nees_inside, tot.nees_n)}}},
                       {"track_us", {{"mean", mean_us}, {"median", median(tot.track_us)}, {"p99", p99_us}}}};
+  for (std::size_t k = 0; k < sweep_nees.size(); ++k) {
+    const NeesSum& e = sweep_nees[k];
+    j["bias_sweep"].push_back({{"bias_scale", opt.bias_sweep[k].first},
+                               {"bias_length_m", opt.bias_sweep[k].second},
+                               {"nees_mean", e.sum / static_cast<double>(std::max(1L, e.n))},
+                               {"fraction_inside_95", frac(e.inside, e.n)}});
+    spdlog::info("bias sweep: scale {} length {} m: NEES mean {:.2f}, {:.1f} % inside the 95 % bounds",
+                 opt.bias_sweep[k].first, opt.bias_sweep[k].second, e.sum / static_cast<double>(std::max(1L, e.n)),
+                 100 * frac(e.inside, e.n));
+  }
   spdlog::info(
       "tracked: {} scans, after the first fix {:.1f} % within (2 m, 5 deg) and {:.1f} % within "
       "(0.5 m, 1 deg) (single scans {:.1f} %); kidnaps {} recovered within 5 scans {:.0f} %; "

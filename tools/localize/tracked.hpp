@@ -2,6 +2,8 @@
 // reloc_localize --track: each test drive localized scan by scan as a robot would, the single-scan
 // poses fused with the drive's odometry by a PoseTracker (issue #16), and the benchmark's kidnaps.
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "reloc/core/pose_tracker.hpp"
 #include "reloc/io/dataset.hpp"
@@ -20,6 +22,10 @@ struct TrackedRunOptions {
   std::string results_csv;  // tracked poses in the results format (reloc_eval); not with kidnaps
   std::string track_csv;  // per scan: state, gate, errors, NEES, filter time
   std::string summary_json;  // the benchmark's tracking figures
+  // Calibration of the reported covariance: trackers with these (bias_scale, bias_length_m) run in
+  // lockstep with the main one (same gain, same poses: only their covariance differs) and the
+  // summary gives each one's NEES, so one pass over the drives compares them.
+  std::vector<std::pair<double, double>> bias_sweep;
 };
 
 // Runs every sequence in `seqs` (ground truth from their poses) and writes what the options name.

@@ -44,6 +44,22 @@ TrainSet load_train_set(const std::string& root, int scan_step, int max_scans) {
   return t;
 }
 
+TrainSet heldout_set(const TrainSet& train, int max_scans) {
+  TrainSet t;
+  t.root = train.root;
+  t.name = train.name;
+  t.dataset = train.dataset;
+  t.coord_mean = train.coord_mean;
+  t.sequences = t.dataset->with_role("test");
+  std::vector<ScanRef, Eigen::aligned_allocator<ScanRef>> all;
+  for (std::size_t s = 0; s < t.sequences.size(); ++s)
+    for (std::size_t i = 0; i < t.sequences[s]->size(); ++i)
+      all.push_back({static_cast<int>(s), i, t.sequences[s]->T_world_lidar.at(i)});
+  const std::size_t keep = std::min(all.size(), static_cast<std::size_t>(std::max(0, max_scans)));
+  for (std::size_t k = 0; k < keep; ++k) t.scans.push_back(all[k * all.size() / keep]);
+  return t;
+}
+
 nlohmann::json TrainSet::summary() const {
   nlohmann::json seqs = nlohmann::json::array();
   for (const Sequence* s : sequences) seqs.push_back({{"name", s->name}, {"scans", s->size()}});
@@ -123,6 +139,16 @@ std::vector<std::vector<int>> positive_groups(const TrainSet& set, int positives
   return groups;
 }
 
+int nearest_centre(const KMeans& km, const Eigen::Vector3d& p) {
+  int best = 0;
+  double bd = std::numeric_limits<double>::infinity();
+  for (std::size_t c = 0; c < km.centres.size(); ++c) {
+    const double d = (p - km.centres[c]).squaredNorm();
+    if (d < bd) bd = d, best = static_cast<int>(c);
+  }
+  return best;
+}
+
 KMeans kmeans(const std::vector<Eigen::Vector3d>& pts, int k, uint64_t seed, int iterations) {
   KMeans km;
   if (pts.empty()) return km;
@@ -150,12 +176,7 @@ KMeans kmeans(const std::vector<Eigen::Vector3d>& pts, int k, uint64_t seed, int
   for (int it = 0; it < iterations; ++it) {
     bool changed = false;
     for (std::size_t i = 0; i < pts.size(); ++i) {
-      int best = 0;
-      double bd = std::numeric_limits<double>::infinity();
-      for (std::size_t c = 0; c < km.centres.size(); ++c) {
-        const double d = (pts[i] - km.centres[c]).squaredNorm();
-        if (d < bd) bd = d, best = static_cast<int>(c);
-      }
+      const int best = nearest_centre(km, pts[i]);
       if (best != km.labels[i]) {
         km.labels[i] = best;
         changed = true;

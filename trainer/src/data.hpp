@@ -37,6 +37,10 @@ struct TrainSet {
 // scans. Every scan_step-th scan of each train sequence, at most max_scans in all (evenly spread).
 TrainSet load_train_set(const std::string& root, int scan_step, int max_scans);
 
+// The dataset's "test" sequences as a set for held-out checks: at most max_scans scans, evenly
+// spread, coordinates centred on the training set's mean. Empty (no scans) when it has none.
+TrainSet heldout_set(const TrainSet& train, int max_scans);
+
 struct Augmentation {
   double yaw = 0, dx = 0, dy = 0;  // radians, metres
   bool identity() const { return yaw == 0 && dx == 0 && dy == 0; }
@@ -64,6 +68,8 @@ struct KMeans {
   std::vector<int> labels;
 };
 KMeans kmeans(const std::vector<Eigen::Vector3d>& pts, int k, uint64_t seed, int iterations = 100);
+// Index of the centre nearest to p (the cluster label of a position).
+int nearest_centre(const KMeans& km, const Eigen::Vector3d& p);
 
 // Stage 0's throw-away heads: each drive's scans grouped into segments of about `segment_m` of
 // travel (k-means on its scan positions, k = drive length / segment_m, 1..64), so each head

@@ -123,31 +123,56 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
   spdlog::info("stage 1: features of {} scans x {} views cached ({} MiB in memory, {} MiB on disk)", n, views,
                store.bytes_in_memory() >> 20, store.bytes_on_disk() >> 20);
 
-  // Training-data error of one view: translation (m) of the pose head, or cluster accuracy for
-  // lightloc. View 1 (augmented) shows what memorising view 0 hides.
-  auto evaluate_view = [&](int view) {
+  // Held out: the dataset's test sequences (up to 128 scans, un-augmented), never trained on. The
+  // training views alone hide how far the descriptor's place carries to drives unlike them.
+  const TrainSet held = heldout_set(set, 128);
+  const int n_held = static_cast<int>(held.scans.size());
+  std::vector<std::size_t> held_all(static_cast<std::size_t>(n_held));
+  for (int i = 0; i < n_held; ++i) held_all[static_cast<std::size_t>(i)] = static_cast<std::size_t>(i);
+  const auto held_ids =
+      n_held > 0 ? cache_features(*bb.net, held, held_all, c, geo.voxel_size, 1, true, 2, store, runner.reporter(), dev)
+                 : std::vector<std::vector<std::size_t>>{};
+  torch::Tensor t_held = torch::empty({n_held, 3}), lbl_held = torch::empty({n_held}, torch::kInt64);
+  for (int i = 0; i < n_held; ++i) {
+    const Eigen::Vector3d t = held.scans[i].T_world_lidar.translation();
+    for (int k = 0; k < 3; ++k) t_held[i][k] = static_cast<float>(t[k] - set.coord_mean[k]);
+    if (lightloc) lbl_held[i] = static_cast<int64_t>(nearest_centre(km, t));
+  }
+
+  // Error of one view of a set: translation (m, mean and median) of the pose head, or cluster
+  // accuracy for lightloc. View 1 (augmented) shows what memorising view 0 hides.
+  auto evaluate_view = [&](const std::vector<std::vector<std::size_t>>& vids, const torch::Tensor& t_ref,
+                           const torch::Tensor& lbl_ref, int count, int view) {
     torch::NoGradGuard ng;
     scene->eval();
-    double terr = 0, correct = 0;
-    for (int i0 = 0; i0 < n; i0 += 32) {
+    std::vector<torch::Tensor> errs;
+    double correct = 0;
+    for (int i0 = 0; i0 < count; i0 += 32) {
       std::vector<int> idx;
-      for (int i = i0; i < std::min(n, i0 + 32); ++i) idx.push_back(i);
-      const Batch b = gather(store, ids, idx, std::vector<int>(idx.size(), view), dev);
+      for (int i = i0; i < std::min(count, i0 + 32); ++i) idx.push_back(i);
+      const Batch b = gather(store, vids, idx, std::vector<int>(idx.size(), view), dev);
       if (lightloc) {
         const auto pred = scene->lightloc->forward(b.feats, b.off).argmax(1).to(torch::kCPU);
-        correct += pred.eq(cluster_labels.narrow(0, i0, pred.size(0))).sum().item<double>();
+        correct += pred.eq(lbl_ref.narrow(0, i0, pred.size(0))).sum().item<double>();
       } else {
         const auto pred = scene->pose->forward(scene->global->forward(b.feats, b.off));
-        terr +=
-            (pred.t.to(torch::kCPU) - t_all.narrow(0, i0, pred.t.size(0))).pow(2).sum(1).sqrt().sum().item<double>();
+        errs.push_back((pred.t.to(torch::kCPU) - t_ref.narrow(0, i0, pred.t.size(0))).pow(2).sum(1).sqrt());
       }
     }
-    return lightloc ? correct / n : terr / n;
+    if (lightloc) return std::pair<double, double>{correct / count, 0.0};
+    const torch::Tensor e = torch::cat(errs);
+    return std::pair<double, double>{e.mean().item<double>(), e.median().item<double>()};
   };
   auto evaluate = [&]() {
     const char* key = lightloc ? "cluster_accuracy" : "mean_t_err_m";
-    json j{{key, evaluate_view(0)}};
-    if (views > 1) j[std::string(key) + "_augmented"] = evaluate_view(1);
+    json j{{key, evaluate_view(ids, t_all, cluster_labels, n, 0).first}};
+    if (views > 1) j[std::string(key) + "_augmented"] = evaluate_view(ids, t_all, cluster_labels, n, 1).first;
+    if (n_held > 0) {
+      const auto [mean, median] = evaluate_view(held_ids, t_held, lbl_held, n_held, 0);
+      j[std::string(key) + "_heldout"] = mean;
+      if (!lightloc) j["median_t_err_m_heldout"] = median;
+      j["heldout_scans"] = n_held;
+    }
     return j;
   };
   StageOutput out;
@@ -196,11 +221,21 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
     const torch::Tensor loss = pl + c.barlow_weight * bl;
     return StepLoss{loss, {loss.item<double>(), pl.item<double>(), bl.item<double>()}};
   };
+  // Progress of what matters: the held-out error after every epoch (cheap: a forward of <= 128 scans).
+  epoch.end = [&](int e) {
+    if (n_held == 0) return;
+    const auto [mean, median] = evaluate_view(held_ids, t_held, lbl_held, n_held, 0);
+    if (lightloc)
+      spdlog::info("stage 1 epoch {}: held-out cluster accuracy {:.1f} % ({} scans)", e, 100 * mean, n_held);
+    else
+      spdlog::info("stage 1 epoch {}: held-out descriptor error {:.2f} m mean, {:.2f} m median ({} scans)", e, mean,
+                   median, n_held);
+  };
   runner.train(epoch);
   out.metrics["final"] = evaluate();
   const auto means = runner.last_epoch_means();
   out.losses = lightloc ? json{{"ce", means[0]}} : json{{"loss", means[0]}, {"pose", means[1]}, {"barlow", means[2]}};
-  spdlog::info("stage 1: training-data {} -> {}", out.metrics["init"].dump(), out.metrics["final"].dump());
+  spdlog::info("stage 1: {} -> {}", out.metrics["init"].dump(), out.metrics["final"].dump());
 
   out.scene = scene_name;
   out.version = make_version();

@@ -61,6 +61,14 @@ struct TrackerParams {
   // track keeps following the scans that come next. 0: kidnaps of the full bench recovered within
   // 5 scans 83.9 -> 89.3 %, tracking unchanged (bench/results/tracking-calibration.md).
   double relocalize_independence = 0.0;
+  // The covariance the tracker reports (TrackUpdate::covariance) also carries the scan poses'
+  // shared bias: a place's regression error repeats over consecutive scans, which the filter's
+  // white-noise model averages away. Each scan's error is modelled as the filter's white part plus
+  // a bias of covariance bias_scale x it, correlated over exp(-distance / bias_length_m); the
+  // filter's gain and gate stay as they are (so do the poses), and the reported covariance is the
+  // "consider" covariance of that gain under this model. 0: the filter's own covariance.
+  double bias_scale = 0.0;
+  double bias_length_m = 20.0;  // m travelled
   // Rejected scans in a row, agreeing with nothing, after which the track is dropped (kLost).
   int lost_after = 10;
   // Extra process noise per scan on top of the odometry's own (1 sigma): keeps the filter from
@@ -78,7 +86,7 @@ struct TrackerParams {
 struct TrackUpdate {
   TrackState state = TrackState::kNone;
   Eigen::Isometry3d T_world_lidar = Eigen::Isometry3d::Identity();  // valid unless kNone
-  Matrix6d covariance = Matrix6d::Zero();
+  Matrix6d covariance = Matrix6d::Zero();  // the reported one (bias included, see bias_scale)
   bool scan_used = false;  // the scan's pose was fused or (re)started the track
   bool scan_rejected = false;  // the scan gave a pose and the gate refused it
   bool relocalized = false;  // the rejected scans' hypothesis replaced the track this scan
@@ -109,9 +117,10 @@ class PoseTracker {
 
   bool tracking() const { return has_track_; }
   const Eigen::Isometry3d& T_world_lidar() const { return T_world_lidar_; }
-  const Matrix6d& covariance() const { return covariance_; }
+  const Matrix6d& covariance() const { return covariance_; }  // the filter's (gain, gate, prior)
+  const Matrix6d& reported_covariance() const { return reported_covariance_; }
   void reset() {
-    has_track_ = has_candidate_ = false;
+    has_track_ = has_candidate_ = bias_valid_ = false;
     rejections_ = 0;
   }
 
@@ -120,6 +129,10 @@ class PoseTracker {
 
  private:
   TrackUpdate start_from(const ScanPose& scan, TrackState state);
+  // The reported covariance after a fused scan (gain k, white covariance r) or a new track from
+  // a scan whose white part is `white` (the track's error is that scan's error, bias included).
+  void consider_fused(const Matrix6d& k, const Matrix6d& r);
+  void consider_restart(const Matrix6d& white, const Matrix6d& r);
   // The rejected scan against the second hypothesis: fused when it agrees, else it starts a new one.
   void update_candidate(const ScanPose& scan, const Matrix6d& scan_covariance);
 
@@ -128,6 +141,13 @@ class PoseTracker {
   int rejections_ = 0;
   Eigen::Isometry3d T_world_lidar_ = Eigen::Isometry3d::Identity();
   Matrix6d covariance_ = Matrix6d::Zero();
+  // Consider analysis (bias_scale > 0): the reported covariance, the cross-covariance of the
+  // track's error with the last fused scan's bias carried to now (decay included), and that
+  // bias's covariance carried to now.
+  Matrix6d reported_covariance_ = Matrix6d::Zero();
+  Matrix6d bias_cross_ = Matrix6d::Zero();
+  Matrix6d bias_covariance_ = Matrix6d::Zero();
+  bool bias_valid_ = false;
   bool has_candidate_ = false;  // the hypothesis of the scans the track rejected
   int candidate_support_ = 0;  // rejected scans in a row that agree with it
   Eigen::Isometry3d candidate_T_world_lidar_ = Eigen::Isometry3d::Identity();
