@@ -47,6 +47,7 @@ TrackerParams exact_params() {
   p.min_sigma_r = p.min_sigma_t = 0;
   p.process_sigma_r = p.process_sigma_t = 0;
   p.gate_chi2 = 1e9;
+  p.bias_scale = 0;  // white noise only: the reported covariance is the filter's
   return p;
 }
 

@@ -52,6 +52,7 @@ struct NeesSum {
 struct Totals {
   long steps = 0, with_pose = 0, after_fix = 0, after_fix_within = 0, after_fix_fine = 0;
   long scan_within = 0, rejected = 0, lost = 0, global = 0, tracking = 0;
+  long confirmed = 0, confirmed_within = 0;  // tracking with this scan's pose fused: a gate for tracked robots
   long nees_n = 0, nees_inside = 0;
   double nees_sum = 0;
   std::vector<double> track_us;  // per scan
@@ -152,6 +153,10 @@ void run_tracked(const Localizer& localizer, const SceneInfo& scene, const std::
       tot.lost += u.state == TrackState::kLost;
       tot.global += u.state == TrackState::kGlobal;
       tot.tracking += u.state == TrackState::kTracking;
+      if (u.state == TrackState::kTracking && u.scan_used) {
+        ++tot.confirmed;
+        tot.confirmed_within += fix;
+      }
       tot.track_us.push_back(track_us);
       if (has_pose && std::isfinite(nees)) {
         ++tot.nees_n;
@@ -213,28 +218,36 @@ void run_tracked(const Localizer& localizer, const SceneInfo& scene, const std::
     std::sort(sorted.begin(), sorted.end());
     p99_us = sorted[static_cast<std::size_t>(0.99 * static_cast<double>(sorted.size() - 1))];
   }
-  nlohmann::json j = {{"scene", scene.scene},
-                      {"scans", tot.steps},
-                      {"with_pose", tot.with_pose},
-                      {"states", {{"global", tot.global}, {"tracking", tot.tracking}, {"lost", tot.lost}}},
-                      {"scan_poses_rejected", tot.rejected},
-                      {"scans_to_first_fix", tot.first_fix},
-                      {"after_first_fix",
-                       {{"scans", tot.after_fix},
-                        {"within_2m_5deg", frac(tot.after_fix_within, tot.after_fix)},
-                        {"within_0.5m_1deg", frac(tot.after_fix_fine, tot.after_fix)}}},
-                      {"single_scan_within_2m_5deg", frac(tot.scan_within, tot.steps)},
-                      {"kidnaps",
-                       {{"count", tot.kidnaps},
-                        {"recovery_scans", tot.recoveries},
-                        {"recovered_within_5", frac(tot.recovered, tot.kidnaps)}}},
-                      {"nees",
-                       {{"scans", tot.nees_n},
-                        {"mean", tot.nees_sum / n},
-                        // The mean of N chi-square(6) values: N * mean ~ chi-square(6 N).
-                        {"mean_bounds_95", {chi2_quantile(6 * n, -1.959964) / n, chi2_quantile(6 * n, 1.959964) / n}},
-                        {"fraction_inside_95", frac(tot.nees_inside, tot.nees_n)}}},
-                      {"track_us", {{"mean", mean_us}, {"median", median(tot.track_us)}, {"p99", p99_us}}}};
+  nlohmann::json j = {
+      {"scene", scene.scene},
+      {"scans", tot.steps},
+      {"with_pose", tot.with_pose},
+      {"states", {{"global", tot.global}, {"tracking", tot.tracking}, {"lost", tot.lost}}},
+      {"scan_poses_rejected", tot.rejected},
+      {"scans_to_first_fix", tot.first_fix},
+      {"after_first_fix",
+       {{"scans", tot.after_fix},
+        {"within_2m_5deg", frac(tot.after_fix_within, tot.after_fix)},
+        {"within_0.5m_1deg", frac(tot.after_fix_fine, tot.after_fix)}}},
+      {"single_scan_within_2m_5deg", frac(tot.scan_within, tot.steps)},
+      // Poses of state tracking whose scan was fused (the gate passed it): how far a
+      // tracked robot can trust them, and how often it gets one.
+      {"confirmed",
+       {{"coverage", frac(tot.confirmed, tot.steps)}, {"within_2m_5deg", frac(tot.confirmed_within, tot.confirmed)}}},
+      {"kidnaps",
+       {{"count", tot.kidnaps},
+        {"recovery_scans", tot.recoveries},
+        {"recovered_within_5", frac(tot.recovered, tot.kidnaps)}}},
+      {"nees",
+       {{"scans", tot.nees_n},
+        {"mean", tot.nees_sum / n},
+        // The mean of N chi-square(6) values: N * mean ~ chi-square(6 N).
+        {"mean_bounds_95", {chi2_quantile(6 * n, -1.959964) / n, chi2_quantile(6 * n, 1.959964) / n}},
+        {"fraction_inside_95", frac(tot.nees_inside, tot.nees_n)}}},
+      {"track_us", {{"mean", mean_us}, {"median", median(tot.track_us)}, {"p99", p99_us}}}};
+  spdlog::info(
+      "tracked: confirmed poses (tracking, the scan fused) on {:.1f} % of scans, {:.1f} % of them within (2 m, 5 deg)",
+      100 * frac(tot.confirmed, tot.steps), 100 * frac(tot.confirmed_within, tot.confirmed));
   for (std::size_t k = 0; k < sweep_nees.size(); ++k) {
     const NeesSum& e = sweep_nees[k];
     j["bias_sweep"].push_back({{"bias_scale", opt.bias_sweep[k].first},
