@@ -229,6 +229,7 @@ TEST(PoseTracker, RelocalizeIndependenceSetsHowMuchTheAgreeingScansShrinkTheNewT
   for (std::size_t i = 10; i < truth.size(); ++i) truth[i] = pose_xyyaw(150, 40, -1.0) * truth[i];
   auto relocalized_covariance = [&](double independence) {
     TrackerParams p;
+    p.bias_scale = 0;  // the reply's covariance is then the filter's own, which this is about
     p.relocalize_independence = independence;
     PoseTracker tracker(p);
     for (std::size_t i = 0; i < truth.size(); ++i) {
