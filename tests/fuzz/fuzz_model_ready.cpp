@@ -4,17 +4,14 @@
 // inside the root: the root holds a symlink to "/" and one to its parent, so following either is
 // an escape the check must catch.
 #include <cstdlib>
-#include <cstring>
 #include <filesystem>
 #include <string>
 #include <system_error>
 
 #include <unistd.h>
 
-#include <fastdds/rtps/common/SerializedPayload.h>
-
 #include "TrainingPubSubTypes.h"
-#include "reloc/dds/checked_type.hpp"
+#include "cdr_sample.hpp"
 #include "reloc/io/confined_path.hpp"
 
 namespace fs = std::filesystem;
@@ -37,12 +34,8 @@ const fs::path& model_root() {
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(size));
-  if (size > 0) std::memcpy(payload.data, data, size);
-  payload.length = static_cast<uint32_t>(size);
-  reloc::dds::CheckedPubSubType<reloc::msg::ModelReadyPubSubType> type;  // the type every reader registers
   reloc::msg::ModelReady ev;
-  if (!type.deserialize(&payload, &ev)) return 0;  // refused by the deserializer: dropped
+  if (!reloc::fuzz::deserialize_sample<reloc::msg::ModelReadyPubSubType>(data, size, ev)) return 0;  // dropped
 
   std::string why;
   const std::string path = reloc::confine_to_root(model_root().string(), ev.path(), why);

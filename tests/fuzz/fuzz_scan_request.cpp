@@ -5,22 +5,15 @@
 // exactly num_points finite points within the limits.
 #include <cmath>
 #include <cstdlib>
-#include <cstring>
-
-#include <fastdds/rtps/common/SerializedPayload.h>
 
 #include "LocalizationPubSubTypes.h"
+#include "cdr_sample.hpp"
 #include "reloc/core/voxelize.hpp"
-#include "reloc/dds/checked_type.hpp"
 #include "reloc/dds/convert.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(size));
-  if (size > 0) std::memcpy(payload.data, data, size);
-  payload.length = static_cast<uint32_t>(size);
-  reloc::dds::CheckedPubSubType<reloc::msg::ScanRequestPubSubType> type;  // the type every reader registers
   reloc::msg::ScanRequest req;
-  if (!type.deserialize(&payload, &req)) return 0;  // refused by the deserializer: dropped
+  if (!reloc::fuzz::deserialize_sample<reloc::msg::ScanRequestPubSubType>(data, size, req)) return 0;  // dropped
 
   reloc::dds::ScanLimits limits;
   limits.min_points = 1;
