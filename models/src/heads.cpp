@@ -251,6 +251,23 @@ torch::Tensor pose_loss(const PoseOutput& pred, const torch::Tensor& t, const to
   return F::l1_loss(pred.t, t) + beta * F::l1_loss(pred.logq, logq);
 }
 
+torch::Tensor rotation_from_logq(const torch::Tensor& logq) {
+  const torch::Tensor n = logq.norm(2, 1, true).clamp_min(1e-12);
+  const torch::Tensor w = torch::cos(n).squeeze(1), v = logq * (torch::sin(n) / n);
+  const torch::Tensor x = v.select(1, 0), y = v.select(1, 1), z = v.select(1, 2);
+  return torch::stack({1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y), 2 * (x * y + w * z),
+                       1 - 2 * (x * x + z * z), 2 * (y * z - w * x), 2 * (x * z - w * y), 2 * (y * z + w * x),
+                       1 - 2 * (x * x + y * y)},
+                      1)
+      .view({-1, 3, 3});
+}
+
+torch::Tensor rotation_angle_deg(const torch::Tensor& logq_a, const torch::Tensor& logq_b) {
+  const torch::Tensor rel = torch::bmm(rotation_from_logq(logq_a).transpose(1, 2), rotation_from_logq(logq_b));
+  const torch::Tensor cos = ((rel.diagonal(0, 1, 2).sum(1) - 1) / 2).clamp(-1.0, 1.0);
+  return torch::acos(cos) * (180.0 / M_PI);
+}
+
 torch::Tensor lightloc_loss(const torch::Tensor& logits, const torch::Tensor& labels, double smoothing) {
   return F::cross_entropy(logits, labels, F::CrossEntropyFuncOptions().label_smoothing(smoothing));
 }
@@ -275,6 +292,10 @@ SceneModelImpl::SceneModelImpl(const Profile& p, const std::string& head, bool l
   const int in = g_dim + p.d + (p.cell_xyz ? 3 : 0);
   regressor = register_module(
       "regressor", Regressor(in, p.regressor_width > 0 ? p.regressor_width : in, p.regressor_blocks, p.block_form));
+  if (p.coord_prior == "pose_head") {
+    if (!pose) throw std::invalid_argument("SceneModel: coord_prior 'pose_head' needs the ReLoc global head");
+    xyz_scale = register_buffer("xyz_scale", torch::ones({1}));
+  }
 }
 
 torch::Tensor SceneModelImpl::descriptor(const torch::Tensor& feats, const Offsets& off) {
@@ -296,9 +317,24 @@ torch::Tensor SceneModelImpl::regress(const torch::Tensor& global, const torch::
   if (profile.cell_xyz) {
     if (!cell_xyz.defined() || cell_xyz.dim() != 2 || cell_xyz.size(1) != 3 || cell_xyz.size(0) != local_feats.size(0))
       throw std::invalid_argument("SceneModel: profile has cell_xyz: one LiDAR point [N, 3] per cell is required");
-    xyz = cell_xyz / regressor->out_scale;  // same unit as the output
+    xyz = cell_xyz / (xyz_scale.defined() ? xyz_scale : regressor->out_scale);  // the labels' unit
   }
-  return regressor->forward(regressor_input(global, local_feats, off, noise_std, xyz, profile.global_gain));
+  const torch::Tensor out =
+      regressor->forward(regressor_input(global, local_feats, off, noise_std, xyz, profile.global_gain));
+  const torch::Tensor prior = coord_prior(global, off, cell_xyz);
+  return prior.defined() ? out + prior : out;
+}
+
+torch::Tensor SceneModelImpl::coord_prior(const torch::Tensor& global, const Offsets& off,
+                                          const torch::Tensor& cell_xyz) {
+  if (profile.coord_prior != "pose_head") return {};
+  torch::NoGradGuard no_grad;
+  const PoseOutput p = pose->forward(global);  // t [B, 3] mean-centred, logq [B, 3]
+  const torch::Tensor R = rotation_from_logq(p.logq);
+  const torch::Tensor counts = counts_of(off, global.device());
+  const torch::Tensor R_cells = torch::repeat_interleave(R, counts, 0);  // [N, 3, 3]
+  const torch::Tensor t_cells = torch::repeat_interleave(p.t, counts, 0);
+  return torch::bmm(R_cells, cell_xyz.unsqueeze(2)).squeeze(2) + t_cells;
 }
 
 torch::Tensor SceneModelImpl::forward(const torch::Tensor& feats, const Offsets& off, const torch::Tensor& cell_xyz,

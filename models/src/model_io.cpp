@@ -57,6 +57,12 @@ void fill_module(const SafetensorsFile& f, torch::nn::Module& m, const std::stri
   }
 }
 
+// A scene fits a backbone when the backbone's own sizes (and the local feature width d the heads
+// read) agree; the heads' sizes are the scene's, so one backbone serves scenes of several sizes.
+bool same_backbone_shape(const Profile& scene, const Profile& backbone) {
+  return scene.stem == backbone.stem && scene.d == backbone.d && scene.block_form == backbone.block_form;
+}
+
 }  // namespace
 
 std::size_t save_module(const std::string& path, torch::nn::Module& m, BundleManifest manifest) {
@@ -113,7 +119,7 @@ SceneBundle load_scene(const std::string& path, const BundleManifest& backbone, 
   const BundleManifest& m = s.manifest;
   if (m.kind != "scene") throw BundleError(path + ": is a " + m.kind + " bundle, expected scene");
   if (m.scene.empty()) throw BundleError(path + ": scene bundle without a scene name");
-  if (!m.profile.same_shape(backbone.profile))
+  if (!same_backbone_shape(m.profile, backbone.profile))
     throw BundleError(path + ": profile mismatch: scene built for profile '" + m.profile.name + "' " +
                       m.profile.to_json().dump() + ", backbone is '" + backbone.profile.name + "' " +
                       backbone.profile.to_json().dump());

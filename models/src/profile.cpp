@@ -24,7 +24,8 @@ json Profile::to_json_shape() const {
               {"global_noise", global_noise},
               {"cell_xyz", cell_xyz},
               {"global_gain", global_gain},
-              {"block_form", block_form}};
+              {"block_form", block_form},
+              {"coord_prior", coord_prior}};
 }
 
 json Profile::to_json() const {
@@ -69,6 +70,7 @@ Profile Profile::from_json(const json& j) {
   get(j, "max_cells", p.max_cells);
   p.block_form = "relu_after_sum";  // manifests older than the field
   get(j, "block_form", p.block_form);
+  get(j, "coord_prior", p.coord_prior);
   const std::string err = p.validate();
   if (!err.empty()) throw std::invalid_argument("profile: " + err);
   return p;
@@ -93,6 +95,8 @@ std::string Profile::validate() const {
   if (!(global_gain > 0.f && global_gain <= 1e4f)) return "global_gain must be in (0, 1e4]";
   if (block_form != "reference" && block_form != "relu_after_sum")
     return "block_form must be 'reference' or 'relu_after_sum'";
+  if (coord_prior != "none" && coord_prior != "pose_head") return "coord_prior must be 'none' or 'pose_head'";
+  if (coord_prior == "pose_head" && !cell_xyz) return "coord_prior 'pose_head' needs cell_xyz";
   if (max_cells < 0 || max_cells > 10000000) return "max_cells must be in 0..10000000 (0 = all)";
   return "";
 }

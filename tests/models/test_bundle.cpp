@@ -86,6 +86,38 @@ TEST(Bundle, SaveLoadGivesIdenticalOutputs) {
   std::filesystem::remove_all(dir);
 }
 
+// A scene's head sizes are its own (stage 2's regressor_width): a wider regressor saved under a
+// manifest that says so loads against the shared backbone and gives the saved network's output.
+TEST(Bundle, SceneOfItsOwnRegressorWidthLoadsAgainstTheSharedBackbone) {
+  const std::string dir = tmpdir("width");
+  const InitPaths paths = init_random_bundles(Profile::builtin("tiny"), dir, "town", 7);
+  BackboneBundle bb = load_backbone(paths.backbone);
+  Profile wide = Profile::builtin("tiny");
+  wide.regressor_width = 96;
+  torch::manual_seed(3);
+  SceneModel sm(wide, "reloc", true, 0);
+  sm->eval();
+  BundleManifest m = read_manifest(paths.scene);
+  m.profile = wide;
+  save_module(dir + "/wide.safetensors", *sm, m);
+  SceneBundle sb = load_scene(dir + "/wide.safetensors", bb.manifest);
+  EXPECT_EQ(sb.manifest.profile.regressor_width, 96);
+  const auto grid = scan();
+  torch::NoGradGuard ng;
+  const SparseTensor f = bb.net->forward(make_input({&grid}, torch::kCPU));
+  const torch::Tensor cx = torch::randn({f.feats.size(0), 3});
+  EXPECT_TRUE(torch::equal(sb.net->forward(f.feats, f.offsets(), cx), sm->forward(f.feats, f.offsets(), cx)));
+  // The backbone's own sizes still have to agree: a scene with another feature width d is refused.
+  Profile other_d = Profile::builtin("tiny");
+  other_d.d = 48;
+  other_d.lfe_heads = 4;
+  SceneModel sd(other_d, "reloc", true, 0);
+  m.profile = other_d;
+  save_module(dir + "/other_d.safetensors", *sd, m);
+  expect_error([&] { load_scene(dir + "/other_d.safetensors", bb.manifest); }, "profile mismatch");
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Bundle, CorruptAndMismatchedBundlesAreRejected) {
   const std::string dir = tmpdir("corrupt");
   const InitPaths paths = init_random_bundles(Profile::builtin("tiny"), dir, "town", 1);

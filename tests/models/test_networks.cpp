@@ -214,3 +214,49 @@ TEST(Networks, RowParallelInferenceEqualsOneBlock) {
                         }),
                std::runtime_error);
 }
+
+// coord_prior "pose_head": the output is the pose head's T * cell_xyz plus the regressor's offset.
+// With the offset zeroed and the pose head set to a 90 deg yaw and t = (1, 2, 3), each cell lands
+// where that pose puts it; the pose head gets no gradient (it is stage 1's, frozen).
+TEST(Networks, PoseHeadCoordinatePriorPlacesCellsByThePose) {
+  Profile p = Profile::builtin("tiny");
+  p.coord_prior = "pose_head";
+  EXPECT_EQ(p.validate(), "");
+  SceneModel sm(p, "reloc", false, 0);
+  sm->eval();
+  ASSERT_TRUE(sm->xyz_scale.defined());
+  {
+    torch::NoGradGuard ng;
+    sm->regressor->head3->weight.zero_();
+    sm->regressor->head3->bias.zero_();
+    sm->pose->fc_t->weight.zero_();
+    sm->pose->fc_t->bias.copy_(torch::tensor({1.f, 2.f, 3.f}));
+    sm->pose->fc_q->weight.zero_();
+    sm->pose->fc_q->bias.copy_(torch::tensor({0.f, 0.f, static_cast<float>(M_PI / 4)}));  // log q of 90 deg yaw
+  }
+  const Offsets off = {0, 2, 3};
+  const torch::Tensor feats = torch::randn({3, p.d});
+  const torch::Tensor xyz = torch::tensor({{1.f, 0.f, 0.f}, {0.f, 1.f, 0.f}, {2.f, 0.f, 1.f}});
+  const torch::Tensor want = torch::tensor({{1.f, 3.f, 3.f}, {0.f, 2.f, 3.f}, {1.f, 4.f, 4.f}});
+  EXPECT_TRUE(torch::allclose(sm->forward(feats, off, xyz), want, 1e-5, 1e-5)) << sm->forward(feats, off, xyz);
+
+  sm->train();
+  sm->pose->eval();
+  const torch::Tensor out = sm->regress(sm->descriptor(feats, off), sm->local(feats, off), off, xyz);
+  out.sum().backward();
+  EXPECT_FALSE(sm->pose->fc_t->bias.grad().defined());
+  EXPECT_TRUE(sm->regressor->head3->bias.grad().defined());
+
+  // The angle between two log-quaternion rotations: 90 deg yaw against none, 30 deg against 20.
+  const float h = static_cast<float>(M_PI / 360);  // log q per degree of yaw
+  const torch::Tensor a = torch::tensor({{0.f, 0.f, 90 * h}, {0.f, 0.f, 30 * h}});
+  const torch::Tensor b = torch::tensor({{0.f, 0.f, 0.f}, {0.f, 0.f, 20 * h}});
+  EXPECT_TRUE(torch::allclose(rotation_angle_deg(a, b), torch::tensor({90.f, 10.f}), 1e-3, 1e-3));
+
+  p.cell_xyz = false;
+  EXPECT_NE(p.validate().find("needs cell_xyz"), std::string::npos);
+  p.cell_xyz = true;
+  EXPECT_THROW(SceneModel(p, "lightloc", false, 4), std::invalid_argument);
+  p.coord_prior = "map";
+  EXPECT_NE(p.validate().find("coord_prior"), std::string::npos);
+}

@@ -21,6 +21,7 @@ TEST(JobConfig, PaperDefaultsAndRoundTrip) {
   EXPECT_GT(c.stage1_aug_variants, 0);  // stage 1 augmented as in the reference
   EXPECT_EQ(c.samples_per_scan, 256);
   EXPECT_EQ(c.lfe_context_cells, 0);  // the reference attends over every cell of a scan
+  EXPECT_EQ(c.regressor_width, 0);  // the profile's (paper: the input width, as the reference)
   EXPECT_DOUBLE_EQ(c.pose_beta, 100.0);
   EXPECT_DOUBLE_EQ(c.barlow_weight, 1e-4);
   EXPECT_DOUBLE_EQ(c.barlow_lambda, 5e-3);

@@ -78,6 +78,8 @@ TEST(TrainerTiny, StagesLearnAndBundleLocalizes) {
   std::cout << "stage 1 held-out pose error " << h0 << " -> " << h1 << " m (median "
             << s1["final"]["median_t_err_m_heldout"].get<double>() << " m)\n";
   EXPECT_LT(h1, h0);
+  EXPECT_LT(s1["final"]["mean_r_err_deg"].get<double>(), s1["init"]["mean_r_err_deg"].get<double>());
+  EXPECT_TRUE(s1["final"].contains("mean_r_err_deg_heldout")) << s1.dump();
   EXPECT_TRUE(m.training.contains("final_losses"));
   EXPECT_TRUE(m.training.contains("config"));
   EXPECT_GT(m.coord_mean.norm(), 1.0);  // the scene is not centred on the origin
@@ -106,6 +108,31 @@ TEST(TrainerTiny, StagesLearnAndBundleLocalizes) {
   // tiny on 60 scans learns the scene coarsely: 4 of 16 training scans within 2 m (median 4.4 m)
   // when this was written; an untrained model places none.
   EXPECT_GE(good, total / 5);
+
+  // A scene of its own sizes on the same backbone and stage 1: a wider regressor predicting offsets
+  // from the stage-1 pose head's placement (regressor_width, coord_prior). The bundle records both,
+  // the prior alone already places the cells better than an untrained regressor, and it serves.
+  trainer::JobConfig own = c;
+  own.stage = trainer::Stage::k2;
+  own.out = tmp.str("own-sizes");
+  own.backbone = r.backbone_path;
+  own.stage1_bundle = out + "/town.stage1.safetensors";
+  own.stage2.epochs = 3;
+  own.regressor_width = 48;
+  own.coord_prior = "pose_head";
+  const trainer::JobResult ro = trainer::run_job(own);
+  const models::BundleManifest mo = models::read_manifest(ro.scene_path);
+  EXPECT_EQ(mo.profile.regressor_width, 48);
+  EXPECT_EQ(mo.profile.coord_prior, "pose_head");
+  const double prior0 = mo.training.at("train_metrics")["init"]["mean_coord_err_m"];
+  std::cout << "stage 2 init coord error: " << c0 << " m without a prior, " << prior0 << " m with the pose head's\n";
+  EXPECT_LT(prior0, c0);
+  EXPECT_EQ(loc->load_scene(ro.scene_path).scene, "town");
+  const PointCloud first = ds.with_role("train").front()->scan(0);
+  EXPECT_TRUE(loc->localize({LocalizeQuery{"town", &first}})[0].ok);
+  own.coord_prior = "pose_head";
+  own.global_head = trainer::GlobalHead::kLightloc;
+  EXPECT_NE(own.validate().find("coord_prior"), std::string::npos);
 
   // A warm restart (stage0_init) loads the checkpoint's weights strictly: the stage-0 checkpoint
   // fits, a stage-1 checkpoint (another network) or a missing file is a JobError. (Its effect on

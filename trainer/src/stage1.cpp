@@ -132,20 +132,29 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
   const auto held_ids =
       n_held > 0 ? cache_features(*bb.net, held, held_all, c, geo.voxel_size, 1, true, 2, store, runner.reporter(), dev)
                  : std::vector<std::vector<std::size_t>>{};
-  torch::Tensor t_held = torch::empty({n_held, 3}), lbl_held = torch::empty({n_held}, torch::kInt64);
+  torch::Tensor t_held = torch::empty({n_held, 3}), q_held = torch::empty({n_held, 3}),
+                lbl_held = torch::empty({n_held}, torch::kInt64);
   for (int i = 0; i < n_held; ++i) {
     const Eigen::Vector3d t = held.scans[i].T_world_lidar.translation();
-    for (int k = 0; k < 3; ++k) t_held[i][k] = static_cast<float>(t[k] - set.coord_mean[k]);
+    const Eigen::Vector3d q = quat_to_log(Eigen::Quaterniond(held.scans[i].T_world_lidar.rotation()));
+    for (int k = 0; k < 3; ++k) {
+      t_held[i][k] = static_cast<float>(t[k] - set.coord_mean[k]);
+      q_held[i][k] = static_cast<float>(q[k]);
+    }
     if (lightloc) lbl_held[i] = static_cast<int64_t>(nearest_centre(km, t));
   }
 
-  // Error of one view of a set: translation (m, mean and median) of the pose head, or cluster
-  // accuracy for lightloc. View 1 (augmented) shows what memorising view 0 hides.
+  // Error of one view of a set: translation (m, mean and median) and rotation (deg, mean) of the
+  // pose head, or cluster accuracy (as `mean`) for lightloc. View 1 (augmented) shows what
+  // memorising view 0 hides.
+  struct ViewError {
+    double mean = 0, median = 0, rot_mean_deg = 0;
+  };
   auto evaluate_view = [&](const std::vector<std::vector<std::size_t>>& vids, const torch::Tensor& t_ref,
-                           const torch::Tensor& lbl_ref, int count, int view) {
+                           const torch::Tensor& q_ref, const torch::Tensor& lbl_ref, int count, int view) {
     torch::NoGradGuard ng;
     scene->eval();
-    std::vector<torch::Tensor> errs;
+    std::vector<torch::Tensor> errs, rot_errs;
     double correct = 0;
     for (int i0 = 0; i0 < count; i0 += 32) {
       std::vector<int> idx;
@@ -157,20 +166,26 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
       } else {
         const auto pred = scene->pose->forward(scene->global->forward(b.feats, b.off));
         errs.push_back((pred.t.to(torch::kCPU) - t_ref.narrow(0, i0, pred.t.size(0))).pow(2).sum(1).sqrt());
+        rot_errs.push_back(models::rotation_angle_deg(pred.logq.to(torch::kCPU), q_ref.narrow(0, i0, pred.t.size(0))));
       }
     }
-    if (lightloc) return std::pair<double, double>{correct / count, 0.0};
+    if (lightloc) return ViewError{correct / count};
     const torch::Tensor e = torch::cat(errs);
-    return std::pair<double, double>{e.mean().item<double>(), e.median().item<double>()};
+    return ViewError{e.mean().item<double>(), e.median().item<double>(), torch::cat(rot_errs).mean().item<double>()};
   };
   auto evaluate = [&]() {
     const char* key = lightloc ? "cluster_accuracy" : "mean_t_err_m";
-    json j{{key, evaluate_view(ids, t_all, cluster_labels, n, 0).first}};
-    if (views > 1) j[std::string(key) + "_augmented"] = evaluate_view(ids, t_all, cluster_labels, n, 1).first;
+    const ViewError train = evaluate_view(ids, t_all, q_all, cluster_labels, n, 0);
+    json j{{key, train.mean}};
+    if (!lightloc) j["mean_r_err_deg"] = train.rot_mean_deg;
+    if (views > 1) j[std::string(key) + "_augmented"] = evaluate_view(ids, t_all, q_all, cluster_labels, n, 1).mean;
     if (n_held > 0) {
-      const auto [mean, median] = evaluate_view(held_ids, t_held, lbl_held, n_held, 0);
-      j[std::string(key) + "_heldout"] = mean;
-      if (!lightloc) j["median_t_err_m_heldout"] = median;
+      const ViewError h = evaluate_view(held_ids, t_held, q_held, lbl_held, n_held, 0);
+      j[std::string(key) + "_heldout"] = h.mean;
+      if (!lightloc) {
+        j["median_t_err_m_heldout"] = h.median;
+        j["mean_r_err_deg_heldout"] = h.rot_mean_deg;
+      }
       j["heldout_scans"] = n_held;
     }
     return j;
@@ -224,12 +239,13 @@ StageOutput run_stage1(const JobConfig& c, const JobHooks& hooks) {
   // Progress of what matters: the held-out error after every epoch (cheap: a forward of <= 128 scans).
   epoch.end = [&](int e) {
     if (n_held == 0) return;
-    const auto [mean, median] = evaluate_view(held_ids, t_held, lbl_held, n_held, 0);
+    const ViewError h = evaluate_view(held_ids, t_held, q_held, lbl_held, n_held, 0);
     if (lightloc)
-      spdlog::info("stage 1 epoch {}: held-out cluster accuracy {:.1f} % ({} scans)", e, 100 * mean, n_held);
+      spdlog::info("stage 1 epoch {}: held-out cluster accuracy {:.1f} % ({} scans)", e, 100 * h.mean, n_held);
     else
-      spdlog::info("stage 1 epoch {}: held-out descriptor error {:.2f} m mean, {:.2f} m median ({} scans)", e, mean,
-                   median, n_held);
+      spdlog::info(
+          "stage 1 epoch {}: held-out descriptor error {:.2f} m mean, {:.2f} m median, {:.2f} deg mean ({} scans)", e,
+          h.mean, h.median, h.rot_mean_deg, n_held);
   };
   runner.train(epoch);
   out.metrics["final"] = evaluate();

@@ -89,7 +89,11 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
   const int n = static_cast<int>(set.scans.size());
   const torch::Device dev = job_device(c);
   models::BackboneBundle bb = open_backbone(c, dev);
-  const models::Profile& p = bb.manifest.profile;
+  // The scene head's sizes: the backbone's profile, with the job's regressor width if it names one.
+  models::Profile p = bb.manifest.profile;
+  if (c.regressor_width > 0) p.regressor_width = c.regressor_width;
+  if (!c.coord_prior.empty()) p.coord_prior = c.coord_prior;
+  if (const std::string err = p.validate(); !err.empty()) throw JobError("stage 2: scene profile: " + err);
 
   const std::string bb_sha256 = sha256_file_hex(backbone_path(c));
   models::SceneBundle prev = open_stage1(c, scene_name, bb.manifest, bb_sha256, dev);
@@ -176,14 +180,33 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
   };
   {
     // Output unit = the labels' RMS coordinate (see RegressorImpl::out_scale), from the eval scans.
+    // With a coordinate prior the output is the offset from it: its unit is the offsets' RMS, and
+    // the labels' RMS becomes the unit of the cell_xyz input.
     torch::NoGradGuard ng;
-    double sq = 0, rows = 0;
+    set_train(false);
+    double sq = 0, sq_off = 0, rows = 0;
     for (const auto& id : eval_ids) {
-      const torch::Tensor l = store.get(id[0]).second.narrow(1, 0, 3);
+      const auto [f, t] = store.get(id[0]);
+      const torch::Tensor l = t.narrow(1, 0, 3);
       sq += l.pow(2).sum().item<double>();
       rows += static_cast<double>(l.numel());
+      if (scene->xyz_scale.defined()) {
+        const models::Offsets one{0, f.size(0)};
+        const torch::Tensor xyz = t.narrow(1, 3, 3).to(dev);
+        const torch::Tensor prior = scene->coord_prior(scene->descriptor(f.to(dev), one), one, xyz);
+        sq_off += (l.to(dev) - prior).pow(2).sum().item<double>();
+      }
     }
-    scene->regressor->out_scale.fill_(std::max(1.0, std::sqrt(sq / std::max(1.0, rows))));
+    const double label_rms = std::max(1.0, std::sqrt(sq / std::max(1.0, rows)));
+    if (scene->xyz_scale.defined()) {
+      scene->xyz_scale.fill_(label_rms);
+      const double offset_rms = std::max(0.1, std::sqrt(sq_off / std::max(1.0, rows)));
+      scene->regressor->out_scale.fill_(offset_rms);
+      spdlog::info("stage 2: coordinate prior from the stage-1 pose head: offsets' RMS {:.3g} m (labels' {:.3g} m)",
+                   offset_rms, label_rms);
+    } else {
+      scene->regressor->out_scale.fill_(label_rms);
+    }
     if (scene->lfe && c.lfe_feature_scale) {
       // The local features' RMS norm: the LFE's step is beta times this (see LfeImpl).
       double fsq = 0, frows = 0;
@@ -268,6 +291,7 @@ StageOutput run_stage2(const JobConfig& c, const JobHooks& hooks) {
   out.version = make_version();
   out.path = scene_path(c, scene_name);
   models::BundleManifest m = prev.manifest;
+  m.profile = p;
   m.version = out.version;
   m.lfe = c.lfe;
   m.backbone_sha256 = bb_sha256;  // checked equal to stage 1's above (or stage 1 predates the field)

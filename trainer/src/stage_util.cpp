@@ -98,6 +98,8 @@ json fingerprint(const JobConfig& c, int stage) {
   if (c.stage0_init.empty()) j.erase("stage0_init");
   if (c.stage1_bundle.empty()) j.erase("stage1_bundle");
   if (c.global_noise < 0) j.erase("global_noise");  // the profile's value, as before the field
+  if (c.regressor_width == 0) j.erase("regressor_width");
+  if (c.coord_prior.empty()) j.erase("coord_prior");
   j["checkpoint_stage"] = stage;
   return j;
 }

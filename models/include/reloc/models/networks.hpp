@@ -131,6 +131,10 @@ torch::Tensor regressor_input(const torch::Tensor& global, const torch::Tensor& 
 torch::Tensor barlow_twins_loss(const torch::Tensor& z1, const torch::Tensor& z2, double lambda = 5e-3);
 // L1(t) + beta * L1(logq), mean reduction; targets mean-centred.
 torch::Tensor pose_loss(const PoseOutput& pred, const torch::Tensor& t, const torch::Tensor& logq, double beta = 100.0);
+// Rotation matrices [B, 3, 3] of log-quaternions [B, 3] (q = (cos |v|, sin |v| v / |v|), as
+// reloc::log_to_quat), and the angle between two batches of them (degrees, [B]).
+torch::Tensor rotation_from_logq(const torch::Tensor& logq);
+torch::Tensor rotation_angle_deg(const torch::Tensor& logq_a, const torch::Tensor& logq_b);
 // Cross-entropy with label smoothing (labels int64 [B]).
 torch::Tensor lightloc_loss(const torch::Tensor& logits, const torch::Tensor& labels, double smoothing = 0.1);
 
@@ -147,6 +151,9 @@ class SceneModelImpl : public torch::nn::Module {
   // cell's mean LiDAR-frame point) is required when profile.cell_xyz, ignored otherwise.
   torch::Tensor regress(const torch::Tensor& global, const torch::Tensor& local, const Offsets& offsets,
                         const torch::Tensor& cell_xyz, double noise_std = 0.0);
+  // Profile coord_prior "pose_head": T * cell_xyz per cell [N, 3] from the pose head's pose per scan
+  // (no gradient: the head is stage 1's, frozen); undefined for "none".
+  torch::Tensor coord_prior(const torch::Tensor& global, const Offsets& offsets, const torch::Tensor& cell_xyz);
   // Full stage-2 path: scene coordinates (relative to the coordinate mean) per voxel [N, 3].
   torch::Tensor forward(const torch::Tensor& feats, const Offsets& offsets, const torch::Tensor& cell_xyz,
                         double noise_std = 0.0);
@@ -160,6 +167,9 @@ class SceneModelImpl : public torch::nn::Module {
   LightLocHead lightloc{nullptr};
   Lfe lfe{nullptr};
   Regressor regressor{nullptr};
+  // coord_prior "pose_head" only: the unit of the regressor's cell_xyz input (the output's unit
+  // without a prior: the labels' RMS), since out_scale is then the offsets' RMS.
+  torch::Tensor xyz_scale;
 };
 TORCH_MODULE(SceneModel);
 

@@ -39,6 +39,11 @@ struct Profile {
   // `cpu`/`tiny`, whose backbones are pre-trained here for minutes: their stride-8 features do not
   // encode the cell's position well enough to learn scene coordinates in a CPU-sized budget.
   bool cell_xyz = false;
+  // Where the regressor's output starts. "none" (the reference): it predicts each cell's scene
+  // coordinate. "pose_head" (ReLoc head with cell_xyz only): the frozen stage-1 pose head's pose T
+  // places each cell at T * cell_xyz and the regressor predicts the offset from there, so the rigid
+  // map from LiDAR to scene need not be learned by an MLP (an ablation of issue #11).
+  std::string coord_prior = "none";
   // Inference only (not part of the network's shape): at most this many stride-8 cells per scan go
   // through the LFE (as queries; keys and values are every cell) and the regressor, evenly spread
   // over the scan; 0 = all. Attention is quadratic in cells, so this bounds a query's cost on large

@@ -95,6 +95,8 @@ struct JobConfig {
   StageConfig stage0, stage1, stage2;
   int samples_per_scan = 256;
   int lfe_context_cells = 0;
+  int regressor_width = 0;
+  std::string coord_prior;
   double global_noise = -1.0;
   double pose_beta = 100.0;
   double barlow_weight = 1e-4;
@@ -164,6 +166,13 @@ void visit_fields(Self& c, Visit&& v) {
   v(Field{"lfe_context_cells", "",
           "stage 2: cells per scan the LFE attends over while training, the sampled ones among them (0 = all)"},
     c.lfe_context_cells, Range{0});
+  // The scene's own size: the backbone does not depend on it, so scenes of one backbone may differ.
+  v(Field{"regressor_width", "", "stage 2: the scene regressor's width (0 = the profile's)"}, c.regressor_width,
+    Range{0, 16384});
+  v(Field{"coord_prior", "",
+          "stage 2: none | pose_head: the regressor predicts offsets from the stage-1 pose's placement (\"\" = the "
+          "profile's)"},
+    c.coord_prior);
   v(Field{"global_noise", "", "stage 2: std of the N(0, s) noise on the unit global descriptor (< 0 = the profile's)"},
     c.global_noise, Range{-std::numeric_limits<double>::infinity(), 10});
   v(Field{"pose_beta", "", "stage 1 loss: L1(t) + beta L1(log q)"}, c.pose_beta, Range{0});
