@@ -130,8 +130,7 @@ TEST(TrainerTiny, StagesLearnAndBundleLocalizes) {
   EXPECT_EQ(loc->load_scene(ro.scene_path).scene, "town");
   const PointCloud first = ds.with_role("train").front()->scan(0);
   EXPECT_TRUE(loc->localize({LocalizeQuery{"town", &first}})[0].ok);
-  own.coord_prior = "pose_head";
-  own.global_head = trainer::GlobalHead::kLightloc;
+  own.global_head = trainer::GlobalHead::kLightloc;  // no pose head to place the cells
   EXPECT_NE(own.validate().find("coord_prior"), std::string::npos);
 
   // A warm restart (stage0_init) loads the checkpoint's weights strictly: the stage-0 checkpoint

@@ -95,7 +95,7 @@ std::string JobConfig::validate() const {
   if (!coord_prior.empty() && coord_prior != "none" && coord_prior != "pose_head")
     return "coord_prior must be '', 'none' or 'pose_head' (got '" + coord_prior + "')";
   if (coord_prior == "pose_head" && global_head != GlobalHead::kReloc)
-    return "coord_prior 'pose_head' needs the ReLoc global head (the pose head is its)";
+    return "coord_prior 'pose_head' needs the ReLoc global head (the pose head is part of it)";
   using StageName = std::pair<const StageConfig*, const char*>;
   for (auto [s, n] : std::initializer_list<StageName>{{&stage0, "stage0"}, {&stage1, "stage1"}, {&stage2, "stage2"}})
     if (!(s->lr_max >= s->lr_min)) return std::string(n) + ": need 0 < lr_min <= lr_max";
